@@ -1,0 +1,163 @@
+//! Command dispatch: resolves flags and runs `run`, `scenes` and `sweep`.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use crate::cli::{Cli, Command, RunArgs, SweepArgs};
+use crate::config::{ConfigError, Scene};
+use crate::error::{Error, Result};
+use crate::run::{prepare_dir, run, RunOptions};
+
+/// Runs a parsed command line.
+pub fn dispatch(cli: Cli) -> Result<ExitCode> {
+    match cli.command {
+        Command::Run(a) => cmd_run(a),
+        Command::Scenes { dir } => cmd_scenes(&dir),
+        Command::Sweep(a) => cmd_sweep(a),
+    }
+}
+
+fn cmd_run(a: RunArgs) -> Result<ExitCode> {
+    let opts = RunOptions {
+        scene: a.scene,
+        out: a.out,
+        sets: a.overrides.assignments(),
+        force: a.overrides.force,
+        quiet: a.overrides.quiet,
+    };
+    let s = run(&opts)?;
+    println!(
+        "{}: {} after {} steps, t = {:.4} s, {:.1} s wall, {:.3e} particle-steps/s ({} particles)",
+        s.dir.display(),
+        s.status,
+        s.steps,
+        s.time,
+        s.wall_seconds,
+        s.particle_steps_per_second,
+        s.particles
+    );
+    if let Some(v) = &s.validation {
+        let keys = ["u_rms", "v_rms", "fitted_decay_rate", "analytic_decay_rate", "decay_rate_rel_error"];
+        let parts: Vec<String> = keys
+            .iter()
+            .filter_map(|k| v.get(*k).and_then(|x| x.as_f64()).map(|x| format!("{k} = {x:.5}")))
+            .collect();
+        if !parts.is_empty() {
+            println!("validation: {}", parts.join(", "));
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_scenes(dir: &Path) -> Result<ExitCode> {
+    let rd = std::fs::read_dir(dir).map_err(Error::io(dir))?;
+    let mut files: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    for f in files {
+        match Scene::load(&f, &[]) {
+            Ok(s) => println!("{:<28} {}", f.display(), s.description),
+            Err(e) => println!("{:<28} (invalid: {e})", f.display()),
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// One value list of a `--grid KEY=V1,V2` flag.
+fn parse_grid(file: &str, g: &str) -> Result<(String, Vec<String>)> {
+    let Some((k, vs)) = g.split_once('=') else {
+        return Err(ConfigError::new(file, g, format!("--grid `{g}` must have the form KEY=V1,V2,...")).into());
+    };
+    let vals: Vec<String> = vs.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect();
+    if vals.is_empty() {
+        return Err(ConfigError::new(file, k, format!("--grid `{g}` lists no values")).into());
+    }
+    Ok((k.trim().to_string(), vals))
+}
+
+fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
+    let file = a.scene.display().to_string();
+    let base_sets = a.overrides.assignments();
+    let grid: Vec<(String, Vec<String>)> =
+        a.grid.iter().map(|g| parse_grid(&file, g)).collect::<Result<_>>()?;
+    // every combination, validated before any run starts
+    let mut combos: Vec<Vec<(String, String)>> = vec![vec![]];
+    for (k, vals) in &grid {
+        combos = combos
+            .into_iter()
+            .flat_map(|c| {
+                vals.iter().map(move |v| {
+                    let mut c = c.clone();
+                    c.push((k.clone(), v.clone()));
+                    c
+                })
+            })
+            .collect();
+    }
+    let mut scenes = vec![];
+    for c in &combos {
+        let mut sets = base_sets.clone();
+        sets.extend(c.iter().map(|(k, v)| format!("{k}={v}")));
+        let s = Scene::load(&a.scene, &sets)?;
+        crate::run::check_memory(&s)?;
+        scenes.push((sets, s));
+    }
+    let name = scenes.first().map(|(_, s)| s.name.clone()).unwrap_or_default();
+    let dir = a.out.unwrap_or_else(|| Path::new("runs").join(format!("sweep-{name}")));
+    prepare_dir(&dir, a.overrides.force)?;
+    let exe = std::env::current_exe().map_err(|e| Error::Other(format!("cannot find own executable: {e}")))?;
+    let error_keys = ["u_rms", "v_rms", "u_max", "v_max", "decay_rate_rel_error"];
+    let mut header: Vec<String> = vec!["point".into()];
+    header.extend(grid.iter().map(|(k, _)| k.clone()));
+    header.extend(
+        ["status", "particles", "steps", "sim_time", "wall_seconds", "particle_steps_per_second", "peak_rss_mib"]
+            .map(String::from),
+    );
+    header.extend(error_keys.map(String::from));
+    let mut csv = header.join(",") + "\n";
+    println!("{}", header.join("\t"));
+    for (k, (sets, _)) in scenes.iter().enumerate() {
+        let point_dir = dir.join(format!("point{k:03}"));
+        let mut cmd = std::process::Command::new(&exe);
+        cmd.arg("run").arg(&a.scene).arg("-o").arg(&point_dir).arg("--quiet").arg("--force");
+        for s in sets {
+            cmd.arg("--set").arg(s);
+        }
+        let out = cmd.output().map_err(|e| Error::Other(format!("cannot start a sweep run: {e}")))?;
+        let status = if out.status.success() {
+            "ok".to_string()
+        } else {
+            let msg = String::from_utf8_lossy(&out.stderr);
+            eprintln!("point {k}: {}", msg.trim());
+            format!("exit-{}", out.status.code().unwrap_or(-1))
+        };
+        let read = |f: &str| -> serde_json::Value {
+            std::fs::read_to_string(point_dir.join(f))
+                .ok()
+                .and_then(|t| serde_json::from_str(&t).ok())
+                .unwrap_or(serde_json::Value::Null)
+        };
+        let m = read("manifest.json");
+        let v = read("validation.json");
+        let num = |x: &serde_json::Value| x.as_f64().map(|f| format!("{f:.6e}")).unwrap_or_default();
+        let mut row: Vec<String> = vec![k.to_string()];
+        row.extend(combos[k].iter().map(|(_, v)| v.clone()));
+        row.push(status);
+        row.push(m["particles"].to_string());
+        row.push(m["steps"].to_string());
+        row.push(num(&m["sim_time"]));
+        row.push(num(&m["wall_seconds"]));
+        row.push(num(&m["particle_steps_per_second"]));
+        row.push(
+            m["peak_rss_bytes"].as_f64().map(|b| format!("{:.1}", b / 1048576.0)).unwrap_or_default(),
+        );
+        row.extend(error_keys.iter().map(|e| num(&v[*e])));
+        println!("{}", row.join("\t"));
+        csv.push_str(&(row.join(",") + "\n"));
+        crate::output::write_atomic(&dir.join("sweep.csv"), csv.as_bytes())?;
+    }
+    println!("wrote {}", dir.join("sweep.csv").display());
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,565 @@
+//! CPU backend on rayon. Every pass is a gather over each particle's neighbour list, so results do not
+//! depend on the number of threads.
+
+use rayon::prelude::*;
+use sha2::{Digest, Sha256};
+
+use super::{Backend, BlowUp, StageTimers};
+use crate::sph::grid::{Grid, Neighbours};
+use crate::sph::kernel::CubicSpline;
+use crate::sph::params::{SolverParams, WallMotion};
+use crate::sph::real::Real;
+use crate::sph::state::{Kind, Particles, Snapshot};
+use crate::sph::terms::collision_shakibaeinia2012::collision_dv;
+use crate::sph::terms::pressure_hu_adams2006::{inter_particle_pressure, pressure_force_pair};
+use crate::sph::terms::pressure_interpolant_imoto2019::pressure_interpolant_term;
+use crate::sph::terms::riemann_zhang2017::riemann_pressure;
+use crate::sph::terms::tait::Tait;
+use crate::sph::terms::transport_velocity_adami2013::transport_velocity_pair;
+use crate::sph::terms::viscosity_morris1997::morris_acceleration;
+use crate::sph::terms::walls_adami2012::WallSums;
+
+/// The rayon backend, generic over the precision.
+pub struct CpuBackend<T: Real> {
+    params: SolverParams,
+    kernel: CubicSpline<T>,
+    eos: Tait<T>,
+    grid: Grid,
+    /// The particle state (public for tests and analysis).
+    pub particles: Particles<T>,
+    nb: Neighbours<T>,
+    /// Wall particles' initial positions (original order by id), for rotating walls.
+    wall_origin: Vec<(f64, f64)>,
+    scratch_a: Vec<T>,
+    scratch_b: Vec<T>,
+    time: f64,
+    steps: u64,
+    dt: f64,
+    timers: StageTimers,
+}
+
+impl<T: Real> CpuBackend<T> {
+    /// Sets up the state, evaluates the first accelerations and the first time step.
+    pub fn new(params: SolverParams, particles: Particles<T>) -> Result<Self, BlowUp> {
+        let kernel = CubicSpline::new(params.h);
+        let eos = Tait::new(params.rho0, params.c0, params.pb);
+        let grid = Grid::new(params.domain, 2.0 * params.h);
+        let wall_origin = (0..particles.len())
+            .map(|k| (particles.x[k].f64(), particles.y[k].f64()))
+            .collect();
+        let mut b = CpuBackend {
+            params,
+            kernel,
+            eos,
+            grid,
+            particles,
+            nb: Neighbours::default(),
+            wall_origin,
+            scratch_a: vec![],
+            scratch_b: vec![],
+            time: 0.0,
+            steps: 0,
+            dt: 0.0,
+            timers: StageTimers::default(),
+        };
+        b.resort();
+        b.evaluate();
+        b.check()?;
+        b.dt = b.next_dt();
+        Ok(b)
+    }
+
+    fn resort(&mut self) {
+        let p = &mut self.particles;
+        self.nb.bin(&self.grid, &p.x, &p.y);
+        let perm = self.nb.sorted.clone();
+        p.permute(&perm);
+    }
+
+    /// Neighbours, density, pressure, walls and forces at the current positions and velocities.
+    fn evaluate(&mut self) {
+        let grid = &self.grid;
+        let kernel = &self.kernel;
+        let p = &self.particles;
+        let nb = &mut self.nb;
+        self.timers.time("neighbours", || {
+            nb.bin(grid, &p.x, &p.y);
+            nb.build(grid, kernel, &p.x, &p.y);
+        });
+        if self.params.collision {
+            self.timers.time("collision", || collide(&self.params, &self.nb, &mut self.particles));
+        }
+        self.timers.time("density", || density(&self.kernel, &self.nb, &mut self.particles));
+        self.timers.time("pressure", || {
+            pressure(
+                &self.params,
+                &self.eos,
+                &self.kernel,
+                &self.nb,
+                &mut self.particles,
+                &mut self.scratch_a,
+            )
+        });
+        self.timers.time("walls", || walls(&self.eos, &self.nb, &mut self.particles));
+        self.timers.time("forces", || {
+            forces(
+                &self.params,
+                &self.nb,
+                &mut self.particles,
+                &mut self.scratch_a,
+                &mut self.scratch_b,
+            )
+        });
+    }
+
+    fn next_dt(&self) -> f64 {
+        let p = &self.particles;
+        let (vmax2, amax2) = (0..p.len())
+            .into_par_iter()
+            .filter(|&i| p.kind[i].is_fluid())
+            .map(|i| {
+                let v2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i];
+                let a2 = p.ax[i] * p.ax[i] + p.ay[i] * p.ay[i];
+                (v2.f64(), a2.f64())
+            })
+            .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+        self.params.time_step(vmax2.sqrt(), amax2.sqrt())
+    }
+
+    /// Stops the run on non-finite values, a fluid particle outside the domain, or a fluid speed above
+    /// the sound speed (the weakly compressible model no longer holds).
+    fn check(&self) -> Result<(), BlowUp> {
+        let p = &self.particles;
+        let d = self.params.domain;
+        let margin = 2.0 * self.params.h;
+        let c0 = self.params.c0;
+        let bad = (0..p.len()).into_par_iter().find_first(|&i| {
+            if !p.kind[i].is_fluid() {
+                return false;
+            }
+            let vals = [p.x[i], p.y[i], p.vx[i], p.vy[i], p.rho[i], p.p[i], p.ax[i], p.ay[i]];
+            if vals.iter().any(|v| !v.is_finite()) {
+                return true;
+            }
+            let (x, y) = (p.x[i].f64(), p.y[i].f64());
+            if (!d.periodic_x && (x < d.x0 - margin || x > d.x1 + margin))
+                || (!d.periodic_y && (y < d.y0 - margin || y > d.y1 + margin))
+            {
+                return true;
+            }
+            (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]).f64() > c0 * c0
+        });
+        let Some(i) = bad else { return Ok(()) };
+        let names = ["x", "y", "vx", "vy", "density", "pressure", "ax", "ay"];
+        let vals = [p.x[i], p.y[i], p.vx[i], p.vy[i], p.rho[i], p.p[i], p.ax[i], p.ay[i]];
+        let what = if let Some(k) = vals.iter().position(|v| !v.is_finite()) {
+            format!("has non-finite {} = {:?}", names[k], vals[k].f64())
+        } else {
+            let speed = (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]).sqrt().f64();
+            if speed > c0 {
+                format!(
+                    "moves at {speed:.4e} cm/s, above the sound speed c0 = {c0:.4e} cm/s (time step too large or flow too fast for this c0)"
+                )
+            } else {
+                format!(
+                    "left the domain at ({:.4e}, {:.4e}) cm",
+                    p.x[i].f64(),
+                    p.y[i].f64()
+                )
+            }
+        };
+        Err(BlowUp {
+            step: self.steps,
+            time: self.time,
+            particle: p.id[i],
+            what,
+        })
+    }
+
+    /// Moves the wall particles for the wall motion at the current time.
+    fn move_walls(&mut self) {
+        if let WallMotion::Rotating { omega, cx, cy } = self.params.wall_motion {
+            let (s, c) = (omega * self.time).sin_cos();
+            let p = &mut self.particles;
+            for i in 0..p.len() {
+                if p.kind[i] != Kind::Wall {
+                    continue;
+                }
+                let (x0, y0) = self.wall_origin[p.id[i] as usize];
+                let (rx, ry) = (x0 - cx, y0 - cy);
+                let (x, y) = (c * rx - s * ry, s * rx + c * ry);
+                p.x[i] = T::c(cx + x);
+                p.y[i] = T::c(cy + y);
+                p.vx[i] = T::c(-omega * y);
+                p.vy[i] = T::c(omega * x);
+                p.ax[i] = T::c(-omega * omega * x);
+                p.ay[i] = T::c(-omega * omega * y);
+            }
+        }
+    }
+}
+
+/// Half kick v += a dt/2 on fluid particles.
+fn kick<T: Real>(p: &mut Particles<T>, half_dt: T) {
+    let kind = &p.kind;
+    let (ax, ay) = (&p.ax, &p.ay);
+    p.vx
+        .par_iter_mut()
+        .zip(p.vy.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, (vx, vy))| {
+            if kind[i].is_fluid() {
+                *vx += ax[i] * half_dt;
+                *vy += ay[i] * half_dt;
+            }
+        });
+}
+
+/// Drift x += (v + b dt/2) dt on fluid particles (b the transport-velocity term, zero when off),
+/// wrapped into periodic directions.
+fn drift<T: Real>(p: &mut Particles<T>, dt: T, params: &SolverParams) {
+    let d = params.domain;
+    let kind = &p.kind;
+    let (vx, vy) = (&p.vx, &p.vy);
+    let (bx, by) = (&p.bx, &p.by);
+    let half_dt = T::c(0.5) * dt;
+    let wrap = |v: T, lo: f64, len: f64| {
+        let (lo, len) = (T::c(lo), T::c(len));
+        if v < lo {
+            v + len
+        } else if v >= lo + len {
+            v - len
+        } else {
+            v
+        }
+    };
+    p.x.par_iter_mut()
+        .zip(p.y.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, (x, y))| {
+            if kind[i].is_fluid() {
+                *x += (vx[i] + bx[i] * half_dt) * dt;
+                *y += (vy[i] + by[i] * half_dt) * dt;
+                if d.periodic_x {
+                    *x = wrap(*x, d.x0, d.width());
+                }
+                if d.periodic_y {
+                    *y = wrap(*y, d.y0, d.height());
+                }
+            }
+        });
+}
+
+/// Pair collisions (Jacobi: every correction from the pre-collision velocities).
+fn collide<T: Real>(params: &SolverParams, nb: &Neighbours<T>, p: &mut Particles<T>) {
+    let dc = T::c(params.collision_distance * params.dp);
+    let dc2 = dc * dc;
+    let e = T::c(params.restitution);
+    let dv: Vec<(T, T)> = (0..p.len())
+        .into_par_iter()
+        .map(|i| {
+            if !p.kind[i].is_fluid() {
+                return (T::zero(), T::zero());
+            }
+            let (mut sx, mut sy) = (T::zero(), T::zero());
+            for q in nb.of(i) {
+                let r2 = q.r * q.r;
+                if r2 >= dc2 {
+                    continue;
+                }
+                let j = q.j as usize;
+                let ratio = if p.kind[j] == Kind::Wall {
+                    T::one()
+                } else {
+                    p.mass[j] / (p.mass[i] + p.mass[j])
+                };
+                let (a, b) = collision_dv(
+                    p.vx[i] - p.vx[j],
+                    p.vy[i] - p.vy[j],
+                    q.dx,
+                    q.dy,
+                    r2,
+                    e,
+                    ratio,
+                );
+                sx += a;
+                sy += b;
+            }
+            (sx, sy)
+        })
+        .collect();
+    for (i, (a, b)) in dv.into_iter().enumerate() {
+        p.vx[i] += a;
+        p.vy[i] += b;
+    }
+}
+
+/// Summation density ρᵢ = mᵢ Σⱼ Wᵢⱼ (self and walls included) for fluid particles.
+fn density<T: Real>(kernel: &CubicSpline<T>, nb: &Neighbours<T>, p: &mut Particles<T>) {
+    let w0 = kernel.w(T::zero());
+    let kind = &p.kind;
+    let mass = &p.mass;
+    p.rho.par_iter_mut().enumerate().for_each(|(i, rho)| {
+        if kind[i].is_fluid() {
+            let s: T = nb.of(i).iter().map(|q| q.w).sum();
+            *rho = mass[i] * (w0 + s);
+        }
+    });
+}
+
+/// Tait pressure of fluid particles, then the Shepard-like interpolant over fluid neighbours.
+fn pressure<T: Real>(
+    params: &SolverParams,
+    eos: &Tait<T>,
+    kernel: &CubicSpline<T>,
+    nb: &Neighbours<T>,
+    p: &mut Particles<T>,
+    raw: &mut Vec<T>,
+) {
+    raw.resize(p.len(), T::zero());
+    {
+        let (kind, rho) = (&p.kind, &p.rho);
+        raw.par_iter_mut().enumerate().for_each(|(i, r)| {
+            if kind[i].is_fluid() {
+                *r = eos.tait_pressure(rho[i]);
+            }
+        });
+    }
+    if !params.shepard_pressure {
+        let kind = &p.kind;
+        p.p.par_iter_mut().enumerate().for_each(|(i, pi)| {
+            if kind[i].is_fluid() {
+                *pi = raw[i];
+            }
+        });
+        return;
+    }
+    let w0 = kernel.w(T::zero());
+    let (kind, rho, mass) = (&p.kind, &p.rho, &p.mass);
+    let raw = &*raw;
+    p.p.par_iter_mut().enumerate().for_each(|(i, pi)| {
+        if !kind[i].is_fluid() {
+            return;
+        }
+        let (mut num, mut den) = pressure_interpolant_term(raw[i], mass[i] / rho[i], w0);
+        for q in nb.of(i) {
+            let j = q.j as usize;
+            if kind[j].is_fluid() {
+                let (a, b) = pressure_interpolant_term(raw[j], mass[j] / rho[j], q.w);
+                num += a;
+                den += b;
+            }
+        }
+        *pi = num / den;
+    });
+}
+
+/// Adami ghost pressure, density and velocity of every wall particle.
+fn walls<T: Real>(eos: &Tait<T>, nb: &Neighbours<T>, p: &mut Particles<T>) {
+    let n = p.len();
+    let out: Vec<Option<(T, T, T, T)>> = (0..n)
+        .into_par_iter()
+        .map(|w| {
+            if p.kind[w] != Kind::Wall {
+                return None;
+            }
+            let mut s = WallSums::default();
+            for q in nb.of(w) {
+                let f = q.j as usize;
+                if p.kind[f].is_fluid() {
+                    s.add(q.w, p.vx[f], p.vy[f], p.p[f], p.rho[f], q.dx, q.dy);
+                }
+            }
+            let (pw, gx, gy) = s.adami_wall_state(p.vx[w], p.vy[w], p.ax[w], p.ay[w], eos.pb);
+            Some((pw, eos.tait_density(pw), gx, gy))
+        })
+        .collect();
+    for (w, o) in out.into_iter().enumerate() {
+        if let Some((pw, rw, gx, gy)) = o {
+            p.p[w] = pw;
+            p.rho[w] = rw;
+            p.gx[w] = gx;
+            p.gy[w] = gy;
+        }
+    }
+}
+
+/// Pressure (Hu–Adams, Riemann for close pairs) and Morris viscosity accelerations of fluid
+/// particles.
+fn forces<T: Real>(
+    params: &SolverParams,
+    nb: &Neighbours<T>,
+    p: &mut Particles<T>,
+    out_x: &mut Vec<T>,
+    out_y: &mut Vec<T>,
+) {
+    let n = p.len();
+    out_x.resize(n, T::zero());
+    out_y.resize(n, T::zero());
+    let transport = params.transport_pressure > 0.0;
+    let p_t = T::c(params.transport_pressure);
+    let mut tb: Vec<(T, T)> = if transport { vec![(T::zero(), T::zero()); n] } else { vec![] };
+    let c0 = T::c(params.c0);
+    let dp = T::c(params.dp);
+    let tiny = T::c(1e-9 * params.dp);
+    let eta = T::c(params.rho0 * params.nu);
+    let eta_sum = eta + eta;
+    let viscous = params.nu > 0.0;
+    let eps = T::c(0.01 * params.h * params.h);
+    let riemann = params.riemann;
+    {
+        let p = &*p;
+        let tb_ptr = &mut tb;
+        let body = |i: usize, oax: &mut T, oay: &mut T, otb: Option<&mut (T, T)>| {
+                if !p.kind[i].is_fluid() {
+                    return;
+                }
+                let (rho_i, p_i, m_i) = (p.rho[i], p.p[i], p.mass[i]);
+                let vol_i = m_i / rho_i;
+                let (vxi, vyi) = (p.vx[i], p.vy[i]);
+                let (mut fx, mut fy) = (T::zero(), T::zero());
+                let (mut avx, mut avy) = (T::zero(), T::zero());
+                let (mut tbx, mut tby) = (T::zero(), T::zero());
+                for q in nb.of(i) {
+                    let j = q.j as usize;
+                    let (rho_j, p_j, m_j) = (p.rho[j], p.p[j], p.mass[j]);
+                    let vol_j = m_j / rho_j;
+                    let (vxj, vyj) = if p.kind[j] == Kind::Wall {
+                        (p.gx[j], p.gy[j])
+                    } else {
+                        (p.vx[j], p.vy[j])
+                    };
+                    let pt = if riemann && q.r < dp && q.r > tiny {
+                        riemann_pressure(
+                            rho_i, p_i, vxi, vyi, rho_j, p_j, vxj, vyj, q.dx, q.dy, q.r, c0,
+                        )
+                    } else {
+                        inter_particle_pressure(rho_i, p_i, rho_j, p_j)
+                    };
+                    let (a, b) = pressure_force_pair(vol_i, vol_j, pt, q.f, q.dx, q.dy);
+                    fx += a;
+                    fy += b;
+                    if transport {
+                        let (a, b) = transport_velocity_pair(vol_i, vol_j, p_t, q.f, q.dx, q.dy);
+                        tbx += a;
+                        tby += b;
+                    }
+                    if viscous {
+                        let (a, b) = morris_acceleration(
+                            m_j,
+                            eta_sum,
+                            rho_i,
+                            rho_j,
+                            q.f,
+                            q.r * q.r,
+                            eps,
+                            vxi - vxj,
+                            vyi - vyj,
+                        );
+                        avx += a;
+                        avy += b;
+                    }
+                }
+                *oax = fx / m_i + avx;
+                *oay = fy / m_i + avy;
+                if let Some(t) = otb {
+                    *t = (tbx / m_i, tby / m_i);
+                }
+        };
+        if transport {
+            out_x
+                .par_iter_mut()
+                .zip(out_y.par_iter_mut())
+                .zip(tb_ptr.par_iter_mut())
+                .enumerate()
+                .for_each(|(i, ((a, b), t))| body(i, a, b, Some(t)));
+        } else {
+            out_x
+                .par_iter_mut()
+                .zip(out_y.par_iter_mut())
+                .enumerate()
+                .for_each(|(i, (a, b))| body(i, a, b, None));
+        }
+    }
+    if transport {
+        for (i, (a, b)) in tb.into_iter().enumerate() {
+            p.bx[i] = a;
+            p.by[i] = b;
+        }
+    }
+    for i in 0..n {
+        if p.kind[i].is_fluid() {
+            p.ax[i] = out_x[i];
+            p.ay[i] = out_y[i];
+        }
+    }
+}
+
+impl<T: Real> Backend for CpuBackend<T> {
+    fn name(&self) -> String {
+        format!("cpu-rayon {}", T::NAME)
+    }
+
+    fn len(&self) -> usize {
+        self.particles.len()
+    }
+
+    fn fluid_len(&self) -> usize {
+        self.particles.kind.iter().filter(|k| k.is_fluid()).count()
+    }
+
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    fn step(&mut self) -> Result<(), BlowUp> {
+        let dt = self.dt;
+        let half = T::c(0.5 * dt);
+        self.timers.time("integrate", || {
+            kick(&mut self.particles, half);
+            drift(&mut self.particles, T::c(dt), &self.params);
+        });
+        self.time += dt;
+        self.steps += 1;
+        self.move_walls();
+        if self.steps % self.params.resort_every == 0 {
+            let t0 = std::time::Instant::now();
+            self.resort();
+            *self.timers.stages.entry("neighbours").or_default() += t0.elapsed();
+        }
+        self.evaluate();
+        self.timers.time("integrate", || kick(&mut self.particles, half));
+        self.check()?;
+        self.dt = self.next_dt();
+        Ok(())
+    }
+
+    fn snapshot(&self) -> Snapshot {
+        Snapshot::from_particles(&self.particles)
+    }
+
+    fn state_hash(&self) -> String {
+        let p = &self.particles;
+        let mut order: Vec<usize> = (0..p.len()).collect();
+        order.sort_unstable_by_key(|&k| p.id[k]);
+        let mut h = Sha256::new();
+        for k in order {
+            for v in [p.x[k], p.y[k], p.vx[k], p.vy[k]] {
+                h.update(v.f64().to_le_bytes());
+            }
+        }
+        format!("{:x}", h.finalize())
+    }
+
+    fn timers(&self) -> &StageTimers {
+        &self.timers
+    }
+}

@@ -1,0 +1,67 @@
+//! Backends schedule the SPH passes (neighbours → density → pressure → walls → forces → integrate)
+//! over the particle state. The physics lives in `sph::terms`; a backend only decides where it runs.
+
+pub mod cpu;
+
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+use crate::sph::state::Snapshot;
+
+/// A run stopped because the state became unphysical (exit code 3).
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("blow-up at step {step} (t = {time:.6e} s): particle {particle} {what}")]
+pub struct BlowUp {
+    pub step: u64,
+    pub time: f64,
+    pub particle: u32,
+    pub what: String,
+}
+
+/// Wall time spent per stage of the step, for the manifest.
+#[derive(Clone, Debug, Default)]
+pub struct StageTimers {
+    pub stages: BTreeMap<&'static str, Duration>,
+}
+
+impl StageTimers {
+    /// Runs `f`, charging its wall time to `stage`.
+    pub fn time<R>(&mut self, stage: &'static str, f: impl FnOnce() -> R) -> R {
+        let t0 = Instant::now();
+        let r = f();
+        *self.stages.entry(stage).or_default() += t0.elapsed();
+        r
+    }
+
+    /// Seconds per stage.
+    pub fn seconds(&self) -> BTreeMap<String, f64> {
+        self.stages
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.as_secs_f64()))
+            .collect()
+    }
+}
+
+/// One way of advancing the particle state.
+pub trait Backend: Send {
+    /// Backend name and precision, e.g. "cpu-rayon f64".
+    fn name(&self) -> String;
+    /// Number of particles (fluid and wall).
+    fn len(&self) -> usize;
+    /// Number of fluid particles.
+    fn fluid_len(&self) -> usize;
+    /// Simulated time (s).
+    fn time(&self) -> f64;
+    /// Steps taken.
+    fn steps(&self) -> u64;
+    /// The time step the next step will take (s).
+    fn dt(&self) -> f64;
+    /// Advances one step.
+    fn step(&mut self) -> Result<(), BlowUp>;
+    /// f64 copy of the state in original particle order.
+    fn snapshot(&self) -> Snapshot;
+    /// SHA-256 of positions and velocities in original particle order (hex).
+    fn state_hash(&self) -> String;
+    /// Per-stage wall time.
+    fn timers(&self) -> &StageTimers;
+}

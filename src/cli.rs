@@ -1,0 +1,114 @@
+//! Command-line interface (clap derive). Raw flags live here; `app` resolves them.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+#[derive(Parser, Debug)]
+#[command(name = "he4sph", version, about = "SPH simulation of rotating superfluid helium-4", long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run a scene and write its run directory.
+    Run(RunArgs),
+    /// List the scenes in configs/ with a one-line description each.
+    Scenes {
+        /// Directory holding scene files.
+        #[arg(long, default_value = "configs")]
+        dir: PathBuf,
+    },
+    /// Run a scene over a grid of parameter values and tabulate cost against error.
+    Sweep(SweepArgs),
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+pub enum PrecisionArg {
+    F32,
+    F64,
+}
+
+/// Overrides shared by `run` and `sweep`.
+#[derive(Args, Debug, Clone)]
+pub struct Overrides {
+    /// Set a scene key (dotted TOML key), e.g. --set cavity.reynolds=400. Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Stop at this simulated time (s); sets run.end_time.
+    #[arg(long, value_name = "SECONDS")]
+    pub until: Option<f64>,
+    /// Stop after N steps; sets run.max_steps.
+    #[arg(long, value_name = "N")]
+    pub steps: Option<u64>,
+    /// Worker threads (0 = one per core); sets run.threads.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<u64>,
+    /// Floating-point precision; sets run.precision.
+    #[arg(long, value_enum)]
+    pub precision: Option<PrecisionArg>,
+    /// RNG seed; sets scene.seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Overwrite an existing output directory.
+    #[arg(long)]
+    pub force: bool,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+impl Overrides {
+    /// The flags as `--set` assignments, after the explicit ones.
+    pub fn assignments(&self) -> Vec<String> {
+        let mut v = self.sets.clone();
+        if let Some(t) = self.until {
+            v.push(format!("run.end_time={t:?}"));
+        }
+        if let Some(n) = self.steps {
+            v.push(format!("run.max_steps={n}"));
+        }
+        if let Some(n) = self.threads {
+            v.push(format!("run.threads={n}"));
+        }
+        if let Some(p) = self.precision {
+            let p = match p {
+                PrecisionArg::F32 => "f32",
+                PrecisionArg::F64 => "f64",
+            };
+            v.push(format!("run.precision=\"{p}\""));
+        }
+        if let Some(s) = self.seed {
+            v.push(format!("scene.seed={s}"));
+        }
+        v
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// Scene file (TOML).
+    pub scene: PathBuf,
+    /// Run directory (default runs/<scene name>).
+    #[arg(short, long)]
+    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub overrides: Overrides,
+}
+
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// Scene file (TOML).
+    pub scene: PathBuf,
+    /// A swept key and its values, e.g. --grid cavity.resolution=25,50,100. Repeatable; the sweep
+    /// runs every combination.
+    #[arg(long = "grid", value_name = "KEY=V1,V2,...", required = true)]
+    pub grid: Vec<String>,
+    /// Sweep directory (default runs/sweep-<scene name>).
+    #[arg(short, long)]
+    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub overrides: Overrides,
+}

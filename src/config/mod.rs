@@ -1,0 +1,441 @@
+//! Scene files: TOML → a validated [`Scene`]. Every field documents its unit and default; unknown
+//! keys, wrong types and out-of-range values are [`ConfigError`]s naming file, key, value and the
+//! allowed range.
+
+pub mod reader;
+
+use std::path::Path;
+
+use serde::Serialize;
+
+pub use reader::{ConfigError, Range};
+use reader::{set_dotted, Reader};
+
+/// Which benchmark or physical setup a scene describes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SceneKind {
+    /// Lid-driven square cavity (Ghia et al. 1982).
+    Cavity,
+    /// Periodic Taylor–Green vortices.
+    TaylorGreen,
+}
+
+/// Floating-point precision of the solver.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Precision {
+    F32,
+    F64,
+}
+
+/// `[run]`: how long and how the solver runs.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunSection {
+    /// Simulated time to stop at (s). Default 10.
+    pub end_time: f64,
+    /// Stop after this many steps; 0 = no limit. Default 0.
+    pub max_steps: u64,
+    /// Safety factor on the three time-step bounds of SPEC §3 (1 = at the bound). Default 1.
+    pub safety: f64,
+    /// `"f64"` or `"f32"`. Default `"f64"`.
+    pub precision: Precision,
+    /// Worker threads; 0 = one per core. Default 0.
+    pub threads: u64,
+}
+
+impl Default for RunSection {
+    fn default() -> Self {
+        RunSection {
+            end_time: 10.0,
+            max_steps: 0,
+            safety: 1.0,
+            precision: Precision::F64,
+            threads: 0,
+        }
+    }
+}
+
+/// `[output]`: what the run directory receives.
+#[derive(Clone, Debug, Serialize)]
+pub struct OutputSection {
+    /// Simulated time between rows of metrics.csv (s). Default 0.1.
+    pub interval: f64,
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        OutputSection { interval: 0.1 }
+    }
+}
+
+/// `[sph]`: discretisation choices of SPEC §3.
+#[derive(Clone, Debug, Serialize)]
+pub struct SphSection {
+    /// h/dp, smoothing length over particle spacing. Default 1.2.
+    pub h_over_dp: f64,
+    /// c0/vmax, artificial sound speed over the reference speed. Default 10.
+    pub sound_speed_factor: f64,
+    /// Background pressure pb as a fraction of p0 = ρ0c0²/7. Default 0.05.
+    pub background_pressure: f64,
+    /// Riemann-solver pressure for pairs closer than dp. Default true.
+    pub riemann: bool,
+    /// Pair-collision velocity correction. Default true.
+    pub collision: bool,
+    /// Collision distance αc as a fraction of dp. Default 0.9.
+    pub collision_distance: f64,
+    /// Restitution coefficient of the pair collision. Default 0.2.
+    pub restitution: f64,
+    /// Shepard-like pressure interpolant. Default true.
+    pub shepard_pressure: bool,
+    /// Morton re-sort interval (steps). Default 10.
+    pub resort_every: u64,
+    /// Transport-velocity background pressure (Adami 2013) as a fraction of p0; 0 = off.
+    /// Default 0.
+    pub transport_velocity: f64,
+    /// Layers of wall particles; must cover 2h. Default 3.
+    pub wall_layers: u64,
+}
+
+impl Default for SphSection {
+    fn default() -> Self {
+        SphSection {
+            h_over_dp: 1.2,
+            sound_speed_factor: 10.0,
+            background_pressure: 0.05,
+            riemann: true,
+            collision: true,
+            collision_distance: 0.9,
+            restitution: 0.2,
+            shepard_pressure: true,
+            resort_every: 10,
+            transport_velocity: 0.0,
+            wall_layers: 3,
+        }
+    }
+}
+
+/// `[fluid]`: the normal fluid of a single-fluid scene.
+#[derive(Clone, Debug, Serialize)]
+pub struct FluidSection {
+    /// Rest density ρ0 (g/cm³). Default 1.
+    pub density: f64,
+    /// Kinematic viscosity ν (cm²/s); when absent it follows from the scene's Reynolds number.
+    /// 0 gives an inviscid run.
+    pub kinematic_viscosity: Option<f64>,
+}
+
+impl Default for FluidSection {
+    fn default() -> Self {
+        FluidSection {
+            density: 1.0,
+            kinematic_viscosity: None,
+        }
+    }
+}
+
+/// `[cavity]`: the lid-driven cavity.
+#[derive(Clone, Debug, Serialize)]
+pub struct CavitySection {
+    /// Reynolds number U L/ν. Default 100.
+    pub reynolds: f64,
+    /// Fluid particles along a side. Default 100.
+    pub resolution: u64,
+    /// Lid speed U (cm/s). Default 1.
+    pub lid_speed: f64,
+    /// Side length L (cm). Default 1.
+    pub size: f64,
+    /// Steady when the kinetic energy changed by less than this fraction over `steady_window`;
+    /// 0 disables the early stop. Default 1e-3.
+    pub steady_tolerance: f64,
+    /// Window of the steady-state test (s). Default 1.
+    pub steady_window: f64,
+    /// Earliest time the run may stop as steady (s). Default 5.
+    pub steady_min_time: f64,
+}
+
+impl Default for CavitySection {
+    fn default() -> Self {
+        CavitySection {
+            reynolds: 100.0,
+            resolution: 100,
+            lid_speed: 1.0,
+            size: 1.0,
+            steady_tolerance: 1e-3,
+            steady_window: 1.0,
+            steady_min_time: 5.0,
+        }
+    }
+}
+
+/// `[taylor_green]`: periodic decaying vortices.
+#[derive(Clone, Debug, Serialize)]
+pub struct TaylorGreenSection {
+    /// Reynolds number U L/ν. Default 100.
+    pub reynolds: f64,
+    /// Particles along a side. Default 50.
+    pub resolution: u64,
+    /// Peak speed U (cm/s). Default 1.
+    pub speed: f64,
+    /// Box side L (cm). Default 1.
+    pub size: f64,
+    /// Start of the window over which the energy decay rate is fitted (s). Default 0.1.
+    pub fit_start: f64,
+    /// Random displacement of the initial lattice, as a fraction of dp (seeded by `scene.seed`).
+    /// Default 0.
+    pub perturbation: f64,
+}
+
+impl Default for TaylorGreenSection {
+    fn default() -> Self {
+        TaylorGreenSection {
+            reynolds: 100.0,
+            resolution: 50,
+            speed: 1.0,
+            size: 1.0,
+            fit_start: 0.1,
+            perturbation: 0.0,
+        }
+    }
+}
+
+/// A validated scene.
+#[derive(Clone, Debug, Serialize)]
+pub struct Scene {
+    /// Scene file it came from (as given).
+    pub file: String,
+    /// `[scene] name`; default: the file stem.
+    pub name: String,
+    /// `[scene] description`, one line for `he4sph scenes`.
+    pub description: String,
+    /// `[scene] kind`: `"cavity"` or `"taylor_green"`.
+    pub kind: SceneKind,
+    /// `[scene] seed`: RNG seed. Default 1.
+    pub seed: u64,
+    pub run: RunSection,
+    pub output: OutputSection,
+    pub sph: SphSection,
+    pub fluid: FluidSection,
+    pub cavity: CavitySection,
+    pub taylor_green: TaylorGreenSection,
+}
+
+const BIG: f64 = 1e12;
+
+impl Scene {
+    /// Reads a scene file and applies `--set` assignments (dotted keys) before validating.
+    pub fn load(path: &Path, sets: &[String]) -> Result<Scene, ConfigError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            ConfigError::new(&file, "", format!("cannot read scene file: {e}"))
+        })?;
+        Self::parse(&file, &text, sets)
+    }
+
+    /// Parses scene text (`file` names it in messages).
+    pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, ConfigError> {
+        let mut root: toml::Table = toml::from_str(text).map_err(|e| {
+            ConfigError::new(file, "", format!("malformed TOML: {}", e.to_string().trim_end()))
+        })?;
+        for s in sets {
+            set_dotted(&mut root, file, s)?;
+        }
+        let stem = Path::new(file)
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_else(|| "scene".into());
+        let mut r = Reader::new(file, &root);
+        if r.opt_string("scene.kind")?.is_none() {
+            return Err(ConfigError::new(
+                file,
+                "scene.kind",
+                "missing `scene.kind`; choose one of cavity, taylor_green",
+            ));
+        }
+        let kind = match r.choice("scene.kind", "", &["cavity", "taylor_green"])?.as_str() {
+            "cavity" => SceneKind::Cavity,
+            _ => SceneKind::TaylorGreen,
+        };
+        let name = r.string("scene.name", &stem)?;
+        if name.is_empty() || name.contains(['/', '\\']) {
+            return Err(ConfigError::new(
+                file,
+                "scene.name",
+                format!("`scene.name` = \"{name}\" must be non-empty and contain no path separator"),
+            ));
+        }
+        let description = r.string("scene.description", "")?;
+        let seed = r.u64("scene.seed", 1, 0, u64::MAX >> 1)?;
+
+        let d = RunSection::default();
+        let run = RunSection {
+            end_time: r.f64("run.end_time", d.end_time, Range::left_open(0.0, 1e9, "s"))?,
+            max_steps: r.u64("run.max_steps", d.max_steps, 0, u64::MAX >> 1)?,
+            safety: r.f64("run.safety", d.safety, Range::left_open(0.0, 10.0, ""))?,
+            precision: match r.choice("run.precision", "f64", &["f64", "f32"])?.as_str() {
+                "f32" => Precision::F32,
+                _ => Precision::F64,
+            },
+            threads: r.u64("run.threads", d.threads, 0, 1024)?,
+        };
+        let d = OutputSection::default();
+        let output = OutputSection {
+            interval: r.f64("output.interval", d.interval, Range::left_open(0.0, 1e9, "s"))?,
+        };
+        let d = SphSection::default();
+        let sph = SphSection {
+            h_over_dp: r.f64("sph.h_over_dp", d.h_over_dp, Range::closed(1.0, 2.0, ""))?,
+            sound_speed_factor: r.f64(
+                "sph.sound_speed_factor",
+                d.sound_speed_factor,
+                Range::closed(1.0, 1000.0, ""),
+            )?,
+            background_pressure: r.f64(
+                "sph.background_pressure",
+                d.background_pressure,
+                Range::closed(0.0, 10.0, "× p0"),
+            )?,
+            riemann: r.bool("sph.riemann", d.riemann)?,
+            collision: r.bool("sph.collision", d.collision)?,
+            collision_distance: r.f64(
+                "sph.collision_distance",
+                d.collision_distance,
+                Range::left_open(0.0, 1.0, "× dp"),
+            )?,
+            restitution: r.f64("sph.restitution", d.restitution, Range::closed(0.0, 1.0, ""))?,
+            shepard_pressure: r.bool("sph.shepard_pressure", d.shepard_pressure)?,
+            resort_every: r.u64("sph.resort_every", d.resort_every, 1, 1_000_000)?,
+            transport_velocity: r.f64(
+                "sph.transport_velocity",
+                d.transport_velocity,
+                Range::closed(0.0, 10.0, "× p0"),
+            )?,
+            wall_layers: r.u64("sph.wall_layers", d.wall_layers, 1, 10)?,
+        };
+        let d = FluidSection::default();
+        let fluid = FluidSection {
+            density: r.f64("fluid.density", d.density, Range::left_open(0.0, BIG, "g/cm³"))?,
+            kinematic_viscosity: r.opt_f64(
+                "fluid.kinematic_viscosity",
+                Range::closed(0.0, BIG, "cm²/s"),
+            )?,
+        };
+        let d = CavitySection::default();
+        let cavity = CavitySection {
+            reynolds: r.f64("cavity.reynolds", d.reynolds, Range::left_open(0.0, 1e7, ""))?,
+            resolution: r.u64("cavity.resolution", d.resolution, 4, 100_000)?,
+            lid_speed: r.f64("cavity.lid_speed", d.lid_speed, Range::left_open(0.0, BIG, "cm/s"))?,
+            size: r.f64("cavity.size", d.size, Range::left_open(0.0, BIG, "cm"))?,
+            steady_tolerance: r.f64(
+                "cavity.steady_tolerance",
+                d.steady_tolerance,
+                Range::closed(0.0, 1.0, ""),
+            )?,
+            steady_window: r.f64(
+                "cavity.steady_window",
+                d.steady_window,
+                Range::left_open(0.0, 1e9, "s"),
+            )?,
+            steady_min_time: r.f64(
+                "cavity.steady_min_time",
+                d.steady_min_time,
+                Range::closed(0.0, 1e9, "s"),
+            )?,
+        };
+        let d = TaylorGreenSection::default();
+        let taylor_green = TaylorGreenSection {
+            reynolds: r.f64("taylor_green.reynolds", d.reynolds, Range::left_open(0.0, 1e7, ""))?,
+            resolution: r.u64("taylor_green.resolution", d.resolution, 8, 100_000)?,
+            speed: r.f64("taylor_green.speed", d.speed, Range::left_open(0.0, BIG, "cm/s"))?,
+            size: r.f64("taylor_green.size", d.size, Range::left_open(0.0, BIG, "cm"))?,
+            fit_start: r.f64("taylor_green.fit_start", d.fit_start, Range::closed(0.0, 1e9, "s"))?,
+            perturbation: r.f64(
+                "taylor_green.perturbation",
+                d.perturbation,
+                Range::closed(0.0, 0.5, "× dp"),
+            )?,
+        };
+        r.finish()?;
+
+        let scene = Scene {
+            file: file.to_string(),
+            name,
+            description,
+            kind,
+            seed,
+            run,
+            output,
+            sph,
+            fluid,
+            cavity,
+            taylor_green,
+        };
+        scene.check_consistency()?;
+        Ok(scene)
+    }
+
+    /// Checks between fields.
+    fn check_consistency(&self) -> Result<(), ConfigError> {
+        let need = (2.0 * self.sph.h_over_dp).ceil() as u64;
+        if self.kind == SceneKind::Cavity && self.sph.wall_layers < need {
+            return Err(ConfigError::new(
+                &self.file,
+                "sph.wall_layers",
+                format!(
+                    "`sph.wall_layers` = {} does not cover the kernel support 2h = {:.2} dp; use at least {need}",
+                    self.sph.wall_layers,
+                    2.0 * self.sph.h_over_dp
+                ),
+            ));
+        }
+        if self.kind == SceneKind::TaylorGreen {
+            // The periodic cell grid needs ≥ 3 cells of size 2h per side.
+            let n = self.taylor_green.resolution as f64;
+            let cells = (n / (2.0 * self.sph.h_over_dp)).floor();
+            if cells < 3.0 {
+                let min = (6.0 * self.sph.h_over_dp).ceil() as u64;
+                return Err(ConfigError::new(
+                    &self.file,
+                    "taylor_green.resolution",
+                    format!(
+                        "`taylor_green.resolution` = {} is too small for a periodic box: it needs ≥ 3 kernel supports per side, so at least {min}",
+                        self.taylor_green.resolution
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Kinematic viscosity ν (cm²/s) from the override or the Reynolds number.
+    pub fn viscosity(&self) -> f64 {
+        if let Some(nu) = self.fluid.kinematic_viscosity {
+            return nu;
+        }
+        match self.kind {
+            SceneKind::Cavity => self.cavity.lid_speed * self.cavity.size / self.cavity.reynolds,
+            SceneKind::TaylorGreen => {
+                self.taylor_green.speed * self.taylor_green.size / self.taylor_green.reynolds
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_and_errors() {
+        let s = Scene::parse("t.toml", "[scene]\nkind = \"cavity\"\n", &[]).unwrap();
+        assert_eq!(s.cavity.resolution, 100);
+        assert!((s.viscosity() - 0.01).abs() < 1e-15);
+        let e = Scene::parse("t.toml", "[scene]\nkind = \"cavity\"\n[cavity]\nreynols = 3\n", &[])
+            .unwrap_err();
+        assert_eq!(e.key, "cavity.reynols");
+        assert!(e.to_string().contains("cavity.reynolds"), "{e}");
+        let e = Scene::parse("t.toml", "[scene]\nkind = \"cavity\"\n", &["cavity.resolution=2".into()])
+            .unwrap_err();
+        assert!(e.to_string().contains("[4, 100000]"), "{e}");
+    }
+}

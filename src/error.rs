@@ -1,0 +1,49 @@
+//! The library's error type and the exit codes the binary maps it to.
+
+use std::path::PathBuf;
+
+use crate::backend::BlowUp;
+use crate::config::ConfigError;
+
+/// Anything that stops a command.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// Bad scene, bad flag, bad input file (exit 2).
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The request cannot be met on this machine, e.g. not enough memory (exit 2).
+    #[error("{0}")]
+    Refused(String),
+    /// The simulation became unphysical (exit 3).
+    #[error(transparent)]
+    BlowUp(#[from] BlowUp),
+    /// Reading or writing a file failed (exit 1).
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// Anything else (exit 1).
+    #[error("{0}")]
+    Other(String),
+}
+
+impl Error {
+    /// Process exit code for this error: 2 bad input, 3 blow-up, 1 otherwise.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Error::Config(_) | Error::Refused(_) => 2,
+            Error::BlowUp(_) => 3,
+            Error::Io { .. } | Error::Other(_) => 1,
+        }
+    }
+
+    /// Wraps an I/O error with the path it concerns.
+    pub fn io(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> Error {
+        let path = path.into();
+        move |source| Error::Io { path, source }
+    }
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;

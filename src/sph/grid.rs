@@ -1,0 +1,300 @@
+//! Uniform cell grid of cell size ≥ 2h with cells numbered along the Morton (z-order) curve, and
+//! per-particle neighbour lists built from it. Sorting particles by cell key gives the memory layout
+//! that the CPU and GPU backends share.
+
+use rayon::prelude::*;
+
+use super::kernel::CubicSpline;
+use super::real::Real;
+
+/// The rectangle the particles live in, with optional periodicity per axis.
+#[derive(Clone, Copy, Debug)]
+pub struct Domain {
+    pub x0: f64,
+    pub y0: f64,
+    pub x1: f64,
+    pub y1: f64,
+    pub periodic_x: bool,
+    pub periodic_y: bool,
+}
+
+impl Domain {
+    pub fn width(&self) -> f64 {
+        self.x1 - self.x0
+    }
+    pub fn height(&self) -> f64 {
+        self.y1 - self.y0
+    }
+}
+
+/// Spreads the low 16 bits of `v` to the even bits.
+fn spread(v: u32) -> u32 {
+    let mut x = v & 0x0000_ffff;
+    x = (x | (x << 8)) & 0x00ff_00ff;
+    x = (x | (x << 4)) & 0x0f0f_0f0f;
+    x = (x | (x << 2)) & 0x3333_3333;
+    x = (x | (x << 1)) & 0x5555_5555;
+    x
+}
+
+/// Morton key of cell (cx, cy).
+pub fn morton(cx: u32, cy: u32) -> u32 {
+    spread(cx) | (spread(cy) << 1)
+}
+
+/// The cell grid over a domain.
+#[derive(Clone, Debug)]
+pub struct Grid {
+    pub domain: Domain,
+    pub ncx: u32,
+    pub ncy: u32,
+    cell_w: f64,
+    cell_h: f64,
+    /// Number of Morton keys (side², side the next power of two ≥ max(ncx, ncy)).
+    pub nkeys: usize,
+}
+
+impl Grid {
+    /// Builds a grid with cells no smaller than `min_cell`.
+    pub fn new(domain: Domain, min_cell: f64) -> Self {
+        let ncx = ((domain.width() / min_cell).floor() as u32).max(1);
+        let ncy = ((domain.height() / min_cell).floor() as u32).max(1);
+        let side = ncx.max(ncy).next_power_of_two() as usize;
+        Grid {
+            domain,
+            ncx,
+            ncy,
+            cell_w: domain.width() / ncx as f64,
+            cell_h: domain.height() / ncy as f64,
+            nkeys: side * side,
+        }
+    }
+
+    #[inline]
+    pub fn cell_of(&self, x: f64, y: f64) -> (u32, u32) {
+        let cx = ((x - self.domain.x0) / self.cell_w).floor();
+        let cy = ((y - self.domain.y0) / self.cell_h).floor();
+        let clamp = |c: f64, n: u32| {
+            if c.is_nan() || c < 0.0 {
+                0
+            } else if c >= n as f64 {
+                n - 1
+            } else {
+                c as u32
+            }
+        };
+        (clamp(cx, self.ncx), clamp(cy, self.ncy))
+    }
+}
+
+/// One neighbour j of a particle i, with the pair geometry cached for every pass of a step.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Pair<T> {
+    pub j: u32,
+    /// rᵢ − rⱼ (minimum image in periodic directions).
+    pub dx: T,
+    pub dy: T,
+    /// |rᵢ − rⱼ|.
+    pub r: T,
+    /// W(r).
+    pub w: T,
+    /// (dW/dr)/r: ∇ᵢWᵢⱼ = f·(dx, dy).
+    pub f: T,
+}
+
+/// Neighbour lists with a fixed stride (the largest neighbour count of this build), self excluded.
+#[derive(Clone, Debug, Default)]
+pub struct Neighbours<T> {
+    pub stride: usize,
+    pub count: Vec<u32>,
+    pub pairs: Vec<Pair<T>>,
+    keys: Vec<u32>,
+    cell_start: Vec<u32>,
+    /// Particle indices sorted by cell key.
+    pub sorted: Vec<u32>,
+}
+
+impl<T: Real> Neighbours<T> {
+    /// The neighbours of particle i.
+    #[inline(always)]
+    pub fn of(&self, i: usize) -> &[Pair<T>] {
+        let s = i * self.stride;
+        &self.pairs[s..s + self.count[i] as usize]
+    }
+
+    /// Sorts particles into cells (counting sort by Morton key; stable, so deterministic).
+    pub fn bin(&mut self, grid: &Grid, x: &[T], y: &[T]) {
+        let n = x.len();
+        self.keys.resize(n, 0);
+        self.keys
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, k)| {
+                let (cx, cy) = grid.cell_of(x[i].f64(), y[i].f64());
+                *k = morton(cx, cy);
+            });
+        self.cell_start.clear();
+        self.cell_start.resize(grid.nkeys + 1, 0);
+        for &k in &self.keys {
+            self.cell_start[k as usize + 1] += 1;
+        }
+        for c in 0..grid.nkeys {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+        let mut fill = self.cell_start.clone();
+        self.sorted.resize(n, 0);
+        for (i, &k) in self.keys.iter().enumerate() {
+            let slot = &mut fill[k as usize];
+            self.sorted[*slot as usize] = i as u32;
+            *slot += 1;
+        }
+    }
+
+    /// Builds the neighbour lists of all particles from positions, after [`Neighbours::bin`].
+    pub fn build(&mut self, grid: &Grid, kernel: &CubicSpline<T>, x: &[T], y: &[T]) {
+        let n = x.len();
+        let lx = T::c(grid.domain.width());
+        let ly = T::c(grid.domain.height());
+        let (px, py) = (grid.domain.periodic_x, grid.domain.periodic_y);
+        let support2 = kernel.support2;
+        let half = T::c(0.5);
+        let keys = &self.keys;
+        let cell_start = &self.cell_start;
+        let sorted = &self.sorted;
+        let visit = |i: usize, f: &mut dyn FnMut(u32, T, T, T)| {
+            let (cx, cy) = grid.cell_of(x[i].f64(), y[i].f64());
+            debug_assert_eq!(morton(cx, cy), keys[i]);
+            for oy in -1i64..=1 {
+                let mut ny = cy as i64 + oy;
+                if ny < 0 || ny >= grid.ncy as i64 {
+                    if !py {
+                        continue;
+                    }
+                    ny = ny.rem_euclid(grid.ncy as i64);
+                }
+                for ox in -1i64..=1 {
+                    let mut nx = cx as i64 + ox;
+                    if nx < 0 || nx >= grid.ncx as i64 {
+                        if !px {
+                            continue;
+                        }
+                        nx = nx.rem_euclid(grid.ncx as i64);
+                    }
+                    let key = morton(nx as u32, ny as u32) as usize;
+                    for &j in &sorted[cell_start[key] as usize..cell_start[key + 1] as usize] {
+                        if j as usize == i {
+                            continue;
+                        }
+                        let mut dx = x[i] - x[j as usize];
+                        let mut dy = y[i] - y[j as usize];
+                        if px {
+                            if dx > half * lx {
+                                dx -= lx;
+                            } else if dx < -half * lx {
+                                dx += lx;
+                            }
+                        }
+                        if py {
+                            if dy > half * ly {
+                                dy -= ly;
+                            } else if dy < -half * ly {
+                                dy += ly;
+                            }
+                        }
+                        let r2 = dx * dx + dy * dy;
+                        if r2 < support2 {
+                            f(j, dx, dy, r2);
+                        }
+                    }
+                }
+            }
+        };
+        self.count.resize(n, 0);
+        self.count.par_iter_mut().enumerate().for_each(|(i, c)| {
+            let mut k = 0u32;
+            visit(i, &mut |_, _, _, _| k += 1);
+            *c = k;
+        });
+        let stride = self.count.iter().copied().max().unwrap_or(0) as usize;
+        self.stride = stride.max(1);
+        self.pairs.clear();
+        self.pairs.resize(n * self.stride, Pair::default());
+        self.pairs
+            .par_chunks_mut(self.stride)
+            .enumerate()
+            .for_each(|(i, out)| {
+                let mut k = 0;
+                visit(i, &mut |j, dx, dy, r2| {
+                    let r = r2.sqrt();
+                    out[k] = Pair {
+                        j,
+                        dx,
+                        dy,
+                        r,
+                        w: kernel.w(r),
+                        f: kernel.grad_factor(r),
+                    };
+                    k += 1;
+                });
+            });
+    }
+
+    /// Estimated bytes for `n` particles with about `per` neighbours each.
+    pub fn bytes_estimate(n: usize, per: usize) -> usize {
+        n * (per * std::mem::size_of::<Pair<T>>() + 16)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn morton_interleaves() {
+        assert_eq!(morton(0, 0), 0);
+        assert_eq!(morton(1, 0), 1);
+        assert_eq!(morton(0, 1), 2);
+        assert_eq!(morton(3, 3), 15);
+        assert_eq!(morton(4, 0), 16);
+    }
+
+    /// Grid neighbours equal brute-force neighbours, periodic images included.
+    #[test]
+    fn matches_brute_force_periodic() {
+        let domain = Domain {
+            x0: 0.0,
+            y0: 0.0,
+            x1: 1.0,
+            y1: 1.0,
+            periodic_x: true,
+            periodic_y: true,
+        };
+        let h = 0.06;
+        let kernel = CubicSpline::<f64>::new(h);
+        let grid = Grid::new(domain, 2.0 * h);
+        let mut s = 12345u64;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (x, y): (Vec<f64>, Vec<f64>) = (0..600).map(|_| (rnd(), rnd())).unzip();
+        let mut nb = Neighbours::default();
+        nb.bin(&grid, &x, &y);
+        nb.build(&grid, &kernel, &x, &y);
+        for i in 0..x.len() {
+            let mut got: Vec<u32> = nb.of(i).iter().map(|p| p.j).collect();
+            got.sort();
+            let mut want = vec![];
+            for j in 0..x.len() {
+                let mut dx = (x[i] - x[j]).abs();
+                let mut dy = (y[i] - y[j]).abs();
+                dx = dx.min(1.0 - dx);
+                dy = dy.min(1.0 - dy);
+                if i != j && dx * dx + dy * dy < 4.0 * h * h {
+                    want.push(j as u32);
+                }
+            }
+            assert_eq!(got, want, "particle {i}");
+        }
+    }
+}

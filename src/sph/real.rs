@@ -1,0 +1,49 @@
+//! The floating-point type a solver runs in (`--precision f32|f64`).
+
+use std::fmt::Debug;
+use std::iter::Sum;
+use std::ops::{AddAssign, SubAssign};
+
+/// A floating-point scalar the CPU solver is generic over.
+pub trait Real:
+    num_traits::Float + Send + Sync + Debug + Default + AddAssign + SubAssign + Sum + 'static
+{
+    /// Name used in manifests and error messages.
+    const NAME: &'static str;
+    /// Converts from f64 (rounding for f32).
+    fn c(x: f64) -> Self;
+    /// Widens to f64.
+    fn f64(self) -> f64;
+    /// Raw bits widened to u64, for state hashes.
+    fn bits(self) -> u64;
+}
+
+impl Real for f64 {
+    const NAME: &'static str = "f64";
+    #[inline(always)]
+    fn c(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn f64(self) -> f64 {
+        self
+    }
+    fn bits(self) -> u64 {
+        self.to_bits()
+    }
+}
+
+impl Real for f32 {
+    const NAME: &'static str = "f32";
+    #[inline(always)]
+    fn c(x: f64) -> Self {
+        x as f32
+    }
+    #[inline(always)]
+    fn f64(self) -> f64 {
+        self as f64
+    }
+    fn bits(self) -> u64 {
+        self.to_bits() as u64
+    }
+}
