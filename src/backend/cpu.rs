@@ -43,7 +43,7 @@ impl<T: Real> CpuBackend<T> {
     pub fn new(params: SolverParams, particles: Particles<T>) -> Result<Self, BlowUp> {
         let kernel = CubicSpline::new(params.h);
         let eos = Tait::new(params.rho0, params.c0, params.pb);
-        let grid = Grid::new(params.domain, 2.0 * params.h);
+        let grid = Grid::new(params.domain, (2.0 + params.neighbour_skin) * params.h);
         let wall_origin = (0..particles.len())
             .map(|k| (particles.x[k].f64(), particles.y[k].f64()))
             .collect();
@@ -74,6 +74,8 @@ impl<T: Real> CpuBackend<T> {
         self.nb.bin(&self.grid, &p.x, &p.y);
         let perm = self.nb.sorted.clone();
         p.permute(&perm);
+        // indices changed: the lists must be rebuilt
+        self.nb = Neighbours::default();
     }
 
     /// Neighbours, density, pressure, walls and forces at the current positions and velocities.
@@ -82,9 +84,12 @@ impl<T: Real> CpuBackend<T> {
         let kernel = &self.kernel;
         let p = &self.particles;
         let nb = &mut self.nb;
+        let skin = T::c(self.params.neighbour_skin * self.params.h);
         self.timers.time("neighbours", || {
-            nb.bin(grid, &p.x, &p.y);
-            nb.build(grid, kernel, &p.x, &p.y);
+            if !nb.refresh(grid, kernel, &p.x, &p.y) {
+                nb.bin(grid, &p.x, &p.y);
+                nb.build_with_skin(grid, kernel, &p.x, &p.y, skin);
+            }
         });
         if self.params.collision {
             self.timers.time("collision", || collide(&self.params, &self.nb, &mut self.particles));

@@ -88,8 +88,11 @@ pub struct SphSection {
     pub restitution: f64,
     /// Shepard-like pressure interpolant. Default true.
     pub shepard_pressure: bool,
-    /// Morton re-sort interval (steps). Default 10.
+    /// Morton re-sort interval (steps). Default 50.
     pub resort_every: u64,
+    /// Verlet skin of the neighbour lists as a fraction of h (lists are reused until a particle
+    /// has moved half of it); 0 rebuilds every step. Default 0.3.
+    pub neighbour_skin: f64,
     /// Transport-velocity background pressure (Adami 2013) as a fraction of p0; 0 = off.
     /// Default 0.
     pub transport_velocity: f64,
@@ -108,7 +111,8 @@ impl Default for SphSection {
             collision_distance: 0.9,
             restitution: 0.2,
             shepard_pressure: true,
-            resort_every: 10,
+            resort_every: 50,
+            neighbour_skin: 0.3,
             transport_velocity: 0.0,
             wall_layers: 3,
         }
@@ -305,6 +309,7 @@ impl Scene {
             restitution: r.f64("sph.restitution", d.restitution, Range::closed(0.0, 1.0, ""))?,
             shepard_pressure: r.bool("sph.shepard_pressure", d.shepard_pressure)?,
             resort_every: r.u64("sph.resort_every", d.resort_every, 1, 1_000_000)?,
+            neighbour_skin: r.f64("sph.neighbour_skin", d.neighbour_skin, Range::closed(0.0, 2.0, "× h"))?,
             transport_velocity: r.f64(
                 "sph.transport_velocity",
                 d.transport_velocity,

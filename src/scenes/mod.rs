@@ -49,6 +49,7 @@ pub fn base_params(scene: &Scene, dp: f64, vref: f64, domain: crate::sph::grid::
         restitution: s.restitution,
         shepard_pressure: s.shepard_pressure,
         resort_every: s.resort_every,
+        neighbour_skin: s.neighbour_skin,
         transport_pressure: s.transport_velocity * p0,
         safety: scene.run.safety,
         domain,

@@ -87,6 +87,85 @@ impl Grid {
     }
 }
 
+/// Calls `f(j, dx, dy, r²)` for every particle j ≠ i within the support, in cell order.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn visit_candidates<T: Real>(
+    grid: &Grid,
+    keys: &[u32],
+    cell_start: &[u32],
+    sorted: &[u32],
+    x: &[T],
+    y: &[T],
+    i: usize,
+    support2: T,
+    mut f: impl FnMut(u32, T, T, T),
+) {
+    let (px, py) = (grid.domain.periodic_x, grid.domain.periodic_y);
+    let lx = T::c(grid.domain.width());
+    let ly = T::c(grid.domain.height());
+    let half = T::c(0.5);
+    let (cx, cy) = decode(keys[i]);
+    let (xi, yi) = (x[i], y[i]);
+    for oy in -1i64..=1 {
+        let mut ny = cy as i64 + oy;
+        if ny < 0 || ny >= grid.ncy as i64 {
+            if !py {
+                continue;
+            }
+            ny = ny.rem_euclid(grid.ncy as i64);
+        }
+        for ox in -1i64..=1 {
+            let mut nx = cx as i64 + ox;
+            if nx < 0 || nx >= grid.ncx as i64 {
+                if !px {
+                    continue;
+                }
+                nx = nx.rem_euclid(grid.ncx as i64);
+            }
+            let key = morton(nx as u32, ny as u32) as usize;
+            for &j in &sorted[cell_start[key] as usize..cell_start[key + 1] as usize] {
+                if j as usize == i {
+                    continue;
+                }
+                let mut dx = xi - x[j as usize];
+                let mut dy = yi - y[j as usize];
+                if px {
+                    if dx > half * lx {
+                        dx -= lx;
+                    } else if dx < -half * lx {
+                        dx += lx;
+                    }
+                }
+                if py {
+                    if dy > half * ly {
+                        dy -= ly;
+                    } else if dy < -half * ly {
+                        dy += ly;
+                    }
+                }
+                let r2 = dx * dx + dy * dy;
+                if r2 < support2 {
+                    f(j, dx, dy, r2);
+                }
+            }
+        }
+    }
+}
+
+/// Inverse of [`morton`].
+fn decode(key: u32) -> (u32, u32) {
+    fn compact(v: u32) -> u32 {
+        let mut x = v & 0x5555_5555;
+        x = (x | (x >> 1)) & 0x3333_3333;
+        x = (x | (x >> 2)) & 0x0f0f_0f0f;
+        x = (x | (x >> 4)) & 0x00ff_00ff;
+        x = (x | (x >> 8)) & 0x0000_ffff;
+        x
+    }
+    (compact(key), compact(key >> 1))
+}
+
 /// One neighbour j of a particle i, with the pair geometry cached for every pass of a step.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Pair<T> {
@@ -110,6 +189,10 @@ pub struct Neighbours<T> {
     pub pairs: Vec<Pair<T>>,
     keys: Vec<u32>,
     cell_start: Vec<u32>,
+    fill: Vec<u32>,
+    skin: T,
+    x_ref: Vec<T>,
+    y_ref: Vec<T>,
     /// Particle indices sorted by cell key.
     pub sorted: Vec<u32>,
 }
@@ -141,102 +224,129 @@ impl<T: Real> Neighbours<T> {
         for c in 0..grid.nkeys {
             self.cell_start[c + 1] += self.cell_start[c];
         }
-        let mut fill = self.cell_start.clone();
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.cell_start);
         self.sorted.resize(n, 0);
         for (i, &k) in self.keys.iter().enumerate() {
-            let slot = &mut fill[k as usize];
+            let slot = &mut self.fill[k as usize];
             self.sorted[*slot as usize] = i as u32;
             *slot += 1;
         }
     }
 
-    /// Builds the neighbour lists of all particles from positions, after [`Neighbours::bin`].
+    /// Builds the neighbour lists of all particles from positions, after [`Neighbours::bin`]. One
+    /// pass with the previous stride; a second only when some particle gained neighbours beyond it.
     pub fn build(&mut self, grid: &Grid, kernel: &CubicSpline<T>, x: &[T], y: &[T]) {
+        self.build_with_skin(grid, kernel, x, y, T::zero());
+    }
+
+    /// As [`Neighbours::build`], listing every j within 2h + `skin`; pairs beyond 2h carry W = 0
+    /// and ∇W = 0 until [`Neighbours::refresh`] finds them inside.
+    pub fn build_with_skin(&mut self, grid: &Grid, kernel: &CubicSpline<T>, x: &[T], y: &[T], skin: T) {
         let n = x.len();
-        let lx = T::c(grid.domain.width());
-        let ly = T::c(grid.domain.height());
-        let (px, py) = (grid.domain.periodic_x, grid.domain.periodic_y);
-        let support2 = kernel.support2;
-        let half = T::c(0.5);
-        let keys = &self.keys;
-        let cell_start = &self.cell_start;
-        let sorted = &self.sorted;
-        let visit = |i: usize, f: &mut dyn FnMut(u32, T, T, T)| {
-            let (cx, cy) = grid.cell_of(x[i].f64(), y[i].f64());
-            debug_assert_eq!(morton(cx, cy), keys[i]);
-            for oy in -1i64..=1 {
-                let mut ny = cy as i64 + oy;
-                if ny < 0 || ny >= grid.ncy as i64 {
-                    if !py {
-                        continue;
-                    }
-                    ny = ny.rem_euclid(grid.ncy as i64);
-                }
-                for ox in -1i64..=1 {
-                    let mut nx = cx as i64 + ox;
-                    if nx < 0 || nx >= grid.ncx as i64 {
-                        if !px {
-                            continue;
-                        }
-                        nx = nx.rem_euclid(grid.ncx as i64);
-                    }
-                    let key = morton(nx as u32, ny as u32) as usize;
-                    for &j in &sorted[cell_start[key] as usize..cell_start[key + 1] as usize] {
-                        if j as usize == i {
-                            continue;
-                        }
-                        let mut dx = x[i] - x[j as usize];
-                        let mut dy = y[i] - y[j as usize];
-                        if px {
-                            if dx > half * lx {
-                                dx -= lx;
-                            } else if dx < -half * lx {
-                                dx += lx;
-                            }
-                        }
-                        if py {
-                            if dy > half * ly {
-                                dy -= ly;
-                            } else if dy < -half * ly {
-                                dy += ly;
-                            }
-                        }
-                        let r2 = dx * dx + dy * dy;
-                        if r2 < support2 {
-                            f(j, dx, dy, r2);
-                        }
-                    }
-                }
-            }
-        };
+        let reach = kernel.support() + skin;
+        let reach2 = reach * reach;
+        self.skin = skin;
+        self.x_ref.clear();
+        self.x_ref.extend_from_slice(x);
+        self.y_ref.clear();
+        self.y_ref.extend_from_slice(y);
+        if self.stride == 0 {
+            self.stride = 24;
+        }
         self.count.resize(n, 0);
-        self.count.par_iter_mut().enumerate().for_each(|(i, c)| {
-            let mut k = 0u32;
-            visit(i, &mut |_, _, _, _| k += 1);
-            *c = k;
+        loop {
+            let stride = self.stride;
+            self.pairs.resize(n * stride, Pair::default());
+            let (keys, cell_start, sorted) = (&self.keys, &self.cell_start, &self.sorted);
+            let max = self
+                .pairs
+                .par_chunks_mut(stride)
+                .zip(self.count.par_iter_mut())
+                .enumerate()
+                .map(|(i, (out, count))| {
+                    let mut k = 0usize;
+                    visit_candidates(grid, keys, cell_start, sorted, x, y, i, reach2, |j, dx, dy, r2| {
+                        if k < stride {
+                            let r = r2.sqrt();
+                            out[k] = Pair { j, dx, dy, r, w: kernel.w(r), f: kernel.grad_factor(r) };
+                        }
+                        k += 1;
+                    });
+                    *count = k.min(stride) as u32;
+                    k
+                })
+                .max()
+                .unwrap_or(0);
+            if max <= stride {
+                break;
+            }
+            self.stride = max + max / 4 + 1;
+        }
+    }
+
+    /// Largest displacement since the last build, in the minimum image.
+    fn max_displacement(&self, grid: &Grid, x: &[T], y: &[T]) -> T {
+        let (lx, ly) = (T::c(grid.domain.width()), T::c(grid.domain.height()));
+        let (px, py) = (grid.domain.periodic_x, grid.domain.periodic_y);
+        let half = T::c(0.5);
+        (0..x.len())
+            .into_par_iter()
+            .map(|i| {
+                let mut dx = (x[i] - self.x_ref[i]).abs();
+                let mut dy = (y[i] - self.y_ref[i]).abs();
+                if px && dx > half * lx {
+                    dx = lx - dx;
+                }
+                if py && dy > half * ly {
+                    dy = ly - dy;
+                }
+                dx * dx + dy * dy
+            })
+            .reduce(|| T::zero(), |a, b| a.max(b))
+            .sqrt()
+    }
+
+    /// Recomputes the pair geometry of the existing lists from new positions, or returns false when
+    /// some particle moved more than half the skin since the last build (the lists may then miss a
+    /// neighbour and must be rebuilt).
+    pub fn refresh(&mut self, grid: &Grid, kernel: &CubicSpline<T>, x: &[T], y: &[T]) -> bool {
+        if self.x_ref.len() != x.len()
+            || self.skin <= T::zero()
+            || self.max_displacement(grid, x, y) * T::c(2.0) >= self.skin
+        {
+            return false;
+        }
+        let (lx, ly) = (T::c(grid.domain.width()), T::c(grid.domain.height()));
+        let (px, py) = (grid.domain.periodic_x, grid.domain.periodic_y);
+        let half = T::c(0.5);
+        let stride = self.stride;
+        let count = &self.count;
+        self.pairs.par_chunks_mut(stride).enumerate().for_each(|(i, out)| {
+            let (xi, yi) = (x[i], y[i]);
+            for q in &mut out[..count[i] as usize] {
+                let j = q.j as usize;
+                let mut dx = xi - x[j];
+                let mut dy = yi - y[j];
+                if px {
+                    if dx > half * lx {
+                        dx -= lx;
+                    } else if dx < -half * lx {
+                        dx += lx;
+                    }
+                }
+                if py {
+                    if dy > half * ly {
+                        dy -= ly;
+                    } else if dy < -half * ly {
+                        dy += ly;
+                    }
+                }
+                let r = (dx * dx + dy * dy).sqrt();
+                *q = Pair { j: q.j, dx, dy, r, w: kernel.w(r), f: kernel.grad_factor(r) };
+            }
         });
-        let stride = self.count.iter().copied().max().unwrap_or(0) as usize;
-        self.stride = stride.max(1);
-        self.pairs.clear();
-        self.pairs.resize(n * self.stride, Pair::default());
-        self.pairs
-            .par_chunks_mut(self.stride)
-            .enumerate()
-            .for_each(|(i, out)| {
-                let mut k = 0;
-                visit(i, &mut |j, dx, dy, r2| {
-                    let r = r2.sqrt();
-                    out[k] = Pair {
-                        j,
-                        dx,
-                        dy,
-                        r,
-                        w: kernel.w(r),
-                        f: kernel.grad_factor(r),
-                    };
-                    k += 1;
-                });
-            });
+        true
     }
 
     /// Estimated bytes for `n` particles with about `per` neighbours each.
@@ -248,6 +358,13 @@ impl<T: Real> Neighbours<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn morton_round_trip() {
+        for (x, y) in [(0, 0), (5, 9), (1023, 77)] {
+            assert_eq!(decode(morton(x, y)), (x, y));
+        }
+    }
 
     #[test]
     fn morton_interleaves() {

@@ -38,6 +38,9 @@ pub struct SolverParams {
     pub shepard_pressure: bool,
     /// Transport-velocity background pressure p_t (dyn/cm²); 0 = particles move with v.
     pub transport_pressure: f64,
+    /// Verlet skin of the neighbour lists, as a fraction of h: lists hold pairs within (2 + skin)h
+    /// and are rebuilt once a particle has moved skin·h/2; 0 rebuilds every step.
+    pub neighbour_skin: f64,
     /// Re-sort particles along the Morton curve every this many steps.
     pub resort_every: u64,
     /// Safety factor multiplying all three time-step bounds.
