@@ -36,7 +36,7 @@ mod tests {
     #[test]
     fn head_on_equal_masses_conserves_momentum_and_restitutes() {
         // i at 0 moving +x at 1, j at +0.5dp moving −x at 1.
-        let e = 0.2;
+        let e = 0.2f64;
         let (dix, _) = collision_dv(2.0, 0.0, -0.005, 0.0, 2.5e-5, e, 0.5);
         let (djx, _) = collision_dv(-2.0, 0.0, 0.005, 0.0, 2.5e-5, e, 0.5);
         assert!((dix + djx).abs() < 1e-12);

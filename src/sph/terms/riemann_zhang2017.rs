@@ -41,13 +41,13 @@ mod tests {
     #[test]
     fn symmetric_and_dissipative_on_approach() {
         // i at origin moving right, j at +x moving left: approaching.
-        let (dx, dy, r) = (-0.01, 0.0, 0.01);
+        let (dx, dy, r) = (-0.01f64, 0.0, 0.01);
         let pij = riemann_pressure(1.0, 2.0, 1.0, 0.0, 1.0, 2.0, -1.0, 0.0, dx, dy, r, 10.0);
         let pji = riemann_pressure(1.0, 2.0, -1.0, 0.0, 1.0, 2.0, 1.0, 0.0, -dx, -dy, r, 10.0);
         assert_eq!(pij, pji);
         assert!(pij > 2.0, "approach raises the pressure: {pij}");
         // Separating pairs get the plain average.
-        let sep = riemann_pressure(1.0, 2.0, -1.0, 0.0, 1.0, 4.0, 1.0, 0.0, dx, dy, r, 10.0);
+        let sep = riemann_pressure(1.0f64, 2.0, -1.0, 0.0, 1.0, 4.0, 1.0, 0.0, dx, dy, r, 10.0);
         assert!((sep - 3.0).abs() < 1e-12);
     }
 }

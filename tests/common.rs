@@ -1,0 +1,29 @@
+#![allow(dead_code)]
+//! Helpers shared by the integration tests.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+/// The he4sph binary built for these tests.
+pub fn he4sph() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_he4sph"))
+}
+
+/// Path of a file under the crate root.
+pub fn root(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
+
+/// Runs the binary with arguments in `dir`.
+pub fn run_in(dir: &std::path::Path, args: &[&str]) -> Output {
+    he4sph().current_dir(dir).args(args).output().expect("start he4sph")
+}
+
+/// A scene parsed from text with overrides.
+pub fn scene(text: &str, sets: &[&str]) -> he4sph::config::Scene {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    he4sph::config::Scene::parse("test.toml", text, &sets).expect("valid scene")
+}
+
+pub const TG: &str = "[scene]\nkind = \"taylor_green\"\n[sph]\ncollision = false\ntransport_velocity = 7.0\nbackground_pressure = 0.0\n[taylor_green]\nperturbation = 0.1\n";
+pub const CAVITY: &str = "[scene]\nkind = \"cavity\"\n[sph]\ncollision = false\nh_over_dp = 1.5\ntransport_velocity = 7.0\nbackground_pressure = 0.0\n";

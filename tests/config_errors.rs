@@ -1,0 +1,117 @@
+//! Every class of bad input gives exit code 2, a message naming the key, and no run directory.
+
+mod common;
+use common::*;
+
+fn check(name: &str, toml: &str, extra: &[&str], expect: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("scene.toml");
+    std::fs::write(&scene, toml).unwrap();
+    let mut args = vec!["run", "scene.toml", "-o", "out", "--quiet"];
+    args.extend_from_slice(extra);
+    let out = run_in(dir.path(), &args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{name}: exit code, stderr: {err}");
+    for e in expect {
+        assert!(err.contains(e), "{name}: message `{err}` lacks `{e}`");
+    }
+    assert!(!err.contains("panicked"), "{name}: panic: {err}");
+    assert!(!dir.path().join("out").exists(), "{name}: left a run directory");
+}
+
+const OK: &str = "[scene]\nkind = \"cavity\"\n[cavity]\nresolution = 8\n[run]\nend_time = 0.001\n";
+
+#[test]
+fn malformed_toml() {
+    check("malformed", "[scene\nkind = 3", &[], &["scene.toml", "malformed TOML"]);
+}
+
+#[test]
+fn unknown_key_names_nearest() {
+    check("unknown", &format!("{OK}[cavity]\nreynols = 5\n").replace("[cavity]\nresolution = 8\n", ""),
+        &[], &["cavity.reynols", "did you mean `cavity.reynolds`"]);
+}
+
+#[test]
+fn unknown_section() {
+    check("section", &format!("{OK}[cavty]\nresolution = 8\n"), &[], &["cavty", "did you mean `cavity`"]);
+}
+
+#[test]
+fn wrong_type() {
+    check("type", &OK.replace("resolution = 8", "resolution = \"many\""), &[], &["cavity.resolution", "integer"]);
+}
+
+#[test]
+fn out_of_range() {
+    check("range", OK, &["--set", "cavity.reynolds=-5"], &["cavity.reynolds", "-5", "allowed (0, 10000000]"]);
+}
+
+#[test]
+fn zero_size() {
+    check("zero", OK, &["--set", "cavity.size=0"], &["cavity.size", "allowed"]);
+}
+
+#[test]
+fn bad_enum() {
+    check("enum", OK, &["--set", "run.precision=f16"], &["run.precision", "f64, f32"]);
+}
+
+#[test]
+fn missing_kind() {
+    check("kind", "[cavity]\nresolution = 8\n", &[], &["scene.kind", "missing"]);
+}
+
+#[test]
+fn bad_set_syntax() {
+    check("set", OK, &["--set", "cavity.reynolds"], &["KEY=VALUE"]);
+}
+
+#[test]
+fn inconsistent_wall_layers() {
+    check("layers", OK, &["--set", "sph.wall_layers=2"], &["sph.wall_layers", "at least 3"]);
+}
+
+#[test]
+fn periodic_box_too_small() {
+    check("tg", "[scene]\nkind = \"taylor_green\"\n[taylor_green]\nresolution = 10\n[sph]\nh_over_dp = 2.0\n", &[], &["taylor_green.resolution", "at least 12"]);
+}
+
+#[test]
+fn memory_beyond_machine_is_refused_before_allocating() {
+    check("memory", OK, &["--set", "cavity.resolution=100000"], &["cavity.resolution", "GiB", "available"]);
+}
+
+#[test]
+fn missing_scene_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run_in(dir.path(), &["run", "nope.toml", "-o", "out"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nope.toml"));
+    assert!(!dir.path().join("out").exists());
+}
+
+#[test]
+fn existing_directory_needs_force() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("scene.toml"), OK).unwrap();
+    std::fs::create_dir(dir.path().join("out")).unwrap();
+    std::fs::write(dir.path().join("out/keep.txt"), "mine").unwrap();
+    let out = run_in(dir.path(), &["run", "scene.toml", "-o", "out", "--quiet"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--force"));
+    assert_eq!(std::fs::read_to_string(dir.path().join("out/keep.txt")).unwrap(), "mine");
+    let out = run_in(dir.path(), &["run", "scene.toml", "-o", "out", "--quiet", "--force"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(dir.path().join("out/manifest.json").exists());
+}
+
+#[test]
+fn sweep_rejects_bad_grid_before_running() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("scene.toml"), OK).unwrap();
+    let out = run_in(dir.path(), &["sweep", "scene.toml", "--grid", "cavity.resolution=8,2", "-o", "sw"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cavity.resolution"));
+    assert!(!dir.path().join("sw").exists());
+}

@@ -1,0 +1,229 @@
+//! Solver properties that can fail: conservation, decay rates, determinism, stability at the
+//! extremes, precision cross-check, and a regression against a stored cavity reference.
+
+mod common;
+use common::*;
+
+use he4sph::backend::cpu::CpuBackend;
+use he4sph::backend::Backend;
+use he4sph::run::{make_backend, thread_pool};
+use he4sph::scenes;
+use he4sph::sph::state::Kind;
+
+fn momentum(b: &dyn Backend) -> (f64, f64, f64) {
+    let s = b.snapshot();
+    let (mut px, mut py, mut scale) = (0.0, 0.0, 0.0);
+    for k in 0..s.x.len() {
+        if s.kind[k].is_fluid() {
+            px += s.mass[k] * s.vx[k];
+            py += s.mass[k] * s.vy[k];
+            scale += s.mass[k] * s.vx[k].hypot(s.vy[k]);
+        }
+    }
+    (px, py, scale)
+}
+
+/// In a periodic box every pair term (pressure, Riemann, viscosity, collision) is equal and
+/// opposite, so total momentum stays at its initial value to round-off.
+#[test]
+fn pair_terms_conserve_momentum() {
+    let sc = scene(TG, &["taylor_green.resolution=20", "sph.collision=true", "taylor_green.perturbation=0.3"]);
+    let mut b = make_backend(&sc).unwrap();
+    let (px0, py0, scale) = momentum(b.as_ref());
+    for _ in 0..100 {
+        b.step().unwrap();
+    }
+    let (px, py, _) = momentum(b.as_ref());
+    assert!((px - px0).abs() < 1e-13 * scale.max(1.0) * 100.0, "Δpx = {}", px - px0);
+    assert!((py - py0).abs() < 1e-13 * scale.max(1.0) * 100.0, "Δpy = {}", py - py0);
+}
+
+/// A coarse (30×30) Taylor–Green run decays at the analytic rate exp(−16π²νt) within 5 % (3.2 %
+/// measured; 1.0 % at the scene's 50×50).
+#[test]
+fn taylor_green_decays_at_analytic_rate() {
+    let sc = scene(TG, &["taylor_green.resolution=30"]);
+    let mut b = make_backend(&sc).unwrap();
+    let (mut t, mut lk) = (vec![], vec![]);
+    while b.time() < 1.0 {
+        b.step().unwrap();
+        if b.steps() % 20 == 0 && b.time() > 0.1 {
+            t.push(b.time());
+            lk.push(b.snapshot().kinetic_energy().ln());
+        }
+    }
+    let (_, slope) = he4sph::analysis::fit::linear_fit(&t, &lk).unwrap();
+    let analytic = scenes::taylor_green::energy_decay_rate(&sc);
+    let err = (-slope - analytic).abs() / analytic;
+    assert!(err < 0.05, "decay rate {} vs {analytic} ({:.1} %)", -slope, 100.0 * err);
+}
+
+/// Same seed, 1 and 2 threads: identical state hash.
+#[test]
+fn deterministic_across_thread_counts() {
+    let sc = scene(TG, &["taylor_green.resolution=24", "sph.collision=true"]);
+    let hash = |threads: u64| {
+        thread_pool(threads).unwrap().install(|| {
+            let mut b = make_backend(&sc).unwrap();
+            for _ in 0..60 {
+                b.step().unwrap();
+            }
+            b.state_hash()
+        })
+    };
+    let h1 = hash(1);
+    assert_eq!(h1, hash(2));
+    let other = scene(TG, &["taylor_green.resolution=24", "sph.collision=true", "scene.seed=2"]);
+    let mut b = make_backend(&other).unwrap();
+    for _ in 0..60 {
+        b.step().unwrap();
+    }
+    assert_ne!(h1, b.state_hash(), "the seed must matter");
+}
+
+/// At the stability bound the cavity stays bounded; at 3× the bound it is caught as a blow-up with
+/// a message naming step and particle.
+#[test]
+fn time_step_bound_and_blow_up() {
+    // Re = 1, so that the viscous bound 0.125 h²/ν sets the step
+    let sc = scene(CAVITY, &["cavity.resolution=20", "cavity.reynolds=1"]);
+    let mut b = make_backend(&sc).unwrap();
+    for _ in 0..1500 {
+        b.step().unwrap();
+    }
+    let vmax = b.snapshot().max_speed();
+    assert!(vmax.is_finite() && vmax < 3.0, "max speed {vmax} at the bound (lid 1, c0 10)");
+
+    let sc = scene(CAVITY, &["cavity.resolution=20", "cavity.reynolds=1", "run.safety=3"]);
+    let mut b = make_backend(&sc).unwrap();
+    let mut err = None;
+    for _ in 0..5000 {
+        if let Err(e) = b.step() {
+            err = Some(e);
+            break;
+        }
+    }
+    let e = err.expect("3× the time-step bound must blow up");
+    let msg = e.to_string();
+    assert!(msg.contains("step") && msg.contains("particle"), "{msg}");
+}
+
+/// Blow-up through the binary: exit code 3 and a manifest that says so.
+#[test]
+fn blow_up_exit_code() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = he4sph()
+        .args(["run", root("configs/cavity_re100.toml").to_str().unwrap(), "-o"])
+        .arg(dir.path().join("run"))
+        .args(["--set", "cavity.resolution=20", "--set", "cavity.reynolds=1", "--set", "run.safety=3"])
+        .args(["--until", "5", "--quiet"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("blow-up at step"));
+    let m = std::fs::read_to_string(dir.path().join("run/manifest.json")).unwrap();
+    assert!(m.contains("\"blow-up\""));
+}
+
+/// Two particles at the same position give finite forces (∇W(0) = 0, no division by r).
+#[test]
+fn coincident_particles_give_no_nan() {
+    let sc = scene(TG, &["taylor_green.resolution=16", "sph.collision=true", "sph.riemann=true"]);
+    let mut setup = scenes::build::<f64>(&sc);
+    let p = &mut setup.particles;
+    p.x[1] = p.x[0];
+    p.y[1] = p.y[0];
+    let mut b = CpuBackend::new(setup.params, setup.particles).unwrap();
+    for _ in 0..50 {
+        b.step().unwrap();
+    }
+    let s = b.snapshot();
+    assert!(s.vx.iter().chain(&s.vy).chain(&s.p).all(|v| v.is_finite()));
+}
+
+/// Zero viscosity runs: no NaN, no energy gain, and only the Riemann solver's dissipation (7 % over
+/// 200 steps at 20×20 measured).
+#[test]
+fn zero_viscosity_runs() {
+    let sc = scene(TG, &["taylor_green.resolution=20", "fluid.kinematic_viscosity=0"]);
+    let mut b = make_backend(&sc).unwrap();
+    let ke0 = b.snapshot().kinetic_energy();
+    for _ in 0..200 {
+        b.step().unwrap();
+    }
+    let ke = b.snapshot().kinetic_energy();
+    assert!(ke / ke0 > 0.85 && ke / ke0 < 1.001, "KE ratio {}", ke / ke0);
+}
+
+/// The smallest cavity the config allows runs.
+#[test]
+fn smallest_cavity_runs() {
+    let sc = scene(CAVITY, &["cavity.resolution=4"]);
+    let mut b = make_backend(&sc).unwrap();
+    for _ in 0..200 {
+        b.step().unwrap();
+    }
+    assert!(b.snapshot().max_speed().is_finite());
+}
+
+/// f32 and f64 agree on a short run.
+#[test]
+fn precisions_agree() {
+    let ke = |p: &str| {
+        let sc = scene(TG, &["taylor_green.resolution=20", &format!("run.precision=\"{p}\"")]);
+        let mut b = make_backend(&sc).unwrap();
+        while b.time() < 0.1 {
+            b.step().unwrap();
+        }
+        b.snapshot().kinetic_energy()
+    };
+    let (a, b) = (ke("f64"), ke("f32"));
+    assert!((a / b - 1.0).abs() < 1e-3, "f64 {a} f32 {b}");
+}
+
+/// Wall particles of a lid are fixed and never move, fluid particles stay in the box.
+#[test]
+fn walls_stay_fixed() {
+    let sc = scene(CAVITY, &["cavity.resolution=12"]);
+    let setup = scenes::build::<f64>(&sc);
+    let x0 = setup.particles.x.clone();
+    let mut b = CpuBackend::new(setup.params, setup.particles).unwrap();
+    for _ in 0..300 {
+        b.step().unwrap();
+    }
+    let s = b.snapshot();
+    for k in 0..s.x.len() {
+        if s.kind[k] == Kind::Wall {
+            assert_eq!(s.x[k], x0[k]);
+        } else {
+            assert!((0.0..=1.0).contains(&s.x[k]) && (0.0..=1.0).contains(&s.y[k]));
+        }
+    }
+}
+
+/// A short cavity run matches the stored reference centreline (regression, tolerance 2e-3).
+#[test]
+fn cavity_matches_stored_reference() {
+    let sc = scene(CAVITY, &["cavity.resolution=20"]);
+    let mut b = make_backend(&sc).unwrap();
+    while b.time() < 0.5 {
+        b.step().unwrap();
+    }
+    let s = b.snapshot();
+    let h = 1.5 / 20.0;
+    let text = std::fs::read_to_string(root("tests/validation/cavity_n20_t0.5.csv")).unwrap();
+    let mut n = 0;
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let coord: f64 = f[1].parse().unwrap();
+        let want: f64 = f[2].parse().unwrap();
+        let got = he4sph::analysis::ghia::sample_line(&s, h, 1.0, 1.0, if f[0] == "u" { "u_vertical_centreline" } else { "v_horizontal_centreline" }, coord).velocity;
+        if std::env::var("HE4SPH_WRITE_REFERENCE").is_ok() {
+            println!("{},{coord},{got:.6}", f[0]);
+        } else {
+            assert!((got - want).abs() < 2e-3, "{} at {coord}: {got} vs stored {want}", f[0]);
+        }
+        n += 1;
+    }
+    assert_eq!(n, 18);
+}
