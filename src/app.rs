@@ -37,10 +37,20 @@ fn cmd_run(a: RunArgs) -> Result<ExitCode> {
         s.particles
     );
     if let Some(v) = &s.validation {
-        let keys = ["u_rms", "v_rms", "fitted_decay_rate", "analytic_decay_rate", "decay_rate_rel_error"];
+        let keys = [
+            "u_rms",
+            "v_rms",
+            "fitted_decay_rate",
+            "analytic_decay_rate",
+            "decay_rate_rel_error",
+        ];
         let parts: Vec<String> = keys
             .iter()
-            .filter_map(|k| v.get(*k).and_then(|x| x.as_f64()).map(|x| format!("{k} = {x:.5}")))
+            .filter_map(|k| {
+                v.get(*k)
+                    .and_then(|x| x.as_f64())
+                    .map(|x| format!("{k} = {x:.5}"))
+            })
             .collect();
         if !parts.is_empty() {
             println!("validation: {}", parts.join(", "));
@@ -68,9 +78,18 @@ fn cmd_scenes(dir: &Path) -> Result<ExitCode> {
 /// One value list of a `--grid KEY=V1,V2` flag.
 fn parse_grid(file: &str, g: &str) -> Result<(String, Vec<String>)> {
     let Some((k, vs)) = g.split_once('=') else {
-        return Err(ConfigError::new(file, g, format!("--grid `{g}` must have the form KEY=V1,V2,...")).into());
+        return Err(ConfigError::new(
+            file,
+            g,
+            format!("--grid `{g}` must have the form KEY=V1,V2,..."),
+        )
+        .into());
     };
-    let vals: Vec<String> = vs.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect();
+    let vals: Vec<String> = vs
+        .split(',')
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .collect();
     if vals.is_empty() {
         return Err(ConfigError::new(file, k, format!("--grid `{g}` lists no values")).into());
     }
@@ -80,8 +99,11 @@ fn parse_grid(file: &str, g: &str) -> Result<(String, Vec<String>)> {
 fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
     let file = a.scene.display().to_string();
     let base_sets = a.overrides.assignments();
-    let grid: Vec<(String, Vec<String>)> =
-        a.grid.iter().map(|g| parse_grid(&file, g)).collect::<Result<_>>()?;
+    let grid: Vec<(String, Vec<String>)> = a
+        .grid
+        .iter()
+        .map(|g| parse_grid(&file, g))
+        .collect::<Result<_>>()?;
     // every combination, validated before any run starts
     let mut combos: Vec<Vec<(String, String)>> = vec![vec![]];
     for (k, vals) in &grid {
@@ -104,16 +126,30 @@ fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
         crate::run::check_memory(&s)?;
         scenes.push((sets, s));
     }
-    let name = scenes.first().map(|(_, s)| s.name.clone()).unwrap_or_default();
-    let dir = a.out.unwrap_or_else(|| Path::new("runs").join(format!("sweep-{name}")));
+    let name = scenes
+        .first()
+        .map(|(_, s)| s.name.clone())
+        .unwrap_or_default();
+    let dir = a
+        .out
+        .unwrap_or_else(|| Path::new("runs").join(format!("sweep-{name}")));
     prepare_dir(&dir, a.overrides.force)?;
-    let exe = std::env::current_exe().map_err(|e| Error::Other(format!("cannot find own executable: {e}")))?;
+    let exe = std::env::current_exe()
+        .map_err(|e| Error::Other(format!("cannot find own executable: {e}")))?;
     let error_keys = ["u_rms", "v_rms", "u_max", "v_max", "decay_rate_rel_error"];
     let mut header: Vec<String> = vec!["point".into()];
     header.extend(grid.iter().map(|(k, _)| k.clone()));
     header.extend(
-        ["status", "particles", "steps", "sim_time", "wall_seconds", "particle_steps_per_second", "peak_rss_mib"]
-            .map(String::from),
+        [
+            "status",
+            "particles",
+            "steps",
+            "sim_time",
+            "wall_seconds",
+            "particle_steps_per_second",
+            "peak_rss_mib",
+        ]
+        .map(String::from),
     );
     header.extend(error_keys.map(String::from));
     let mut csv = header.join(",") + "\n";
@@ -121,11 +157,18 @@ fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
     for (k, (sets, _)) in scenes.iter().enumerate() {
         let point_dir = dir.join(format!("point{k:03}"));
         let mut cmd = std::process::Command::new(&exe);
-        cmd.arg("run").arg(&a.scene).arg("-o").arg(&point_dir).arg("--quiet").arg("--force");
+        cmd.arg("run")
+            .arg(&a.scene)
+            .arg("-o")
+            .arg(&point_dir)
+            .arg("--quiet")
+            .arg("--force");
         for s in sets {
             cmd.arg("--set").arg(s);
         }
-        let out = cmd.output().map_err(|e| Error::Other(format!("cannot start a sweep run: {e}")))?;
+        let out = cmd
+            .output()
+            .map_err(|e| Error::Other(format!("cannot start a sweep run: {e}")))?;
         let status = if out.status.success() {
             "ok".to_string()
         } else {
@@ -141,7 +184,8 @@ fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
         };
         let m = read("manifest.json");
         let v = read("validation.json");
-        let num = |x: &serde_json::Value| x.as_f64().map(|f| format!("{f:.6e}")).unwrap_or_default();
+        let num =
+            |x: &serde_json::Value| x.as_f64().map(|f| format!("{f:.6e}")).unwrap_or_default();
         let mut row: Vec<String> = vec![k.to_string()];
         row.extend(combos[k].iter().map(|(_, v)| v.clone()));
         row.push(status);
@@ -151,7 +195,10 @@ fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
         row.push(num(&m["wall_seconds"]));
         row.push(num(&m["particle_steps_per_second"]));
         row.push(
-            m["peak_rss_bytes"].as_f64().map(|b| format!("{:.1}", b / 1048576.0)).unwrap_or_default(),
+            m["peak_rss_bytes"]
+                .as_f64()
+                .map(|b| format!("{:.1}", b / 1048576.0))
+                .unwrap_or_default(),
         );
         row.extend(error_keys.iter().map(|e| num(&v[*e])));
         println!("{}", row.join("\t"));

@@ -189,7 +189,10 @@ fn drive(scene: &Scene, dir: &Path, threads: usize, quiet: bool) -> Result<RunSu
         }
     };
     let mpath = dir.join("manifest.json");
-    write_json(&mpath, &manifest(scene, b.as_ref(), threads, 0.0, "running", None))?;
+    write_json(
+        &mpath,
+        &manifest(scene, b.as_ref(), threads, 0.0, "running", None),
+    )?;
     let mut metrics = MetricsWriter::create(&dir.join("metrics.csv"))?;
     let rho0 = scene.fluid.density;
     let mut history: Vec<(f64, f64)> = vec![];
@@ -228,13 +231,24 @@ fn drive(scene: &Scene, dir: &Path, threads: usize, quiet: bool) -> Result<RunSu
             let wall = loop_start.elapsed().as_secs_f64();
             write_json(
                 &mpath,
-                &manifest(scene, b.as_ref(), threads, wall, "blow-up", Some(&e.to_string())),
+                &manifest(
+                    scene,
+                    b.as_ref(),
+                    threads,
+                    wall,
+                    "blow-up",
+                    Some(&e.to_string()),
+                ),
             )?;
             return Err(e.into());
         }
         let wall = loop_start.elapsed().as_secs_f64();
         if b.steps() % 25 == 0 {
-            progress.update(b.steps(), b.time(), b.len() as f64 * b.steps() as f64 / wall.max(1e-12));
+            progress.update(
+                b.steps(),
+                b.time(),
+                b.len() as f64 * b.steps() as f64 / wall.max(1e-12),
+            );
         }
         if b.time() >= next_out * (1.0 - 1e-9) {
             while next_out <= b.time() * (1.0 + 1e-9) {
@@ -260,8 +274,15 @@ fn drive(scene: &Scene, dir: &Path, threads: usize, quiet: bool) -> Result<RunSu
         SceneKind::Cavity => Some(cavity_results(scene, b.as_ref(), dir, steady_at)?),
         SceneKind::TaylorGreen => Some(taylor_green_results(scene, dir)?),
     };
-    let status = if steady_at.is_some() { "steady" } else { "completed" };
-    write_json(&mpath, &manifest(scene, b.as_ref(), threads, wall, status, None))?;
+    let status = if steady_at.is_some() {
+        "steady"
+    } else {
+        "completed"
+    };
+    write_json(
+        &mpath,
+        &manifest(scene, b.as_ref(), threads, wall, status, None),
+    )?;
     let _ = t0;
     Ok(RunSummary {
         dir: dir.to_path_buf(),
@@ -287,7 +308,10 @@ fn steady_check(scene: &Scene, history: &[(f64, f64)]) -> Option<f64> {
     if t < c.steady_min_time || ke <= 0.0 {
         return None;
     }
-    let &(_, ke_old) = history.iter().rev().find(|(tt, _)| *tt <= t - c.steady_window)?;
+    let &(_, ke_old) = history
+        .iter()
+        .rev()
+        .find(|(tt, _)| *tt <= t - c.steady_window)?;
     ((ke - ke_old).abs() / ke < c.steady_tolerance).then_some(t)
 }
 
@@ -307,14 +331,20 @@ fn cavity_results(
     let mut at_ref = vec![];
     for g in &reference {
         let smp = ghia::sample_line(&s, h, c.size, c.lid_speed, g.line, g.coord);
-        csv.push_str(&format!("{},{:.4},{:.6},ghia\n", smp.line, smp.coord, smp.velocity));
+        csv.push_str(&format!(
+            "{},{:.4},{:.6},ghia\n",
+            smp.line, smp.coord, smp.velocity
+        ));
         at_ref.push((g.clone(), smp));
     }
     for line in ["u_vertical_centreline", "v_horizontal_centreline"] {
         for k in 0..=100 {
             let coord = k as f64 / 100.0;
             let smp = ghia::sample_line(&s, h, c.size, c.lid_speed, line, coord);
-            csv.push_str(&format!("{},{:.4},{:.6},uniform\n", smp.line, smp.coord, smp.velocity));
+            csv.push_str(&format!(
+                "{},{:.4},{:.6},uniform\n",
+                smp.line, smp.coord, smp.velocity
+            ));
         }
     }
     write_atomic(&dir.join("centrelines.csv"), csv.as_bytes())?;

@@ -16,7 +16,11 @@ pub fn root(rel: &str) -> PathBuf {
 
 /// Runs the binary with arguments in `dir`.
 pub fn run_in(dir: &std::path::Path, args: &[&str]) -> Output {
-    he4sph().current_dir(dir).args(args).output().expect("start he4sph")
+    he4sph()
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .expect("start he4sph")
 }
 
 /// A scene parsed from text with overrides.

@@ -11,55 +11,101 @@ fn check(name: &str, toml: &str, extra: &[&str], expect: &[&str]) {
     args.extend_from_slice(extra);
     let out = run_in(dir.path(), &args);
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{name}: exit code, stderr: {err}");
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{name}: exit code, stderr: {err}"
+    );
     for e in expect {
         assert!(err.contains(e), "{name}: message `{err}` lacks `{e}`");
     }
     assert!(!err.contains("panicked"), "{name}: panic: {err}");
-    assert!(!dir.path().join("out").exists(), "{name}: left a run directory");
+    assert!(
+        !dir.path().join("out").exists(),
+        "{name}: left a run directory"
+    );
 }
 
 const OK: &str = "[scene]\nkind = \"cavity\"\n[cavity]\nresolution = 8\n[run]\nend_time = 0.001\n";
 
 #[test]
 fn malformed_toml() {
-    check("malformed", "[scene\nkind = 3", &[], &["scene.toml", "malformed TOML"]);
+    check(
+        "malformed",
+        "[scene\nkind = 3",
+        &[],
+        &["scene.toml", "malformed TOML"],
+    );
 }
 
 #[test]
 fn unknown_key_names_nearest() {
-    check("unknown", &format!("{OK}[cavity]\nreynols = 5\n").replace("[cavity]\nresolution = 8\n", ""),
-        &[], &["cavity.reynols", "did you mean `cavity.reynolds`"]);
+    check(
+        "unknown",
+        &format!("{OK}[cavity]\nreynols = 5\n").replace("[cavity]\nresolution = 8\n", ""),
+        &[],
+        &["cavity.reynols", "did you mean `cavity.reynolds`"],
+    );
 }
 
 #[test]
 fn unknown_section() {
-    check("section", &format!("{OK}[cavty]\nresolution = 8\n"), &[], &["cavty", "did you mean `cavity`"]);
+    check(
+        "section",
+        &format!("{OK}[cavty]\nresolution = 8\n"),
+        &[],
+        &["cavty", "did you mean `cavity`"],
+    );
 }
 
 #[test]
 fn wrong_type() {
-    check("type", &OK.replace("resolution = 8", "resolution = \"many\""), &[], &["cavity.resolution", "integer"]);
+    check(
+        "type",
+        &OK.replace("resolution = 8", "resolution = \"many\""),
+        &[],
+        &["cavity.resolution", "integer"],
+    );
 }
 
 #[test]
 fn out_of_range() {
-    check("range", OK, &["--set", "cavity.reynolds=-5"], &["cavity.reynolds", "-5", "allowed (0, 10000000]"]);
+    check(
+        "range",
+        OK,
+        &["--set", "cavity.reynolds=-5"],
+        &["cavity.reynolds", "-5", "allowed (0, 10000000]"],
+    );
 }
 
 #[test]
 fn zero_size() {
-    check("zero", OK, &["--set", "cavity.size=0"], &["cavity.size", "allowed"]);
+    check(
+        "zero",
+        OK,
+        &["--set", "cavity.size=0"],
+        &["cavity.size", "allowed"],
+    );
 }
 
 #[test]
 fn bad_enum() {
-    check("enum", OK, &["--set", "run.precision=f16"], &["run.precision", "f64, f32"]);
+    check(
+        "enum",
+        OK,
+        &["--set", "run.precision=f16"],
+        &["run.precision", "f64, f32"],
+    );
 }
 
 #[test]
 fn missing_kind() {
-    check("kind", "[cavity]\nresolution = 8\n", &[], &["scene.kind", "missing"]);
+    check(
+        "kind",
+        "[cavity]\nresolution = 8\n",
+        &[],
+        &["scene.kind", "missing"],
+    );
 }
 
 #[test]
@@ -69,7 +115,12 @@ fn bad_set_syntax() {
 
 #[test]
 fn inconsistent_wall_layers() {
-    check("layers", OK, &["--set", "sph.wall_layers=2"], &["sph.wall_layers", "at least 3"]);
+    check(
+        "layers",
+        OK,
+        &["--set", "sph.wall_layers=2"],
+        &["sph.wall_layers", "at least 3"],
+    );
 }
 
 #[test]
@@ -79,7 +130,12 @@ fn periodic_box_too_small() {
 
 #[test]
 fn memory_beyond_machine_is_refused_before_allocating() {
-    check("memory", OK, &["--set", "cavity.resolution=100000"], &["cavity.resolution", "GiB", "available"]);
+    check(
+        "memory",
+        OK,
+        &["--set", "cavity.resolution=100000"],
+        &["cavity.resolution", "GiB", "available"],
+    );
 }
 
 #[test]
@@ -100,9 +156,19 @@ fn existing_directory_needs_force() {
     let out = run_in(dir.path(), &["run", "scene.toml", "-o", "out", "--quiet"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--force"));
-    assert_eq!(std::fs::read_to_string(dir.path().join("out/keep.txt")).unwrap(), "mine");
-    let out = run_in(dir.path(), &["run", "scene.toml", "-o", "out", "--quiet", "--force"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("out/keep.txt")).unwrap(),
+        "mine"
+    );
+    let out = run_in(
+        dir.path(),
+        &["run", "scene.toml", "-o", "out", "--quiet", "--force"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(dir.path().join("out/manifest.json").exists());
 }
 
@@ -110,7 +176,17 @@ fn existing_directory_needs_force() {
 fn sweep_rejects_bad_grid_before_running() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("scene.toml"), OK).unwrap();
-    let out = run_in(dir.path(), &["sweep", "scene.toml", "--grid", "cavity.resolution=8,2", "-o", "sw"]);
+    let out = run_in(
+        dir.path(),
+        &[
+            "sweep",
+            "scene.toml",
+            "--grid",
+            "cavity.resolution=8,2",
+            "-o",
+            "sw",
+        ],
+    );
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cavity.resolution"));
     assert!(!dir.path().join("sw").exists());

@@ -1,6 +1,8 @@
 //! Solver properties that can fail: conservation, decay rates, determinism, stability at the
 //! extremes, precision cross-check, and a regression against a stored cavity reference.
 
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 use common::*;
 
@@ -27,15 +29,30 @@ fn momentum(b: &dyn Backend) -> (f64, f64, f64) {
 /// opposite, so total momentum stays at its initial value to round-off.
 #[test]
 fn pair_terms_conserve_momentum() {
-    let sc = scene(TG, &["taylor_green.resolution=20", "sph.collision=true", "taylor_green.perturbation=0.3"]);
+    let sc = scene(
+        TG,
+        &[
+            "taylor_green.resolution=20",
+            "sph.collision=true",
+            "taylor_green.perturbation=0.3",
+        ],
+    );
     let mut b = make_backend(&sc).unwrap();
     let (px0, py0, scale) = momentum(b.as_ref());
     for _ in 0..100 {
         b.step().unwrap();
     }
     let (px, py, _) = momentum(b.as_ref());
-    assert!((px - px0).abs() < 1e-13 * scale.max(1.0) * 100.0, "Δpx = {}", px - px0);
-    assert!((py - py0).abs() < 1e-13 * scale.max(1.0) * 100.0, "Δpy = {}", py - py0);
+    assert!(
+        (px - px0).abs() < 1e-13 * scale.max(1.0) * 100.0,
+        "Δpx = {}",
+        px - px0
+    );
+    assert!(
+        (py - py0).abs() < 1e-13 * scale.max(1.0) * 100.0,
+        "Δpy = {}",
+        py - py0
+    );
 }
 
 /// A coarse (30×30) Taylor–Green run decays at the analytic rate exp(−16π²νt) within 5 % (3.2 %
@@ -55,7 +72,12 @@ fn taylor_green_decays_at_analytic_rate() {
     let (_, slope) = he4sph::analysis::fit::linear_fit(&t, &lk).unwrap();
     let analytic = scenes::taylor_green::energy_decay_rate(&sc);
     let err = (-slope - analytic).abs() / analytic;
-    assert!(err < 0.05, "decay rate {} vs {analytic} ({:.1} %)", -slope, 100.0 * err);
+    assert!(
+        err < 0.05,
+        "decay rate {} vs {analytic} ({:.1} %)",
+        -slope,
+        100.0 * err
+    );
 }
 
 /// Same seed, 1 and 2 threads: identical state hash.
@@ -73,7 +95,14 @@ fn deterministic_across_thread_counts() {
     };
     let h1 = hash(1);
     assert_eq!(h1, hash(2));
-    let other = scene(TG, &["taylor_green.resolution=24", "sph.collision=true", "scene.seed=2"]);
+    let other = scene(
+        TG,
+        &[
+            "taylor_green.resolution=24",
+            "sph.collision=true",
+            "scene.seed=2",
+        ],
+    );
     let mut b = make_backend(&other).unwrap();
     for _ in 0..60 {
         b.step().unwrap();
@@ -92,9 +121,15 @@ fn time_step_bound_and_blow_up() {
         b.step().unwrap();
     }
     let vmax = b.snapshot().max_speed();
-    assert!(vmax.is_finite() && vmax < 3.0, "max speed {vmax} at the bound (lid 1, c0 10)");
+    assert!(
+        vmax.is_finite() && vmax < 3.0,
+        "max speed {vmax} at the bound (lid 1, c0 10)"
+    );
 
-    let sc = scene(CAVITY, &["cavity.resolution=20", "cavity.reynolds=1", "run.safety=3"]);
+    let sc = scene(
+        CAVITY,
+        &["cavity.resolution=20", "cavity.reynolds=1", "run.safety=3"],
+    );
     let mut b = make_backend(&sc).unwrap();
     let mut err = None;
     for _ in 0..5000 {
@@ -113,13 +148,29 @@ fn time_step_bound_and_blow_up() {
 fn blow_up_exit_code() {
     let dir = tempfile::tempdir().unwrap();
     let out = he4sph()
-        .args(["run", root("configs/cavity_re100.toml").to_str().unwrap(), "-o"])
+        .args([
+            "run",
+            root("configs/cavity_re100.toml").to_str().unwrap(),
+            "-o",
+        ])
         .arg(dir.path().join("run"))
-        .args(["--set", "cavity.resolution=20", "--set", "cavity.reynolds=1", "--set", "run.safety=3"])
+        .args([
+            "--set",
+            "cavity.resolution=20",
+            "--set",
+            "cavity.reynolds=1",
+            "--set",
+            "run.safety=3",
+        ])
         .args(["--until", "5", "--quiet"])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(String::from_utf8_lossy(&out.stderr).contains("blow-up at step"));
     let m = std::fs::read_to_string(dir.path().join("run/manifest.json")).unwrap();
     assert!(m.contains("\"blow-up\""));
@@ -128,7 +179,14 @@ fn blow_up_exit_code() {
 /// Two particles at the same position give finite forces (∇W(0) = 0, no division by r).
 #[test]
 fn coincident_particles_give_no_nan() {
-    let sc = scene(TG, &["taylor_green.resolution=16", "sph.collision=true", "sph.riemann=true"]);
+    let sc = scene(
+        TG,
+        &[
+            "taylor_green.resolution=16",
+            "sph.collision=true",
+            "sph.riemann=true",
+        ],
+    );
     let mut setup = scenes::build::<f64>(&sc);
     let p = &mut setup.particles;
     p.x[1] = p.x[0];
@@ -145,7 +203,10 @@ fn coincident_particles_give_no_nan() {
 /// 200 steps at 20×20 measured).
 #[test]
 fn zero_viscosity_runs() {
-    let sc = scene(TG, &["taylor_green.resolution=20", "fluid.kinematic_viscosity=0"]);
+    let sc = scene(
+        TG,
+        &["taylor_green.resolution=20", "fluid.kinematic_viscosity=0"],
+    );
     let mut b = make_backend(&sc).unwrap();
     let ke0 = b.snapshot().kinetic_energy();
     for _ in 0..200 {
@@ -170,7 +231,13 @@ fn smallest_cavity_runs() {
 #[test]
 fn precisions_agree() {
     let ke = |p: &str| {
-        let sc = scene(TG, &["taylor_green.resolution=20", &format!("run.precision=\"{p}\"")]);
+        let sc = scene(
+            TG,
+            &[
+                "taylor_green.resolution=20",
+                &format!("run.precision=\"{p}\""),
+            ],
+        );
         let mut b = make_backend(&sc).unwrap();
         while b.time() < 0.1 {
             b.step().unwrap();
@@ -217,11 +284,27 @@ fn cavity_matches_stored_reference() {
         let f: Vec<&str> = line.split(',').collect();
         let coord: f64 = f[1].parse().unwrap();
         let want: f64 = f[2].parse().unwrap();
-        let got = he4sph::analysis::ghia::sample_line(&s, h, 1.0, 1.0, if f[0] == "u" { "u_vertical_centreline" } else { "v_horizontal_centreline" }, coord).velocity;
+        let got = he4sph::analysis::ghia::sample_line(
+            &s,
+            h,
+            1.0,
+            1.0,
+            if f[0] == "u" {
+                "u_vertical_centreline"
+            } else {
+                "v_horizontal_centreline"
+            },
+            coord,
+        )
+        .velocity;
         if std::env::var("HE4SPH_WRITE_REFERENCE").is_ok() {
             println!("{},{coord},{got:.6}", f[0]);
         } else {
-            assert!((got - want).abs() < 2e-3, "{} at {coord}: {got} vs stored {want}", f[0]);
+            assert!(
+                (got - want).abs() < 2e-3,
+                "{} at {coord}: {got} vs stored {want}",
+                f[0]
+            );
         }
         n += 1;
     }

@@ -7,12 +7,26 @@ use common::*;
 fn cavity_run_writes_manifest_metrics_centrelines_validation() {
     let dir = tempfile::tempdir().unwrap();
     let out = he4sph()
-        .args(["run", root("configs/cavity_re100.toml").to_str().unwrap(), "-o"])
+        .args([
+            "run",
+            root("configs/cavity_re100.toml").to_str().unwrap(),
+            "-o",
+        ])
         .arg(dir.path().join("run"))
-        .args(["--set", "cavity.resolution=16", "--until", "0.05", "--quiet"])
+        .args([
+            "--set",
+            "cavity.resolution=16",
+            "--until",
+            "0.05",
+            "--quiet",
+        ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let run = dir.path().join("run");
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("manifest.json")).unwrap()).unwrap();
@@ -28,16 +42,25 @@ fn cavity_run_writes_manifest_metrics_centrelines_validation() {
     assert!(cl.starts_with("line,coord,velocity"));
     assert_eq!(cl.lines().filter(|l| l.ends_with(",ghia")).count(), 34);
     let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("validation.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(run.join("validation.json")).unwrap())
+            .unwrap();
     assert!(v["u_rms"].as_f64().unwrap() > 0.0);
 }
 
 #[test]
 fn scenes_lists_every_config() {
-    let out = he4sph().args(["scenes", "--dir"]).arg(root("configs")).output().unwrap();
+    let out = he4sph()
+        .args(["scenes", "--dir"])
+        .arg(root("configs"))
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let s = String::from_utf8_lossy(&out.stdout);
-    for name in ["cavity_re100.toml", "cavity_re1000.toml", "taylor_green.toml"] {
+    for name in [
+        "cavity_re100.toml",
+        "cavity_re1000.toml",
+        "taylor_green.toml",
+    ] {
         assert!(s.contains(name), "{s}");
     }
     assert!(!s.contains("invalid"), "{s}");
@@ -48,16 +71,27 @@ fn sweep_tabulates_cost_and_error() {
     let dir = tempfile::tempdir().unwrap();
     let out = he4sph()
         .args(["sweep", root("configs/taylor_green.toml").to_str().unwrap()])
-        .args(["--grid", "taylor_green.resolution=10,12", "--grid", "run.precision=\"f32\",\"f64\""])
+        .args([
+            "--grid",
+            "taylor_green.resolution=10,12",
+            "--grid",
+            "run.precision=\"f32\",\"f64\"",
+        ])
         .args(["--until", "0.12", "-o"])
         .arg(dir.path().join("sw"))
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let csv = std::fs::read_to_string(dir.path().join("sw/sweep.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 5, "{csv}");
-    assert!(lines[0].contains("particle_steps_per_second") && lines[0].contains("decay_rate_rel_error"));
+    assert!(
+        lines[0].contains("particle_steps_per_second") && lines[0].contains("decay_rate_rel_error")
+    );
     for l in &lines[1..] {
         assert!(l.contains(",ok,"), "{l}");
         let err: f64 = l.rsplit(',').next().unwrap().parse().unwrap();

@@ -61,14 +61,25 @@ pub struct Sample {
 }
 
 /// Samples u(x = L/2, y) and v(x, y = L/2) at the given normalised coordinates.
-pub fn sample_line(s: &Snapshot, h: f64, size: f64, lid: f64, line: &'static str, coord: f64) -> Sample {
+pub fn sample_line(
+    s: &Snapshot,
+    h: f64,
+    size: f64,
+    lid: f64,
+    line: &'static str,
+    coord: f64,
+) -> Sample {
     let (x, y) = if line == "u_vertical_centreline" {
         (0.5 * size, coord * size)
     } else {
         (coord * size, 0.5 * size)
     };
     let (u, v) = velocity_at(s, h, x, y).unwrap_or((f64::NAN, f64::NAN));
-    let velocity = if line == "u_vertical_centreline" { u } else { v } / lid;
+    let velocity = if line == "u_vertical_centreline" {
+        u
+    } else {
+        v
+    } / lid;
     Sample {
         line,
         coord,
@@ -109,8 +120,16 @@ mod tests {
     fn reference_parses() {
         let r = super::reference();
         assert_eq!(r.len(), 34);
-        assert_eq!(r.iter().filter(|p| p.line == "u_vertical_centreline").count(), 17);
-        let mid = r.iter().find(|p| p.line == "u_vertical_centreline" && p.coord == 0.5).unwrap();
+        assert_eq!(
+            r.iter()
+                .filter(|p| p.line == "u_vertical_centreline")
+                .count(),
+            17
+        );
+        let mid = r
+            .iter()
+            .find(|p| p.line == "u_vertical_centreline" && p.coord == 0.5)
+            .unwrap();
         assert_eq!(mid.re100, -0.20581);
     }
 }

@@ -92,9 +92,13 @@ impl<T: Real> CpuBackend<T> {
             }
         });
         if self.params.collision {
-            self.timers.time("collision", || collide(&self.params, &self.nb, &mut self.particles));
+            self.timers.time("collision", || {
+                collide(&self.params, &self.nb, &mut self.particles)
+            });
         }
-        self.timers.time("density", || density(&self.kernel, &self.nb, &mut self.particles));
+        self.timers.time("density", || {
+            density(&self.kernel, &self.nb, &mut self.particles)
+        });
         self.timers.time("pressure", || {
             pressure(
                 &self.params,
@@ -105,7 +109,8 @@ impl<T: Real> CpuBackend<T> {
                 &mut self.scratch_a,
             )
         });
-        self.timers.time("walls", || walls(&self.eos, &self.nb, &mut self.particles));
+        self.timers
+            .time("walls", || walls(&self.eos, &self.nb, &mut self.particles));
         self.timers.time("forces", || {
             forces(
                 &self.params,
@@ -142,7 +147,9 @@ impl<T: Real> CpuBackend<T> {
             if !p.kind[i].is_fluid() {
                 return false;
             }
-            let vals = [p.x[i], p.y[i], p.vx[i], p.vy[i], p.rho[i], p.p[i], p.ax[i], p.ay[i]];
+            let vals = [
+                p.x[i], p.y[i], p.vx[i], p.vy[i], p.rho[i], p.p[i], p.ax[i], p.ay[i],
+            ];
             if vals.iter().any(|v| !v.is_finite()) {
                 return true;
             }
@@ -156,7 +163,9 @@ impl<T: Real> CpuBackend<T> {
         });
         let Some(i) = bad else { return Ok(()) };
         let names = ["x", "y", "vx", "vy", "density", "pressure", "ax", "ay"];
-        let vals = [p.x[i], p.y[i], p.vx[i], p.vy[i], p.rho[i], p.p[i], p.ax[i], p.ay[i]];
+        let vals = [
+            p.x[i], p.y[i], p.vx[i], p.vy[i], p.rho[i], p.p[i], p.ax[i], p.ay[i],
+        ];
         let what = if let Some(k) = vals.iter().position(|v| !v.is_finite()) {
             format!("has non-finite {} = {:?}", names[k], vals[k].f64())
         } else {
@@ -208,8 +217,7 @@ impl<T: Real> CpuBackend<T> {
 fn kick<T: Real>(p: &mut Particles<T>, half_dt: T) {
     let kind = &p.kind;
     let (ax, ay) = (&p.ax, &p.ay);
-    p.vx
-        .par_iter_mut()
+    p.vx.par_iter_mut()
         .zip(p.vy.par_iter_mut())
         .enumerate()
         .for_each(|(i, (vx, vy))| {
@@ -403,7 +411,11 @@ fn forces<T: Real>(
     out_y.resize(n, T::zero());
     let transport = params.transport_pressure > 0.0;
     let p_t = T::c(params.transport_pressure);
-    let mut tb: Vec<(T, T)> = if transport { vec![(T::zero(), T::zero()); n] } else { vec![] };
+    let mut tb: Vec<(T, T)> = if transport {
+        vec![(T::zero(), T::zero()); n]
+    } else {
+        vec![]
+    };
     let c0 = T::c(params.c0);
     let dp = T::c(params.dp);
     let tiny = T::c(1e-9 * params.dp);
@@ -416,60 +428,60 @@ fn forces<T: Real>(
         let p = &*p;
         let tb_ptr = &mut tb;
         let body = |i: usize, oax: &mut T, oay: &mut T, otb: Option<&mut (T, T)>| {
-                if !p.kind[i].is_fluid() {
-                    return;
+            if !p.kind[i].is_fluid() {
+                return;
+            }
+            let (rho_i, p_i, m_i) = (p.rho[i], p.p[i], p.mass[i]);
+            let vol_i = m_i / rho_i;
+            let (vxi, vyi) = (p.vx[i], p.vy[i]);
+            let (mut fx, mut fy) = (T::zero(), T::zero());
+            let (mut avx, mut avy) = (T::zero(), T::zero());
+            let (mut tbx, mut tby) = (T::zero(), T::zero());
+            for q in nb.of(i) {
+                let j = q.j as usize;
+                let (rho_j, p_j, m_j) = (p.rho[j], p.p[j], p.mass[j]);
+                let vol_j = m_j / rho_j;
+                let (vxj, vyj) = if p.kind[j] == Kind::Wall {
+                    (p.gx[j], p.gy[j])
+                } else {
+                    (p.vx[j], p.vy[j])
+                };
+                let pt = if riemann && q.r < dp && q.r > tiny {
+                    riemann_pressure(
+                        rho_i, p_i, vxi, vyi, rho_j, p_j, vxj, vyj, q.dx, q.dy, q.r, c0,
+                    )
+                } else {
+                    inter_particle_pressure(rho_i, p_i, rho_j, p_j)
+                };
+                let (a, b) = pressure_force_pair(vol_i, vol_j, pt, q.f, q.dx, q.dy);
+                fx += a;
+                fy += b;
+                if transport {
+                    let (a, b) = transport_velocity_pair(vol_i, vol_j, p_t, q.f, q.dx, q.dy);
+                    tbx += a;
+                    tby += b;
                 }
-                let (rho_i, p_i, m_i) = (p.rho[i], p.p[i], p.mass[i]);
-                let vol_i = m_i / rho_i;
-                let (vxi, vyi) = (p.vx[i], p.vy[i]);
-                let (mut fx, mut fy) = (T::zero(), T::zero());
-                let (mut avx, mut avy) = (T::zero(), T::zero());
-                let (mut tbx, mut tby) = (T::zero(), T::zero());
-                for q in nb.of(i) {
-                    let j = q.j as usize;
-                    let (rho_j, p_j, m_j) = (p.rho[j], p.p[j], p.mass[j]);
-                    let vol_j = m_j / rho_j;
-                    let (vxj, vyj) = if p.kind[j] == Kind::Wall {
-                        (p.gx[j], p.gy[j])
-                    } else {
-                        (p.vx[j], p.vy[j])
-                    };
-                    let pt = if riemann && q.r < dp && q.r > tiny {
-                        riemann_pressure(
-                            rho_i, p_i, vxi, vyi, rho_j, p_j, vxj, vyj, q.dx, q.dy, q.r, c0,
-                        )
-                    } else {
-                        inter_particle_pressure(rho_i, p_i, rho_j, p_j)
-                    };
-                    let (a, b) = pressure_force_pair(vol_i, vol_j, pt, q.f, q.dx, q.dy);
-                    fx += a;
-                    fy += b;
-                    if transport {
-                        let (a, b) = transport_velocity_pair(vol_i, vol_j, p_t, q.f, q.dx, q.dy);
-                        tbx += a;
-                        tby += b;
-                    }
-                    if viscous {
-                        let (a, b) = morris_acceleration(
-                            m_j,
-                            eta_sum,
-                            rho_i,
-                            rho_j,
-                            q.f,
-                            q.r * q.r,
-                            eps,
-                            vxi - vxj,
-                            vyi - vyj,
-                        );
-                        avx += a;
-                        avy += b;
-                    }
+                if viscous {
+                    let (a, b) = morris_acceleration(
+                        m_j,
+                        eta_sum,
+                        rho_i,
+                        rho_j,
+                        q.f,
+                        q.r * q.r,
+                        eps,
+                        vxi - vxj,
+                        vyi - vyj,
+                    );
+                    avx += a;
+                    avy += b;
                 }
-                *oax = fx / m_i + avx;
-                *oay = fy / m_i + avy;
-                if let Some(t) = otb {
-                    *t = (tbx / m_i, tby / m_i);
-                }
+            }
+            *oax = fx / m_i + avx;
+            *oay = fy / m_i + avy;
+            if let Some(t) = otb {
+                *t = (tbx / m_i, tby / m_i);
+            }
         };
         if transport {
             out_x
@@ -541,7 +553,8 @@ impl<T: Real> Backend for CpuBackend<T> {
             *self.timers.stages.entry("neighbours").or_default() += t0.elapsed();
         }
         self.evaluate();
-        self.timers.time("integrate", || kick(&mut self.particles, half));
+        self.timers
+            .time("integrate", || kick(&mut self.particles, half));
         self.check()?;
         self.dt = self.next_dt();
         Ok(())

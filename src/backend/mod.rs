@@ -48,6 +48,10 @@ pub trait Backend: Send {
     fn name(&self) -> String;
     /// Number of particles (fluid and wall).
     fn len(&self) -> usize;
+    /// True when the backend holds no particle.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
     /// Number of fluid particles.
     fn fluid_len(&self) -> usize;
     /// Simulated time (s).

@@ -8,8 +8,8 @@ use std::path::Path;
 
 use serde::Serialize;
 
-pub use reader::{ConfigError, Range};
 use reader::{set_dotted, Reader};
+pub use reader::{ConfigError, Range};
 
 /// Which benchmark or physical setup a scene describes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -230,16 +230,19 @@ impl Scene {
     /// Reads a scene file and applies `--set` assignments (dotted keys) before validating.
     pub fn load(path: &Path, sets: &[String]) -> Result<Scene, ConfigError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            ConfigError::new(&file, "", format!("cannot read scene file: {e}"))
-        })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ConfigError::new(&file, "", format!("cannot read scene file: {e}")))?;
         Self::parse(&file, &text, sets)
     }
 
     /// Parses scene text (`file` names it in messages).
     pub fn parse(file: &str, text: &str, sets: &[String]) -> Result<Scene, ConfigError> {
         let mut root: toml::Table = toml::from_str(text).map_err(|e| {
-            ConfigError::new(file, "", format!("malformed TOML: {}", e.to_string().trim_end()))
+            ConfigError::new(
+                file,
+                "",
+                format!("malformed TOML: {}", e.to_string().trim_end()),
+            )
         })?;
         for s in sets {
             set_dotted(&mut root, file, s)?;
@@ -256,7 +259,10 @@ impl Scene {
                 "missing `scene.kind`; choose one of cavity, taylor_green",
             ));
         }
-        let kind = match r.choice("scene.kind", "", &["cavity", "taylor_green"])?.as_str() {
+        let kind = match r
+            .choice("scene.kind", "", &["cavity", "taylor_green"])?
+            .as_str()
+        {
             "cavity" => SceneKind::Cavity,
             _ => SceneKind::TaylorGreen,
         };
@@ -265,7 +271,9 @@ impl Scene {
             return Err(ConfigError::new(
                 file,
                 "scene.name",
-                format!("`scene.name` = \"{name}\" must be non-empty and contain no path separator"),
+                format!(
+                    "`scene.name` = \"{name}\" must be non-empty and contain no path separator"
+                ),
             ));
         }
         let description = r.string("scene.description", "")?;
@@ -284,7 +292,11 @@ impl Scene {
         };
         let d = OutputSection::default();
         let output = OutputSection {
-            interval: r.f64("output.interval", d.interval, Range::left_open(0.0, 1e9, "s"))?,
+            interval: r.f64(
+                "output.interval",
+                d.interval,
+                Range::left_open(0.0, 1e9, "s"),
+            )?,
         };
         let d = SphSection::default();
         let sph = SphSection {
@@ -306,10 +318,18 @@ impl Scene {
                 d.collision_distance,
                 Range::left_open(0.0, 1.0, "× dp"),
             )?,
-            restitution: r.f64("sph.restitution", d.restitution, Range::closed(0.0, 1.0, ""))?,
+            restitution: r.f64(
+                "sph.restitution",
+                d.restitution,
+                Range::closed(0.0, 1.0, ""),
+            )?,
             shepard_pressure: r.bool("sph.shepard_pressure", d.shepard_pressure)?,
             resort_every: r.u64("sph.resort_every", d.resort_every, 1, 1_000_000)?,
-            neighbour_skin: r.f64("sph.neighbour_skin", d.neighbour_skin, Range::closed(0.0, 2.0, "× h"))?,
+            neighbour_skin: r.f64(
+                "sph.neighbour_skin",
+                d.neighbour_skin,
+                Range::closed(0.0, 2.0, "× h"),
+            )?,
             transport_velocity: r.f64(
                 "sph.transport_velocity",
                 d.transport_velocity,
@@ -319,7 +339,11 @@ impl Scene {
         };
         let d = FluidSection::default();
         let fluid = FluidSection {
-            density: r.f64("fluid.density", d.density, Range::left_open(0.0, BIG, "g/cm³"))?,
+            density: r.f64(
+                "fluid.density",
+                d.density,
+                Range::left_open(0.0, BIG, "g/cm³"),
+            )?,
             kinematic_viscosity: r.opt_f64(
                 "fluid.kinematic_viscosity",
                 Range::closed(0.0, BIG, "cm²/s"),
@@ -327,9 +351,17 @@ impl Scene {
         };
         let d = CavitySection::default();
         let cavity = CavitySection {
-            reynolds: r.f64("cavity.reynolds", d.reynolds, Range::left_open(0.0, 1e7, ""))?,
+            reynolds: r.f64(
+                "cavity.reynolds",
+                d.reynolds,
+                Range::left_open(0.0, 1e7, ""),
+            )?,
             resolution: r.u64("cavity.resolution", d.resolution, 4, 100_000)?,
-            lid_speed: r.f64("cavity.lid_speed", d.lid_speed, Range::left_open(0.0, BIG, "cm/s"))?,
+            lid_speed: r.f64(
+                "cavity.lid_speed",
+                d.lid_speed,
+                Range::left_open(0.0, BIG, "cm/s"),
+            )?,
             size: r.f64("cavity.size", d.size, Range::left_open(0.0, BIG, "cm"))?,
             steady_tolerance: r.f64(
                 "cavity.steady_tolerance",
@@ -349,11 +381,27 @@ impl Scene {
         };
         let d = TaylorGreenSection::default();
         let taylor_green = TaylorGreenSection {
-            reynolds: r.f64("taylor_green.reynolds", d.reynolds, Range::left_open(0.0, 1e7, ""))?,
+            reynolds: r.f64(
+                "taylor_green.reynolds",
+                d.reynolds,
+                Range::left_open(0.0, 1e7, ""),
+            )?,
             resolution: r.u64("taylor_green.resolution", d.resolution, 8, 100_000)?,
-            speed: r.f64("taylor_green.speed", d.speed, Range::left_open(0.0, BIG, "cm/s"))?,
-            size: r.f64("taylor_green.size", d.size, Range::left_open(0.0, BIG, "cm"))?,
-            fit_start: r.f64("taylor_green.fit_start", d.fit_start, Range::closed(0.0, 1e9, "s"))?,
+            speed: r.f64(
+                "taylor_green.speed",
+                d.speed,
+                Range::left_open(0.0, BIG, "cm/s"),
+            )?,
+            size: r.f64(
+                "taylor_green.size",
+                d.size,
+                Range::left_open(0.0, BIG, "cm"),
+            )?,
+            fit_start: r.f64(
+                "taylor_green.fit_start",
+                d.fit_start,
+                Range::closed(0.0, 1e9, "s"),
+            )?,
             perturbation: r.f64(
                 "taylor_green.perturbation",
                 d.perturbation,
@@ -435,12 +483,20 @@ mod tests {
         let s = Scene::parse("t.toml", "[scene]\nkind = \"cavity\"\n", &[]).unwrap();
         assert_eq!(s.cavity.resolution, 100);
         assert!((s.viscosity() - 0.01).abs() < 1e-15);
-        let e = Scene::parse("t.toml", "[scene]\nkind = \"cavity\"\n[cavity]\nreynols = 3\n", &[])
-            .unwrap_err();
+        let e = Scene::parse(
+            "t.toml",
+            "[scene]\nkind = \"cavity\"\n[cavity]\nreynols = 3\n",
+            &[],
+        )
+        .unwrap_err();
         assert_eq!(e.key, "cavity.reynols");
         assert!(e.to_string().contains("cavity.reynolds"), "{e}");
-        let e = Scene::parse("t.toml", "[scene]\nkind = \"cavity\"\n", &["cavity.resolution=2".into()])
-            .unwrap_err();
+        let e = Scene::parse(
+            "t.toml",
+            "[scene]\nkind = \"cavity\"\n",
+            &["cavity.resolution=2".into()],
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("[4, 100000]"), "{e}");
     }
 }

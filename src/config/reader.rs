@@ -141,7 +141,11 @@ impl<'a> Reader<'a> {
             other => {
                 return Err(self.err(
                     key,
-                    format!("`{key}` must be a number ({}), got {} {other}", range.unit, type_name(other)),
+                    format!(
+                        "`{key}` must be a number ({}), got {} {other}",
+                        range.unit,
+                        type_name(other)
+                    ),
                 ))
             }
         };
@@ -167,7 +171,10 @@ impl<'a> Reader<'a> {
             )),
             other => Err(self.err(
                 key,
-                format!("`{key}` must be an integer in [{min}, {max}], got {} {other}", type_name(other)),
+                format!(
+                    "`{key}` must be an integer in [{min}, {max}], got {} {other}",
+                    type_name(other)
+                ),
             )),
         }
     }
@@ -178,7 +185,10 @@ impl<'a> Reader<'a> {
             Some(Value::Boolean(b)) => Ok(*b),
             Some(other) => Err(self.err(
                 key,
-                format!("`{key}` must be true or false, got {} {other}", type_name(other)),
+                format!(
+                    "`{key}` must be true or false, got {} {other}",
+                    type_name(other)
+                ),
             )),
         }
     }
@@ -199,14 +209,22 @@ impl<'a> Reader<'a> {
     }
 
     /// One of `allowed` (a string).
-    pub fn choice(&mut self, key: &str, default: &str, allowed: &[&str]) -> Result<String, ConfigError> {
+    pub fn choice(
+        &mut self,
+        key: &str,
+        default: &str,
+        allowed: &[&str],
+    ) -> Result<String, ConfigError> {
         let s = self.string(key, default)?;
         if allowed.contains(&s.as_str()) {
             Ok(s)
         } else {
             Err(self.err(
                 key,
-                format!("`{key}` = \"{s}\" is not allowed; choose one of {}", allowed.join(", ")),
+                format!(
+                    "`{key}` = \"{s}\" is not allowed; choose one of {}",
+                    allowed.join(", ")
+                ),
             ))
         }
     }
@@ -230,7 +248,11 @@ impl<'a> Reader<'a> {
             } else {
                 sections.iter().map(String::as_str).collect()
             };
-            let probe = if sections.contains(section) { key.as_str() } else { section };
+            let probe = if sections.contains(section) {
+                key.as_str()
+            } else {
+                section
+            };
             let hint = nearest(probe, &candidates)
                 .map(|n| format!("; did you mean `{n}`?"))
                 .unwrap_or_default();
@@ -298,7 +320,11 @@ pub fn set_dotted(root: &mut toml::Table, file: &str, assignment: &str) -> Resul
     let key = key.trim();
     let raw = raw.trim();
     if key.is_empty() || key.split('.').any(str::is_empty) {
-        return Err(ConfigError::new(file, key, format!("--set `{assignment}`: empty key")));
+        return Err(ConfigError::new(
+            file,
+            key,
+            format!("--set `{assignment}`: empty key"),
+        ));
     }
     let value = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
         Ok(mut t) => t.remove("v").unwrap_or(Value::String(raw.to_string())),

@@ -31,7 +31,12 @@ pub fn build<T: Real>(scene: &Scene) -> Setup<T> {
 }
 
 /// Solver parameters common to every scene, for spacing `dp`, reference speed `vref` and domain.
-pub fn base_params(scene: &Scene, dp: f64, vref: f64, domain: crate::sph::grid::Domain) -> SolverParams {
+pub fn base_params(
+    scene: &Scene,
+    dp: f64,
+    vref: f64,
+    domain: crate::sph::grid::Domain,
+) -> SolverParams {
     let s = &scene.sph;
     let c0 = s.sound_speed_factor * vref;
     let rho0 = scene.fluid.density;

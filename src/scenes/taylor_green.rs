@@ -4,11 +4,11 @@
 use super::{base_params, Setup};
 use crate::config::Scene;
 use crate::sph::grid::{Domain, Grid, Neighbours};
-use crate::sph::rng::SplitMix64;
 use crate::sph::kernel::CubicSpline;
-use crate::sph::terms::tait::Tait;
 use crate::sph::real::Real;
+use crate::sph::rng::SplitMix64;
 use crate::sph::state::{Kind, Particles};
+use crate::sph::terms::tait::Tait;
 
 pub fn particle_count(scene: &Scene) -> usize {
     let n = scene.taylor_green.resolution as usize;
@@ -27,14 +27,19 @@ pub fn build<T: Real>(scene: &Scene) -> Setup<T> {
     let dp = tg.size / n as f64;
     let k = 2.0 * std::f64::consts::PI / tg.size;
     let rho0 = scene.fluid.density;
-    let params = base_params(scene, dp, tg.speed, Domain {
-        x0: 0.0,
-        y0: 0.0,
-        x1: tg.size,
-        y1: tg.size,
-        periodic_x: true,
-        periodic_y: true,
-    });
+    let params = base_params(
+        scene,
+        dp,
+        tg.speed,
+        Domain {
+            x0: 0.0,
+            y0: 0.0,
+            x1: tg.size,
+            y1: tg.size,
+            periodic_x: true,
+            periodic_y: true,
+        },
+    );
     // The analytic pressure p = −ρU²/4 (cos 2kx + cos 2ky) is put into the initial state through
     // the particle masses (summation density then reproduces ρ(p) on the lattice), so the run does
     // not start with the acoustic transient of a missing pressure field.
@@ -44,8 +49,10 @@ pub fn build<T: Real>(scene: &Scene) -> Setup<T> {
     let mut p = Particles::default();
     for j in 0..n {
         for i in 0..n {
-            let x = ((i as f64 + 0.5) * dp + jitter * (2.0 * rng.next_f64() - 1.0)).rem_euclid(tg.size);
-            let y = ((j as f64 + 0.5) * dp + jitter * (2.0 * rng.next_f64() - 1.0)).rem_euclid(tg.size);
+            let x =
+                ((i as f64 + 0.5) * dp + jitter * (2.0 * rng.next_f64() - 1.0)).rem_euclid(tg.size);
+            let y =
+                ((j as f64 + 0.5) * dp + jitter * (2.0 * rng.next_f64() - 1.0)).rem_euclid(tg.size);
             let u = -tg.speed * (k * x).cos() * (k * y).sin();
             let v = tg.speed * (k * x).sin() * (k * y).cos();
             let pressure = params.pb
@@ -65,7 +72,8 @@ pub fn build<T: Real>(scene: &Scene) -> Setup<T> {
         let s: T = nb.of(i).iter().map(|q| q.w).sum();
         p.mass[i] = p.rho[i] / (w0 + s);
     }
-    Setup { params, particles: p }
+    Setup {
+        params,
+        particles: p,
+    }
 }
-
-

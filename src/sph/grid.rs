@@ -209,13 +209,10 @@ impl<T: Real> Neighbours<T> {
     pub fn bin(&mut self, grid: &Grid, x: &[T], y: &[T]) {
         let n = x.len();
         self.keys.resize(n, 0);
-        self.keys
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(i, k)| {
-                let (cx, cy) = grid.cell_of(x[i].f64(), y[i].f64());
-                *k = morton(cx, cy);
-            });
+        self.keys.par_iter_mut().enumerate().for_each(|(i, k)| {
+            let (cx, cy) = grid.cell_of(x[i].f64(), y[i].f64());
+            *k = morton(cx, cy);
+        });
         self.cell_start.clear();
         self.cell_start.resize(grid.nkeys + 1, 0);
         for &k in &self.keys {
@@ -242,7 +239,14 @@ impl<T: Real> Neighbours<T> {
 
     /// As [`Neighbours::build`], listing every j within 2h + `skin`; pairs beyond 2h carry W = 0
     /// and ∇W = 0 until [`Neighbours::refresh`] finds them inside.
-    pub fn build_with_skin(&mut self, grid: &Grid, kernel: &CubicSpline<T>, x: &[T], y: &[T], skin: T) {
+    pub fn build_with_skin(
+        &mut self,
+        grid: &Grid,
+        kernel: &CubicSpline<T>,
+        x: &[T],
+        y: &[T],
+        skin: T,
+    ) {
         let n = x.len();
         let reach = kernel.support() + skin;
         let reach2 = reach * reach;
@@ -266,13 +270,30 @@ impl<T: Real> Neighbours<T> {
                 .enumerate()
                 .map(|(i, (out, count))| {
                     let mut k = 0usize;
-                    visit_candidates(grid, keys, cell_start, sorted, x, y, i, reach2, |j, dx, dy, r2| {
-                        if k < stride {
-                            let r = r2.sqrt();
-                            out[k] = Pair { j, dx, dy, r, w: kernel.w(r), f: kernel.grad_factor(r) };
-                        }
-                        k += 1;
-                    });
+                    visit_candidates(
+                        grid,
+                        keys,
+                        cell_start,
+                        sorted,
+                        x,
+                        y,
+                        i,
+                        reach2,
+                        |j, dx, dy, r2| {
+                            if k < stride {
+                                let r = r2.sqrt();
+                                out[k] = Pair {
+                                    j,
+                                    dx,
+                                    dy,
+                                    r,
+                                    w: kernel.w(r),
+                                    f: kernel.grad_factor(r),
+                                };
+                            }
+                            k += 1;
+                        },
+                    );
                     *count = k.min(stride) as u32;
                     k
                 })
@@ -322,30 +343,40 @@ impl<T: Real> Neighbours<T> {
         let half = T::c(0.5);
         let stride = self.stride;
         let count = &self.count;
-        self.pairs.par_chunks_mut(stride).enumerate().for_each(|(i, out)| {
-            let (xi, yi) = (x[i], y[i]);
-            for q in &mut out[..count[i] as usize] {
-                let j = q.j as usize;
-                let mut dx = xi - x[j];
-                let mut dy = yi - y[j];
-                if px {
-                    if dx > half * lx {
-                        dx -= lx;
-                    } else if dx < -half * lx {
-                        dx += lx;
+        self.pairs
+            .par_chunks_mut(stride)
+            .enumerate()
+            .for_each(|(i, out)| {
+                let (xi, yi) = (x[i], y[i]);
+                for q in &mut out[..count[i] as usize] {
+                    let j = q.j as usize;
+                    let mut dx = xi - x[j];
+                    let mut dy = yi - y[j];
+                    if px {
+                        if dx > half * lx {
+                            dx -= lx;
+                        } else if dx < -half * lx {
+                            dx += lx;
+                        }
                     }
-                }
-                if py {
-                    if dy > half * ly {
-                        dy -= ly;
-                    } else if dy < -half * ly {
-                        dy += ly;
+                    if py {
+                        if dy > half * ly {
+                            dy -= ly;
+                        } else if dy < -half * ly {
+                            dy += ly;
+                        }
                     }
+                    let r = (dx * dx + dy * dy).sqrt();
+                    *q = Pair {
+                        j: q.j,
+                        dx,
+                        dy,
+                        r,
+                        w: kernel.w(r),
+                        f: kernel.grad_factor(r),
+                    };
                 }
-                let r = (dx * dx + dy * dy).sqrt();
-                *q = Pair { j: q.j, dx, dy, r, w: kernel.w(r), f: kernel.grad_factor(r) };
-            }
-        });
+            });
         true
     }
 
@@ -391,7 +422,9 @@ mod tests {
         let grid = Grid::new(domain, 2.0 * h);
         let mut s = 12345u64;
         let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64
         };
         let (x, y): (Vec<f64>, Vec<f64>) = (0..600).map(|_| (rnd(), rnd())).unzip();

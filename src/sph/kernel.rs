@@ -94,7 +94,11 @@ mod tests {
         for i in 1..199 {
             let r = i as f64 * 0.01;
             let fd = (k.w(r + 1e-6) - k.w(r - 1e-6)) / 2e-6;
-            assert!((k.dw_dr(r) - fd).abs() < 1e-6, "r={r}: {} vs {fd}", k.dw_dr(r));
+            assert!(
+                (k.dw_dr(r) - fd).abs() < 1e-6,
+                "r={r}: {} vs {fd}",
+                k.dw_dr(r)
+            );
         }
         assert_eq!(k.w(2.0), 0.0);
         assert_eq!(k.grad_factor(2.5), 0.0);
@@ -120,7 +124,10 @@ mod tests {
             }
         }
         assert!((s - 1.0).abs() < 0.01, "ΣVW = {s}");
-        assert!((gxx - 1.0).abs() < 0.01 && (gyy - 1.0).abs() < 0.01, "{gxx} {gyy}");
+        assert!(
+            (gxx - 1.0).abs() < 0.01 && (gyy - 1.0).abs() < 0.01,
+            "{gxx} {gyy}"
+        );
         assert!(gxy.abs() < 1e-12);
     }
 }

@@ -41,8 +41,14 @@ mod tests {
         let (djx, _) = collision_dv(-2.0, 0.0, 0.005, 0.0, 2.5e-5, e, 0.5);
         assert!((dix + djx).abs() < 1e-12);
         let (vi, vj) = (1.0 + dix, -1.0 + djx);
-        assert!(((vj - vi) - e * 2.0).abs() < 1e-12, "separation speed e·approach");
+        assert!(
+            ((vj - vi) - e * 2.0).abs() < 1e-12,
+            "separation speed e·approach"
+        );
         // Separating pairs are left alone.
-        assert_eq!(collision_dv(-2.0, 0.0, -0.005, 0.0, 2.5e-5, e, 0.5), (0.0, 0.0));
+        assert_eq!(
+            collision_dv(-2.0, 0.0, -0.005, 0.0, 2.5e-5, e, 0.5),
+            (0.0, 0.0)
+        );
     }
 }
