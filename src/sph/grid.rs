@@ -104,7 +104,6 @@ fn visit_candidates<T: Real>(
     let (px, py) = (grid.domain.periodic_x, grid.domain.periodic_y);
     let lx = T::c(grid.domain.width());
     let ly = T::c(grid.domain.height());
-    let half = T::c(0.5);
     let (cx, cy) = decode(keys[i]);
     let (xi, yi) = (x[i], y[i]);
     for oy in -1i64..=1 {
@@ -128,28 +127,28 @@ fn visit_candidates<T: Real>(
                 if j as usize == i {
                     continue;
                 }
-                let mut dx = xi - x[j as usize];
-                let mut dy = yi - y[j as usize];
-                if px {
-                    if dx > half * lx {
-                        dx -= lx;
-                    } else if dx < -half * lx {
-                        dx += lx;
-                    }
-                }
-                if py {
-                    if dy > half * ly {
-                        dy -= ly;
-                    } else if dy < -half * ly {
-                        dy += ly;
-                    }
-                }
+                let dx = min_image(xi - x[j as usize], lx, px);
+                let dy = min_image(yi - y[j as usize], ly, py);
                 let r2 = dx * dx + dy * dy;
                 if r2 < support2 {
                     f(j, dx, dy, r2);
                 }
             }
         }
+    }
+}
+
+/// The minimum-image separation along a periodic axis of length `l` (unchanged when not periodic).
+#[inline(always)]
+fn min_image<T: Real>(d: T, l: T, periodic: bool) -> T {
+    if !periodic {
+        d
+    } else if d > T::c(0.5) * l {
+        d - l
+    } else if d < -T::c(0.5) * l {
+        d + l
+    } else {
+        d
     }
 }
 
@@ -340,7 +339,6 @@ impl<T: Real> Neighbours<T> {
         }
         let (lx, ly) = (T::c(grid.domain.width()), T::c(grid.domain.height()));
         let (px, py) = (grid.domain.periodic_x, grid.domain.periodic_y);
-        let half = T::c(0.5);
         let stride = self.stride;
         let count = &self.count;
         self.pairs
@@ -350,22 +348,8 @@ impl<T: Real> Neighbours<T> {
                 let (xi, yi) = (x[i], y[i]);
                 for q in &mut out[..count[i] as usize] {
                     let j = q.j as usize;
-                    let mut dx = xi - x[j];
-                    let mut dy = yi - y[j];
-                    if px {
-                        if dx > half * lx {
-                            dx -= lx;
-                        } else if dx < -half * lx {
-                            dx += lx;
-                        }
-                    }
-                    if py {
-                        if dy > half * ly {
-                            dy -= ly;
-                        } else if dy < -half * ly {
-                            dy += ly;
-                        }
-                    }
+                    let dx = min_image(xi - x[j], lx, px);
+                    let dy = min_image(yi - y[j], ly, py);
                     let r = (dx * dx + dy * dy).sqrt();
                     *q = Pair {
                         j: q.j,
