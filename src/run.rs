@@ -177,7 +177,6 @@ fn manifest(
 }
 
 fn drive(scene: &Scene, dir: &Path, threads: usize, quiet: bool) -> Result<RunSummary> {
-    let t0 = Instant::now();
     let mut b = match make_backend(scene) {
         Ok(b) => b,
         Err(e) => {
@@ -283,7 +282,6 @@ fn drive(scene: &Scene, dir: &Path, threads: usize, quiet: bool) -> Result<RunSu
         &mpath,
         &manifest(scene, b.as_ref(), threads, wall, status, None),
     )?;
-    let _ = t0;
     Ok(RunSummary {
         dir: dir.to_path_buf(),
         steps: b.steps(),
