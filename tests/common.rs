@@ -31,3 +31,25 @@ pub fn scene(text: &str, sets: &[&str]) -> he4sph::config::Scene {
 
 pub const TG: &str = "[scene]\nkind = \"taylor_green\"\n[sph]\ncollision = false\ntransport_velocity = 7.0\nbackground_pressure = 0.0\n[taylor_green]\nperturbation = 0.1\n";
 pub const CAVITY: &str = "[scene]\nkind = \"cavity\"\n[sph]\ncollision = false\nh_over_dp = 1.5\ntransport_velocity = 7.0\nbackground_pressure = 0.0\n";
+
+/// Runs `he4sph run <crate>/<config> -o <out> <extra>...`.
+pub fn run_scene(config: &str, out: &std::path::Path, extra: &[&str]) -> Output {
+    he4sph()
+        .arg("run")
+        .arg(root(config))
+        .arg("-o")
+        .arg(out)
+        .args(extra)
+        .output()
+        .expect("start he4sph")
+}
+
+/// Panics with the command's stderr unless it succeeded.
+pub fn assert_success(out: &Output) {
+    assert!(
+        out.status.success(),
+        "exit {:?}: {}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

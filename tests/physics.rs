@@ -147,24 +147,21 @@ fn time_step_bound_and_blow_up() {
 #[test]
 fn blow_up_exit_code() {
     let dir = tempfile::tempdir().unwrap();
-    let out = he4sph()
-        .args([
-            "run",
-            root("configs/cavity_re100.toml").to_str().unwrap(),
-            "-o",
-        ])
-        .arg(dir.path().join("run"))
-        .args([
+    let out = run_scene(
+        "configs/cavity_re100.toml",
+        &dir.path().join("run"),
+        &[
             "--set",
             "cavity.resolution=20",
             "--set",
             "cavity.reynolds=1",
             "--set",
             "run.safety=3",
-        ])
-        .args(["--until", "5", "--quiet"])
-        .output()
-        .unwrap();
+            "--until",
+            "5",
+            "--quiet",
+        ],
+    );
     assert_eq!(
         out.status.code(),
         Some(3),

@@ -6,27 +6,18 @@ use common::*;
 #[test]
 fn cavity_run_writes_manifest_metrics_centrelines_validation() {
     let dir = tempfile::tempdir().unwrap();
-    let out = he4sph()
-        .args([
-            "run",
-            root("configs/cavity_re100.toml").to_str().unwrap(),
-            "-o",
-        ])
-        .arg(dir.path().join("run"))
-        .args([
+    let out = run_scene(
+        "configs/cavity_re100.toml",
+        &dir.path().join("run"),
+        &[
             "--set",
             "cavity.resolution=16",
             "--until",
             "0.05",
             "--quiet",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        ],
     );
+    assert_success(&out);
     let run = dir.path().join("run");
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("manifest.json")).unwrap()).unwrap();
@@ -81,11 +72,7 @@ fn sweep_tabulates_cost_and_error() {
         .arg(dir.path().join("sw"))
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let csv = std::fs::read_to_string(dir.path().join("sw/sweep.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 5, "{csv}");
