@@ -312,12 +312,16 @@ fn density<T: Real>(kernel: &CubicSpline<T>, nb: &Neighbours<T>, p: &mut Particl
     let w0 = kernel.w(T::zero());
     let kind = &p.kind;
     let mass = &p.mass;
-    p.rho.par_iter_mut().enumerate().for_each(|(i, rho)| {
-        if kind[i].is_fluid() {
-            let s: T = nb.of(i).iter().map(|q| q.w).sum();
-            *rho = mass[i] * (w0 + s);
-        }
-    });
+    p.rho
+        .par_iter_mut()
+        .zip(p.vol.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, (rho, vol))| {
+            if kind[i].is_fluid() {
+                *rho = mass[i] * (w0 + nb.wsum[i]);
+                *vol = mass[i] / *rho;
+            }
+        });
 }
 
 /// Tait pressure of fluid particles, then the Shepard-like interpolant over fluid neighbours.
@@ -348,17 +352,17 @@ fn pressure<T: Real>(
         return;
     }
     let w0 = kernel.w(T::zero());
-    let (kind, rho, mass) = (&p.kind, &p.rho, &p.mass);
+    let (kind, vol) = (&p.kind, &p.vol);
     let raw = &*raw;
     p.p.par_iter_mut().enumerate().for_each(|(i, pi)| {
         if !kind[i].is_fluid() {
             return;
         }
-        let (mut num, mut den) = pressure_interpolant_term(raw[i], mass[i] / rho[i], w0);
+        let (mut num, mut den) = pressure_interpolant_term(raw[i], vol[i], w0);
         for q in nb.of(i) {
             let j = q.j as usize;
             if kind[j].is_fluid() {
-                let (a, b) = pressure_interpolant_term(raw[j], mass[j] / rho[j], q.w);
+                let (a, b) = pressure_interpolant_term(raw[j], vol[j], q.w);
                 num += a;
                 den += b;
             }
@@ -391,6 +395,7 @@ fn walls<T: Real>(eos: &Tait<T>, nb: &Neighbours<T>, p: &mut Particles<T>) {
         if let Some((pw, rw, gx, gy)) = o {
             p.p[w] = pw;
             p.rho[w] = rw;
+            p.vol[w] = p.mass[w] / rw;
             p.gx[w] = gx;
             p.gy[w] = gy;
         }
@@ -432,7 +437,7 @@ fn forces<T: Real>(
                 return;
             }
             let (rho_i, p_i, m_i) = (p.rho[i], p.p[i], p.mass[i]);
-            let vol_i = m_i / rho_i;
+            let vol_i = p.vol[i];
             let (vxi, vyi) = (p.vx[i], p.vy[i]);
             let (mut fx, mut fy) = (T::zero(), T::zero());
             let (mut avx, mut avy) = (T::zero(), T::zero());
@@ -440,7 +445,7 @@ fn forces<T: Real>(
             for q in nb.of(i) {
                 let j = q.j as usize;
                 let (rho_j, p_j, m_j) = (p.rho[j], p.p[j], p.mass[j]);
-                let vol_j = m_j / rho_j;
+                let vol_j = p.vol[j];
                 let (vxj, vyj) = if p.kind[j] == Kind::Wall {
                     (p.gx[j], p.gy[j])
                 } else {

@@ -180,12 +180,20 @@ pub struct Pair<T> {
     pub f: T,
 }
 
-/// Neighbour lists with a fixed stride (the largest neighbour count of this build), self excluded.
+/// Neighbour lists in two levels: Verlet candidate lists (every j within 2h + skin, rebuilt from the
+/// cell grid only when some particle has moved half the skin) and, every step, the active pairs
+/// within 2h with their geometry cached. Both have a fixed stride per particle, self excluded.
 #[derive(Clone, Debug, Default)]
 pub struct Neighbours<T> {
+    /// Stride of `pairs` and `cand` (the largest candidate count of the last build).
     pub stride: usize,
+    /// Active pairs of each particle.
     pub count: Vec<u32>,
+    /// Σⱼ Wᵢⱼ over the active pairs (self excluded), for the summation density.
+    pub wsum: Vec<T>,
     pub pairs: Vec<Pair<T>>,
+    cand_count: Vec<u32>,
+    cand: Vec<u32>,
     keys: Vec<u32>,
     cell_start: Vec<u32>,
     fill: Vec<u32>,
@@ -230,14 +238,14 @@ impl<T: Real> Neighbours<T> {
         }
     }
 
-    /// Builds the neighbour lists of all particles from positions, after [`Neighbours::bin`]. One
-    /// pass with the previous stride; a second only when some particle gained neighbours beyond it.
+    /// Builds the neighbour lists of all particles from positions, after [`Neighbours::bin`].
     pub fn build(&mut self, grid: &Grid, kernel: &CubicSpline<T>, x: &[T], y: &[T]) {
         self.build_with_skin(grid, kernel, x, y, T::zero());
     }
 
-    /// As [`Neighbours::build`], listing every j within 2h + `skin`; pairs beyond 2h carry W = 0
-    /// and ∇W = 0 until [`Neighbours::refresh`] finds them inside.
+    /// As [`Neighbours::build`], with candidate lists reaching 2h + `skin` so that
+    /// [`Neighbours::refresh`] can reuse them. One pass with the previous stride; a second only when
+    /// some particle gained candidates beyond it.
     pub fn build_with_skin(
         &mut self,
         grid: &Grid,
@@ -257,15 +265,15 @@ impl<T: Real> Neighbours<T> {
         if self.stride == 0 {
             self.stride = 24;
         }
-        self.count.resize(n, 0);
+        self.cand_count.resize(n, 0);
         loop {
             let stride = self.stride;
-            self.pairs.resize(n * stride, Pair::default());
+            self.cand.resize(n * stride, 0);
             let (keys, cell_start, sorted) = (&self.keys, &self.cell_start, &self.sorted);
             let max = self
-                .pairs
+                .cand
                 .par_chunks_mut(stride)
-                .zip(self.count.par_iter_mut())
+                .zip(self.cand_count.par_iter_mut())
                 .enumerate()
                 .map(|(i, (out, count))| {
                     let mut k = 0usize;
@@ -278,17 +286,9 @@ impl<T: Real> Neighbours<T> {
                         y,
                         i,
                         reach2,
-                        |j, dx, dy, r2| {
+                        |j, _, _, _| {
                             if k < stride {
-                                let r = r2.sqrt();
-                                out[k] = Pair {
-                                    j,
-                                    dx,
-                                    dy,
-                                    r,
-                                    w: kernel.w(r),
-                                    f: kernel.grad_factor(r),
-                                };
+                                out[k] = j;
                             }
                             k += 1;
                         },
@@ -303,33 +303,70 @@ impl<T: Real> Neighbours<T> {
             }
             self.stride = max + max / 4 + 1;
         }
+        self.evaluate_pairs(grid, kernel, x, y);
     }
 
     /// Largest displacement since the last build, in the minimum image.
     fn max_displacement(&self, grid: &Grid, x: &[T], y: &[T]) -> T {
         let (lx, ly) = (T::c(grid.domain.width()), T::c(grid.domain.height()));
         let (px, py) = (grid.domain.periodic_x, grid.domain.periodic_y);
-        let half = T::c(0.5);
         (0..x.len())
             .into_par_iter()
             .map(|i| {
-                let mut dx = (x[i] - self.x_ref[i]).abs();
-                let mut dy = (y[i] - self.y_ref[i]).abs();
-                if px && dx > half * lx {
-                    dx = lx - dx;
-                }
-                if py && dy > half * ly {
-                    dy = ly - dy;
-                }
+                let dx = min_image(x[i] - self.x_ref[i], lx, px);
+                let dy = min_image(y[i] - self.y_ref[i], ly, py);
                 dx * dx + dy * dy
             })
             .reduce(|| T::zero(), |a, b| a.max(b))
             .sqrt()
     }
 
-    /// Recomputes the pair geometry of the existing lists from new positions, or returns false when
-    /// some particle moved more than half the skin since the last build (the lists may then miss a
-    /// neighbour and must be rebuilt).
+    /// Active pairs (within 2h) of every particle from its candidates, with cached geometry.
+    fn evaluate_pairs(&mut self, grid: &Grid, kernel: &CubicSpline<T>, x: &[T], y: &[T]) {
+        let n = x.len();
+        let (lx, ly) = (T::c(grid.domain.width()), T::c(grid.domain.height()));
+        let (px, py) = (grid.domain.periodic_x, grid.domain.periodic_y);
+        let stride = self.stride;
+        let support2 = kernel.support2;
+        self.pairs.resize(n * stride, Pair::default());
+        self.count.resize(n, 0);
+        self.wsum.resize(n, T::zero());
+        let (cand, cand_count) = (&self.cand, &self.cand_count);
+        self.pairs
+            .par_chunks_mut(stride)
+            .zip(self.count.par_iter_mut().zip(self.wsum.par_iter_mut()))
+            .enumerate()
+            .for_each(|(i, (out, (count, wsum)))| {
+                let (xi, yi) = (x[i], y[i]);
+                let mut k = 0;
+                let mut sw = T::zero();
+                for &j in &cand[i * stride..i * stride + cand_count[i] as usize] {
+                    let dx = min_image(xi - x[j as usize], lx, px);
+                    let dy = min_image(yi - y[j as usize], ly, py);
+                    let r2 = dx * dx + dy * dy;
+                    if r2 < support2 {
+                        let r = r2.sqrt();
+                        let w = kernel.w(r);
+                        sw += w;
+                        out[k] = Pair {
+                            j,
+                            dx,
+                            dy,
+                            r,
+                            w,
+                            f: kernel.grad_factor(r),
+                        };
+                        k += 1;
+                    }
+                }
+                *count = k as u32;
+                *wsum = sw;
+            });
+    }
+
+    /// Recomputes the active pairs from the candidate lists at new positions, or returns false
+    /// when some particle moved more than half the skin since the last build (the candidates may
+    /// then miss a neighbour and must be rebuilt).
     pub fn refresh(&mut self, grid: &Grid, kernel: &CubicSpline<T>, x: &[T], y: &[T]) -> bool {
         if self.x_ref.len() != x.len()
             || self.skin <= T::zero()
@@ -337,30 +374,7 @@ impl<T: Real> Neighbours<T> {
         {
             return false;
         }
-        let (lx, ly) = (T::c(grid.domain.width()), T::c(grid.domain.height()));
-        let (px, py) = (grid.domain.periodic_x, grid.domain.periodic_y);
-        let stride = self.stride;
-        let count = &self.count;
-        self.pairs
-            .par_chunks_mut(stride)
-            .enumerate()
-            .for_each(|(i, out)| {
-                let (xi, yi) = (x[i], y[i]);
-                for q in &mut out[..count[i] as usize] {
-                    let j = q.j as usize;
-                    let dx = min_image(xi - x[j], lx, px);
-                    let dy = min_image(yi - y[j], ly, py);
-                    let r = (dx * dx + dy * dy).sqrt();
-                    *q = Pair {
-                        j: q.j,
-                        dx,
-                        dy,
-                        r,
-                        w: kernel.w(r),
-                        f: kernel.grad_factor(r),
-                    };
-                }
-            });
+        self.evaluate_pairs(grid, kernel, x, y);
         true
     }
 

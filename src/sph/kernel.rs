@@ -30,36 +30,25 @@ impl<T: Real> CubicSpline<T> {
         T::c(2.0) * self.h
     }
 
-    /// W(r).
+    /// W(r) = σ/4 [(2 − q)₊³ − 4(1 − q)₊³], q = r/h, written without branches (the pair loops run
+    /// it for every neighbour, and q < 1 is unpredictable).
     #[inline(always)]
     pub fn w(&self, r: T) -> T {
         let q = r * self.inv_h;
-        let one = T::one();
-        let two = T::c(2.0);
-        if q < one {
-            self.sigma * (one - T::c(1.5) * q * q + T::c(0.75) * q * q * q)
-        } else if q < two {
-            let t = two - q;
-            self.sigma * T::c(0.25) * t * t * t
-        } else {
-            T::zero()
-        }
+        let a = (T::c(2.0) - q).max(T::zero());
+        let b = (T::one() - q).max(T::zero());
+        self.sigma * T::c(0.25) * (a * a * a - T::c(4.0) * b * b * b)
     }
 
-    /// (dW/dr)/r, so that ∇ᵢWᵢⱼ = f · (rᵢ − rⱼ). Finite at r = 0 (coincident particles give ∇W = 0).
+    /// (dW/dr)/r, so that ∇ᵢWᵢⱼ = f · (rᵢ − rⱼ); σ/(4h²) [12(1 − q)₊² − 3(2 − q)₊²]/q, branch-free.
+    /// At r = 0 it returns 0 (∇W = 0 there either way, and coincident particles give no NaN).
     #[inline(always)]
     pub fn grad_factor(&self, r: T) -> T {
         let q = r * self.inv_h;
-        let one = T::one();
-        let two = T::c(2.0);
-        if q < one {
-            self.sigma * self.inv_h * self.inv_h * (T::c(-3.0) + T::c(2.25) * q)
-        } else if q < two {
-            let t = two - q;
-            T::c(-0.75) * self.sigma * self.inv_h * t * t / r
-        } else {
-            T::zero()
-        }
+        let a = (T::c(2.0) - q).max(T::zero());
+        let b = (T::one() - q).max(T::zero());
+        let num = T::c(12.0) * b * b - T::c(3.0) * a * a;
+        self.sigma * T::c(0.25) * self.inv_h * self.inv_h * num / q.max(T::c(1e-12))
     }
 
     /// dW/dr.
@@ -103,6 +92,30 @@ mod tests {
         assert_eq!(k.w(2.0), 0.0);
         assert_eq!(k.grad_factor(2.5), 0.0);
         assert!(k.grad_factor(0.0).is_finite());
+        // the branch-free forms equal the piecewise polynomials
+        for i in 0..=250 {
+            let r = i as f64 * 0.01;
+            let q = r;
+            let sigma = 10.0 / (7.0 * std::f64::consts::PI);
+            let w = if q < 1.0 {
+                sigma * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
+            } else if q < 2.0 {
+                sigma * 0.25 * (2.0 - q).powi(3)
+            } else {
+                0.0
+            };
+            assert!((k.w(r) - w).abs() < 1e-14, "r={r}");
+            if r > 0.0 {
+                let f = if q < 1.0 {
+                    sigma * (-3.0 + 2.25 * q)
+                } else if q < 2.0 {
+                    -0.75 * sigma * (2.0 - q).powi(2) / r
+                } else {
+                    0.0
+                };
+                assert!((k.grad_factor(r) - f).abs() < 1e-12, "r={r}");
+            }
+        }
     }
 
     /// On a regular lattice, Σ V W = 1 and Σ V (rⱼ − rᵢ) ⊗ ∇ᵢW = I to within lattice error.

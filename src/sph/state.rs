@@ -43,6 +43,8 @@ pub struct Particles<T> {
     pub rho: Vec<T>,
     /// Pressure (dyn/cm²).
     pub p: Vec<T>,
+    /// Volume m/ρ (cm² per unit length), refreshed with the density every step.
+    pub vol: Vec<T>,
     /// Ghost velocity of wall particles for the no-slip condition, 2v_w − ṽ (cm/s); fluid: unused.
     pub gx: Vec<T>,
     pub gy: Vec<T>,
@@ -74,6 +76,7 @@ impl<T: Real> Particles<T> {
         self.mass.push(T::c(mass));
         self.rho.push(T::c(rho));
         self.p.push(T::zero());
+        self.vol.push(T::c(mass / rho));
         self.gx.push(T::c(vx));
         self.gy.push(T::c(vy));
         self.bx.push(T::zero());
@@ -98,6 +101,7 @@ impl<T: Real> Particles<T> {
             &mut self.mass,
             &mut self.rho,
             &mut self.p,
+            &mut self.vol,
             &mut self.gx,
             &mut self.gy,
             &mut self.bx,
@@ -109,7 +113,7 @@ impl<T: Real> Particles<T> {
 
     /// Bytes held per particle (for memory estimates).
     pub fn bytes_per_particle() -> usize {
-        4 + 1 + 13 * std::mem::size_of::<T>()
+        4 + 1 + 14 * std::mem::size_of::<T>()
     }
 }
 
