@@ -560,8 +560,12 @@ impl<T: Real> Backend for CpuBackend<T> {
         self.evaluate();
         self.timers
             .time("integrate", || kick(&mut self.particles, half));
-        self.check()?;
-        self.dt = self.next_dt();
+        let t0 = std::time::Instant::now();
+        let checked = self.check();
+        let dt = self.next_dt();
+        *self.timers.stages.entry("check").or_default() += t0.elapsed();
+        checked?;
+        self.dt = dt;
         Ok(())
     }
 
