@@ -6,12 +6,23 @@ use std::process::ExitCode;
 use crate::cli::{Cli, Command, RunArgs, SweepArgs};
 use crate::config::{ConfigError, Scene};
 use crate::error::{Error, Result};
-use crate::run::{prepare_dir, run, RunOptions};
+use crate::run::{prepare_dir, resume, run, ResumeOptions, RunOptions, RunSummary};
 
 /// Runs a parsed command line.
 pub fn dispatch(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Run(a) => cmd_run(a),
+        Command::Resume(a) => {
+            let s = resume(&ResumeOptions {
+                dir: a.dir,
+                until: a.until,
+                steps: a.steps,
+                threads: a.threads,
+                quiet: a.quiet,
+            })?;
+            report(&s);
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Scenes { dir } => cmd_scenes(&dir),
         Command::Sweep(a) => cmd_sweep(a),
     }
@@ -26,6 +37,12 @@ fn cmd_run(a: RunArgs) -> Result<ExitCode> {
         quiet: a.overrides.quiet,
     };
     let s = run(&opts)?;
+    report(&s);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Prints the one-line summary of a finished run and its validation numbers.
+fn report(s: &RunSummary) {
     println!(
         "{}: {} after {} steps, t = {:.4} s, {:.1} s wall, {:.3e} particle-steps/s ({} particles)",
         s.dir.display(),
@@ -56,11 +73,11 @@ fn cmd_run(a: RunArgs) -> Result<ExitCode> {
             println!("validation: {}", parts.join(", "));
         }
     }
-    Ok(ExitCode::SUCCESS)
 }
 
 fn cmd_scenes(dir: &Path) -> Result<ExitCode> {
-    let rd = std::fs::read_dir(dir).map_err(Error::io(dir))?;
+    let rd = std::fs::read_dir(dir)
+        .map_err(|e| Error::Refused(format!("cannot list scenes in {}: {e}", dir.display())))?;
     let mut files: Vec<PathBuf> = rd
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))

@@ -15,6 +15,8 @@ pub struct Cli {
 pub enum Command {
     /// Run a scene and write its run directory.
     Run(RunArgs),
+    /// Continue a run from its newest valid checkpoint.
+    Resume(ResumeArgs),
     /// List the scenes in configs/ with a one-line description each.
     Scenes {
         /// Directory holding scene files.
@@ -96,6 +98,24 @@ pub struct RunArgs {
     pub out: Option<PathBuf>,
     #[command(flatten)]
     pub overrides: Overrides,
+}
+
+#[derive(Args, Debug)]
+pub struct ResumeArgs {
+    /// Run directory written by `he4sph run`.
+    pub dir: PathBuf,
+    /// New end time (s); default: the run's run.end_time.
+    #[arg(long, value_name = "SECONDS")]
+    pub until: Option<f64>,
+    /// New step limit; sets run.max_steps.
+    #[arg(long, value_name = "N")]
+    pub steps: Option<u64>,
+    /// Worker threads (0 = one per core).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<u64>,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 #[derive(Args, Debug)]

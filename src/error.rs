@@ -24,6 +24,14 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+    /// SIGINT or SIGTERM stopped the run after writing a checkpoint (exit 130 or 143).
+    #[error("interrupted by {signal} at step {step} (t = {time:.6e} s); checkpoint written; continue with: he4sph resume {dir}")]
+    Interrupted {
+        signal: &'static str,
+        step: u64,
+        time: f64,
+        dir: String,
+    },
     /// Anything else (exit 1).
     #[error("{0}")]
     Other(String),
@@ -35,6 +43,13 @@ impl Error {
         match self {
             Error::Config(_) | Error::Refused(_) => 2,
             Error::BlowUp(_) => 3,
+            Error::Interrupted { signal, .. } => {
+                if *signal == "SIGINT" {
+                    130
+                } else {
+                    143
+                }
+            }
             Error::Io { .. } | Error::Other(_) => 1,
         }
     }

@@ -2,6 +2,8 @@
 //! backend, write metrics as it goes, and write the scene's validation at the end.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
 use serde_json::json;
@@ -12,7 +14,9 @@ use crate::backend::cpu::CpuBackend;
 use crate::backend::Backend;
 use crate::config::{ConfigError, Precision, Scene, SceneKind};
 use crate::error::{Error, Result};
-use crate::output::metrics::{MetricsWriter, Row};
+use crate::output::checkpoint;
+use crate::output::metrics::{CsvWriter, Row, METRICS_COLUMNS, TIMING_COLUMNS};
+use crate::output::vtk;
 use crate::output::{write_atomic, write_json};
 use crate::scenes;
 use crate::sph::grid::Neighbours;
@@ -120,9 +124,373 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
         .clone()
         .unwrap_or_else(|| Path::new("runs").join(&scene.name));
     prepare_dir(&dir, opts.force)?;
+    write_atomic(&dir.join("scene.toml"), scene.resolved_toml.as_bytes())?;
     let pool = thread_pool(scene.run.threads)?;
     let threads = pool.current_num_threads();
-    pool.install(|| drive(&scene, &dir, threads, opts.quiet))
+    pool.install(|| {
+        let b = match make_backend(&scene) {
+            Ok(b) => b,
+            Err(e) => {
+                let _ = write_json(
+                    &dir.join("manifest.json"),
+                    &json!({"status": "failed", "message": e.to_string(), "scene": scene}),
+                );
+                return Err(e);
+            }
+        };
+        let metrics = CsvWriter::create(&dir.join("metrics.csv"), METRICS_COLUMNS)?;
+        let timing = CsvWriter::create(&dir.join("timing.csv"), TIMING_COLUMNS)?;
+        let mut d = Driver {
+            next_output: scene.output.interval,
+            scene: &scene,
+            dir: &dir,
+            threads,
+            b,
+            metrics,
+            timing,
+            history: vec![],
+            last_row_step: 0,
+            wall_before: 0.0,
+            start: Instant::now(),
+        };
+        d.write_row()?;
+        if scene.output.vtk_every > 0 {
+            d.write_vtk()?;
+        }
+        d.run(opts.quiet)
+    })
+}
+
+/// What `he4sph resume` was asked for.
+#[derive(Clone, Debug, Default)]
+pub struct ResumeOptions {
+    pub dir: PathBuf,
+    /// New end time (s).
+    pub until: Option<f64>,
+    /// New step limit.
+    pub steps: Option<u64>,
+    pub threads: Option<u64>,
+    pub quiet: bool,
+}
+
+/// Continues a run from its newest valid checkpoint, cutting metrics, timing and VTK output back
+/// to it so that no row is missing or written twice.
+pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
+    let dir = &opts.dir;
+    let scene_path = dir.join("scene.toml");
+    if !scene_path.is_file() {
+        return Err(Error::Refused(format!(
+            "{}: not a run directory (no scene.toml)",
+            dir.display()
+        )));
+    }
+    let mut sets = vec![];
+    if let Some(t) = opts.until {
+        sets.push(format!("run.end_time={t:?}"));
+    }
+    if let Some(n) = opts.steps {
+        sets.push(format!("run.max_steps={n}"));
+    }
+    if let Some(n) = opts.threads {
+        sets.push(format!("run.threads={n}"));
+    }
+    let scene = Scene::load(&scene_path, &sets)?;
+    let (path, header, payload) = checkpoint::newest_valid(dir)?;
+    let expected = scenes::particle_count(&scene) as u64;
+    if header.particles != expected || header.precision != precision_name(&scene) {
+        return Err(Error::Refused(format!(
+            "{}: holds {} {} particles, the run's scene has {expected} {}",
+            path.display(),
+            header.particles,
+            header.precision,
+            precision_name(&scene)
+        )));
+    }
+    eprintln!(
+        "resuming {} from {} (step {}, t = {:.6e} s)",
+        dir.display(),
+        path.display(),
+        header.step,
+        header.time
+    );
+    write_atomic(&scene_path, scene.resolved_toml.as_bytes())?;
+    let pool = thread_pool(scene.run.threads)?;
+    let threads = pool.current_num_threads();
+    pool.install(|| {
+        let b = restore_backend(&scene, &header, &payload)?;
+        let metrics = CsvWriter::resume(
+            &dir.join("metrics.csv"),
+            METRICS_COLUMNS,
+            header.metrics_rows,
+        )?;
+        let timing =
+            CsvWriter::resume(&dir.join("timing.csv"), TIMING_COLUMNS, header.timing_rows)?;
+        vtk::truncate_after(dir, header.step, scene.output.vtk_every)?;
+        let wall_before = std::fs::read_to_string(dir.join("manifest.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|m| m["wall_seconds"].as_f64())
+            .unwrap_or(0.0);
+        let mut d = Driver {
+            next_output: header.next_output,
+            scene: &scene,
+            dir,
+            threads,
+            b,
+            metrics,
+            timing,
+            history: header.history.clone(),
+            last_row_step: header.last_row_step,
+            wall_before,
+            start: Instant::now(),
+        };
+        d.run(opts.quiet)
+    })
+}
+
+fn precision_name(scene: &Scene) -> &'static str {
+    match scene.run.precision {
+        Precision::F64 => "f64",
+        Precision::F32 => "f32",
+    }
+}
+
+/// Rebuilds a backend from a checkpoint payload.
+fn restore_backend(
+    scene: &Scene,
+    h: &checkpoint::Header,
+    payload: &[u8],
+) -> Result<Box<dyn Backend>> {
+    fn build<T: Real>(
+        scene: &Scene,
+        h: &checkpoint::Header,
+        payload: &[u8],
+    ) -> Result<Box<dyn Backend>> {
+        let setup = scenes::build::<T>(scene);
+        let saved = checkpoint::decode::<T>(payload, h.particles as usize)
+            .map_err(|e| Error::Refused(format!("checkpoint payload: {e}")))?;
+        Ok(Box::new(CpuBackend::restore(
+            setup.params,
+            &setup.particles,
+            saved,
+            h.time,
+            h.step,
+            h.dt,
+        )))
+    }
+    match scene.run.precision {
+        Precision::F64 => build::<f64>(scene, h, payload),
+        Precision::F32 => build::<f32>(scene, h, payload),
+    }
+}
+
+/// SIGINT and SIGTERM flags, registered once per process.
+fn signal_flags() -> &'static (Arc<AtomicBool>, Arc<AtomicBool>) {
+    static FLAGS: OnceLock<(Arc<AtomicBool>, Arc<AtomicBool>)> = OnceLock::new();
+    FLAGS.get_or_init(|| {
+        let int = Arc::new(AtomicBool::new(false));
+        let term = Arc::new(AtomicBool::new(false));
+        let _ = signal_hook::flag::register(signal_hook::consts::SIGINT, int.clone());
+        let _ = signal_hook::flag::register(signal_hook::consts::SIGTERM, term.clone());
+        (int, term)
+    })
+}
+
+/// The step loop with its outputs.
+struct Driver<'a> {
+    scene: &'a Scene,
+    dir: &'a Path,
+    threads: usize,
+    b: Box<dyn Backend>,
+    metrics: CsvWriter,
+    timing: CsvWriter,
+    history: Vec<(f64, f64)>,
+    next_output: f64,
+    last_row_step: u64,
+    /// Wall seconds of earlier sessions of this run (resume).
+    wall_before: f64,
+    start: Instant,
+}
+
+impl Driver<'_> {
+    fn wall(&self) -> f64 {
+        self.wall_before + self.start.elapsed().as_secs_f64()
+    }
+
+    fn rate(&self) -> f64 {
+        let session = self.start.elapsed().as_secs_f64().max(1e-12);
+        self.b.len() as f64 * self.b.steps() as f64 / (self.wall_before + session)
+    }
+
+    fn write_row(&mut self) -> Result<()> {
+        let s = self.b.snapshot();
+        let ke = s.kinetic_energy();
+        let row = Row {
+            step: self.b.steps(),
+            time: self.b.time(),
+            dt: self.b.dt(),
+            kinetic_energy: ke,
+            max_speed: s.max_speed(),
+            max_density_error: density_error(&s, self.scene.fluid.density),
+        };
+        self.metrics.write_line(&row.line())?;
+        let timing = format!("{},{:.3},{:.4e}\n", row.step, self.wall(), self.rate());
+        self.timing.write_line(&timing)?;
+        self.last_row_step = row.step;
+        self.history.push((row.time, ke));
+        Ok(())
+    }
+
+    fn write_vtk(&self) -> Result<()> {
+        vtk::write(self.dir, self.b.steps(), self.b.time(), &self.b.snapshot())
+    }
+
+    fn checkpoint(&self) -> Result<PathBuf> {
+        let h = checkpoint::Header {
+            version: checkpoint::VERSION,
+            he4sph_version: env!("CARGO_PKG_VERSION").into(),
+            scene_name: self.scene.name.clone(),
+            seed: self.scene.seed,
+            precision: self.b.precision().into(),
+            particles: self.b.len() as u64,
+            step: self.b.steps(),
+            time: self.b.time(),
+            dt: self.b.dt(),
+            metrics_rows: self.metrics.rows,
+            timing_rows: self.timing.rows,
+            next_output: self.next_output,
+            last_row_step: self.last_row_step,
+            history: self.history.clone(),
+        };
+        checkpoint::write(
+            self.dir,
+            &h,
+            &self.b.encode_state(),
+            self.scene.output.checkpoint_keep as usize,
+        )
+    }
+
+    fn write_manifest(&self, status: &str, message: Option<&str>) -> Result<()> {
+        write_json(
+            &self.dir.join("manifest.json"),
+            &manifest(
+                self.scene,
+                self.b.as_ref(),
+                self.threads,
+                self.wall(),
+                status,
+                message,
+            ),
+        )
+    }
+
+    /// Steps to the end, writing rows, checkpoints and snapshots; on a write error the run stops
+    /// with the error and the last good checkpoint stays in place.
+    fn run(&mut self, quiet: bool) -> Result<RunSummary> {
+        let result = self.step_loop(quiet);
+        if let Err(e) = &result {
+            if !matches!(e, Error::BlowUp(_) | Error::Interrupted { .. }) {
+                let _ = self.write_manifest("failed", Some(&e.to_string()));
+            }
+        }
+        result
+    }
+
+    fn step_loop(&mut self, quiet: bool) -> Result<RunSummary> {
+        let scene = self.scene;
+        self.write_manifest("running", None)?;
+        let end = scene.run.end_time;
+        let interval = scene.output.interval;
+        let progress = Progress::new(end, quiet);
+        let mut steady_at: Option<f64> = None;
+        let (sigint, sigterm) = signal_flags();
+        loop {
+            let signal = if sigint.swap(false, Ordering::SeqCst) {
+                Some("SIGINT")
+            } else if sigterm.swap(false, Ordering::SeqCst) {
+                Some("SIGTERM")
+            } else {
+                None
+            };
+            if let Some(signal) = signal {
+                progress.finish();
+                self.checkpoint()?;
+                let e = Error::Interrupted {
+                    signal,
+                    step: self.b.steps(),
+                    time: self.b.time(),
+                    dir: self.dir.display().to_string(),
+                };
+                self.write_manifest("interrupted", Some(&e.to_string()))?;
+                return Err(e);
+            }
+            if self.b.time() >= end * (1.0 - 1e-12) {
+                break;
+            }
+            if scene.run.max_steps > 0 && self.b.steps() >= scene.run.max_steps {
+                break;
+            }
+            if let Err(e) = self.b.step() {
+                progress.finish();
+                self.write_manifest("blow-up", Some(&e.to_string()))?;
+                return Err(e.into());
+            }
+            let steps = self.b.steps();
+            if steps % 25 == 0 {
+                progress.update(steps, self.b.time(), self.rate());
+            }
+            if self.b.time() >= self.next_output * (1.0 - 1e-9) {
+                while self.next_output <= self.b.time() * (1.0 + 1e-9) {
+                    self.next_output += interval;
+                }
+                self.write_row()?;
+                if scene.kind == SceneKind::Cavity {
+                    if let Some(t) = steady_check(scene, &self.history) {
+                        steady_at = Some(t);
+                        break;
+                    }
+                }
+            }
+            if scene.output.vtk_every > 0 && steps % scene.output.vtk_every == 0 {
+                self.write_vtk()?;
+            }
+            if scene.output.checkpoint_every > 0 && steps % scene.output.checkpoint_every == 0 {
+                self.checkpoint()?;
+            }
+        }
+        // The final checkpoint is taken before the off-schedule last row and snapshot, so that a
+        // run extended with `resume --until` writes exactly the rows of one longer run.
+        self.checkpoint()?;
+        if self.last_row_step != self.b.steps() {
+            self.write_row()?;
+        }
+        if scene.output.vtk_every > 0 && self.b.steps() % scene.output.vtk_every != 0 {
+            self.write_vtk()?;
+        }
+        progress.finish();
+        let b = self.b.as_ref();
+        let validation = match scene.kind {
+            SceneKind::Cavity => Some(cavity_results(scene, b, self.dir, steady_at)?),
+            SceneKind::TaylorGreen => Some(taylor_green_results(scene, self.dir)?),
+        };
+        let status = if steady_at.is_some() {
+            "steady"
+        } else {
+            "completed"
+        };
+        self.write_manifest(status, None)?;
+        Ok(RunSummary {
+            dir: self.dir.to_path_buf(),
+            steps: b.steps(),
+            time: b.time(),
+            wall_seconds: self.wall(),
+            particles: b.len(),
+            particle_steps_per_second: self.rate(),
+            state_hash: b.state_hash(),
+            validation,
+            status: status.into(),
+        })
+    }
 }
 
 /// Refuses an existing directory without `force`; with it, empties it. Then creates it.
@@ -173,125 +541,6 @@ fn manifest(
         "peak_rss_bytes": peak_rss(),
         "stage_seconds": b.timers().seconds(),
         "final_state_sha256": b.state_hash(),
-    })
-}
-
-fn drive(scene: &Scene, dir: &Path, threads: usize, quiet: bool) -> Result<RunSummary> {
-    let mut b = match make_backend(scene) {
-        Ok(b) => b,
-        Err(e) => {
-            let _ = write_json(
-                &dir.join("manifest.json"),
-                &json!({"status": "failed", "message": e.to_string(), "scene": scene}),
-            );
-            return Err(e);
-        }
-    };
-    let mpath = dir.join("manifest.json");
-    write_json(
-        &mpath,
-        &manifest(scene, b.as_ref(), threads, 0.0, "running", None),
-    )?;
-    let mut metrics = MetricsWriter::create(&dir.join("metrics.csv"))?;
-    let rho0 = scene.fluid.density;
-    let mut history: Vec<(f64, f64)> = vec![];
-    let write_row = |b: &dyn Backend, metrics: &mut MetricsWriter, wall: f64| -> Result<f64> {
-        let s = b.snapshot();
-        let ke = s.kinetic_energy();
-        metrics.write(&Row {
-            step: b.steps(),
-            time: b.time(),
-            dt: b.dt(),
-            kinetic_energy: ke,
-            max_speed: s.max_speed(),
-            max_density_error: density_error(&s, rho0),
-            wall_seconds: wall,
-            particle_steps_per_second: b.len() as f64 * b.steps() as f64 / wall.max(1e-12),
-        })?;
-        Ok(ke)
-    };
-    history.push((0.0, write_row(b.as_ref(), &mut metrics, 0.0)?));
-    let end = scene.run.end_time;
-    let interval = scene.output.interval;
-    let mut next_out = interval;
-    let progress = Progress::new(end, quiet);
-    let mut steady_at: Option<f64> = None;
-    let mut last_row_step = 0;
-    let loop_start = Instant::now();
-    loop {
-        if b.time() >= end * (1.0 - 1e-12) {
-            break;
-        }
-        if scene.run.max_steps > 0 && b.steps() >= scene.run.max_steps {
-            break;
-        }
-        if let Err(e) = b.step() {
-            progress.finish();
-            let wall = loop_start.elapsed().as_secs_f64();
-            write_json(
-                &mpath,
-                &manifest(
-                    scene,
-                    b.as_ref(),
-                    threads,
-                    wall,
-                    "blow-up",
-                    Some(&e.to_string()),
-                ),
-            )?;
-            return Err(e.into());
-        }
-        let wall = loop_start.elapsed().as_secs_f64();
-        if b.steps() % 25 == 0 {
-            progress.update(
-                b.steps(),
-                b.time(),
-                b.len() as f64 * b.steps() as f64 / wall.max(1e-12),
-            );
-        }
-        if b.time() >= next_out * (1.0 - 1e-9) {
-            while next_out <= b.time() * (1.0 + 1e-9) {
-                next_out += interval;
-            }
-            let ke = write_row(b.as_ref(), &mut metrics, wall)?;
-            last_row_step = b.steps();
-            history.push((b.time(), ke));
-            if scene.kind == SceneKind::Cavity && steady_at.is_none() {
-                if let Some(t) = steady_check(scene, &history) {
-                    steady_at = Some(t);
-                    break;
-                }
-            }
-        }
-    }
-    let wall = loop_start.elapsed().as_secs_f64();
-    if last_row_step != b.steps() {
-        write_row(b.as_ref(), &mut metrics, wall)?;
-    }
-    progress.finish();
-    let validation = match scene.kind {
-        SceneKind::Cavity => Some(cavity_results(scene, b.as_ref(), dir, steady_at)?),
-        SceneKind::TaylorGreen => Some(taylor_green_results(scene, dir)?),
-    };
-    let status = if steady_at.is_some() {
-        "steady"
-    } else {
-        "completed"
-    };
-    write_json(
-        &mpath,
-        &manifest(scene, b.as_ref(), threads, wall, status, None),
-    )?;
-    Ok(RunSummary {
-        dir: dir.to_path_buf(),
-        steps: b.steps(),
-        time: b.time(),
-        wall_seconds: wall,
-        particles: b.len(),
-        particle_steps_per_second: b.len() as f64 * b.steps() as f64 / wall.max(1e-12),
-        state_hash: b.state_hash(),
-        validation,
-        status: status.into(),
     })
 }
 

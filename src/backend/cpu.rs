@@ -69,6 +69,39 @@ impl<T: Real> CpuBackend<T> {
         Ok(b)
     }
 
+    /// Continues from a checkpointed state (internal order, accelerations of the step that wrote it)
+    /// without re-sorting or re-evaluating, so the next step is the one the original run would
+    /// have taken. `initial` is the scene's initial state, for the rotating wall's reference
+    /// positions.
+    pub fn restore(
+        params: SolverParams,
+        initial: &Particles<T>,
+        saved: Particles<T>,
+        time: f64,
+        steps: u64,
+        dt: f64,
+    ) -> Self {
+        let mut origin = vec![(0.0, 0.0); initial.len()];
+        for k in 0..initial.len() {
+            origin[initial.id[k] as usize] = (initial.x[k].f64(), initial.y[k].f64());
+        }
+        CpuBackend {
+            kernel: CubicSpline::new(params.h),
+            eos: Tait::new(params.rho0, params.c0, params.pb),
+            grid: Grid::new(params.domain, (2.0 + params.neighbour_skin) * params.h),
+            params,
+            particles: saved,
+            nb: Neighbours::default(),
+            wall_origin: origin,
+            scratch_a: vec![],
+            scratch_b: vec![],
+            time,
+            steps,
+            dt,
+            timers: StageTimers::default(),
+        }
+    }
+
     fn resort(&mut self) {
         let p = &mut self.particles;
         self.nb.bin(&self.grid, &p.x, &p.y);
@@ -588,5 +621,13 @@ impl<T: Real> Backend for CpuBackend<T> {
 
     fn timers(&self) -> &StageTimers {
         &self.timers
+    }
+
+    fn precision(&self) -> &'static str {
+        T::NAME
+    }
+
+    fn encode_state(&self) -> Vec<u8> {
+        crate::output::checkpoint::encode(&self.particles)
     }
 }

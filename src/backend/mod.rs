@@ -68,4 +68,8 @@ pub trait Backend: Send {
     fn state_hash(&self) -> String;
     /// Per-stage wall time.
     fn timers(&self) -> &StageTimers;
+    /// "f64" or "f32".
+    fn precision(&self) -> &'static str;
+    /// The full particle state, bit-exact, for a checkpoint (see `output::checkpoint`).
+    fn encode_state(&self) -> Vec<u8>;
 }

@@ -61,11 +61,23 @@ impl Default for RunSection {
 pub struct OutputSection {
     /// Simulated time between rows of metrics.csv (s). Default 0.1.
     pub interval: f64,
+    /// Steps between checkpoints (one is also written at the end and on SIGINT/SIGTERM);
+    /// 0 = only those. Default 2000.
+    pub checkpoint_every: u64,
+    /// Checkpoints kept (the newest). Default 3.
+    pub checkpoint_keep: u64,
+    /// Steps between VTK particle snapshots (`vtk/*.vtu` + `particles.pvd`); 0 = none. Default 0.
+    pub vtk_every: u64,
 }
 
 impl Default for OutputSection {
     fn default() -> Self {
-        OutputSection { interval: 0.1 }
+        OutputSection {
+            interval: 0.1,
+            checkpoint_every: 2000,
+            checkpoint_keep: 3,
+            vtk_every: 0,
+        }
     }
 }
 
@@ -222,6 +234,10 @@ pub struct Scene {
     pub fluid: FluidSection,
     pub cavity: CavitySection,
     pub taylor_green: TaylorGreenSection,
+    /// The scene as TOML after `--set`, written into the run directory so that `resume` reads
+    /// exactly what the run used.
+    #[serde(skip)]
+    pub resolved_toml: String,
 }
 
 const BIG: f64 = 1e12;
@@ -297,6 +313,14 @@ impl Scene {
                 d.interval,
                 Range::left_open(0.0, 1e9, "s"),
             )?,
+            checkpoint_every: r.u64(
+                "output.checkpoint_every",
+                d.checkpoint_every,
+                0,
+                u64::MAX >> 1,
+            )?,
+            checkpoint_keep: r.u64("output.checkpoint_keep", d.checkpoint_keep, 1, 1000)?,
+            vtk_every: r.u64("output.vtk_every", d.vtk_every, 0, u64::MAX >> 1)?,
         };
         let d = SphSection::default();
         let sph = SphSection {
@@ -422,6 +446,7 @@ impl Scene {
             fluid,
             cavity,
             taylor_green,
+            resolved_toml: toml::to_string(&root).unwrap_or_default(),
         };
         scene.check_consistency()?;
         Ok(scene)

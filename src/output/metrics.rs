@@ -1,22 +1,24 @@
-//! metrics.csv: one row per output interval, flushed as it is written.
+//! metrics.csv (the simulation's numbers, deterministic for a given scene, seed and backend) and
+//! timing.csv (wall-clock measurements), one row per output interval each, flushed row by row.
 
-use std::fs::File;
-use std::io::Write;
+use std::fs::{File, OpenOptions};
 use std::path::{Path, PathBuf};
 
+use super::{guarded_write, write_atomic};
 use crate::error::{Error, Result};
 
 /// Column names of metrics.csv, in order.
-pub const COLUMNS: &[&str] = &[
+pub const METRICS_COLUMNS: &[&str] = &[
     "step",
     "time",
     "dt",
     "kinetic_energy",
     "max_speed",
     "max_density_error",
-    "wall_seconds",
-    "particle_steps_per_second",
 ];
+
+/// Column names of timing.csv, in order.
+pub const TIMING_COLUMNS: &[&str] = &["step", "wall_seconds", "particle_steps_per_second"];
 
 /// One row of metrics.csv.
 #[derive(Clone, Debug, Default)]
@@ -27,41 +29,97 @@ pub struct Row {
     pub kinetic_energy: f64,
     pub max_speed: f64,
     pub max_density_error: f64,
-    pub wall_seconds: f64,
-    pub particle_steps_per_second: f64,
 }
 
-/// Appends rows to metrics.csv.
-pub struct MetricsWriter {
+impl Row {
+    pub fn line(&self) -> String {
+        format!(
+            "{},{:.9e},{:.6e},{:.9e},{:.6e},{:.6e}\n",
+            self.step,
+            self.time,
+            self.dt,
+            self.kinetic_energy,
+            self.max_speed,
+            self.max_density_error
+        )
+    }
+}
+
+/// Appends rows to a CSV table; a row is either written whole or the file is cut back to the
+/// last whole row.
+pub struct CsvWriter {
     path: PathBuf,
     file: File,
+    len: u64,
+    /// Data rows in the file.
+    pub rows: u64,
 }
 
-impl MetricsWriter {
-    pub fn create(path: &Path) -> Result<Self> {
-        let mut file = File::create(path).map_err(Error::io(path))?;
-        writeln!(file, "{}", COLUMNS.join(",")).map_err(Error::io(path))?;
-        Ok(MetricsWriter {
+impl CsvWriter {
+    /// A new table with its header.
+    pub fn create(path: &Path, columns: &[&str]) -> Result<Self> {
+        write_atomic(path, format!("{}\n", columns.join(",")).as_bytes())?;
+        Self::open(path, 0)
+    }
+
+    /// An existing table cut back to its header and first `rows` data rows (resume).
+    pub fn resume(path: &Path, columns: &[&str], rows: u64) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
+        let mut lines = text.lines();
+        let header = lines.next().unwrap_or_default();
+        if header != columns.join(",") {
+            return Err(Error::Refused(format!(
+                "{}: header `{header}` is not what this version writes",
+                path.display()
+            )));
+        }
+        let kept: Vec<&str> = lines.take(rows as usize).collect();
+        if (kept.len() as u64) < rows {
+            return Err(Error::Refused(format!(
+                "{}: holds {} rows, the checkpoint expects {rows}",
+                path.display(),
+                kept.len()
+            )));
+        }
+        let mut out = String::from(header);
+        out.push('\n');
+        for l in kept {
+            out.push_str(l);
+            out.push('\n');
+        }
+        write_atomic(path, out.as_bytes())?;
+        Self::open(path, rows)
+    }
+
+    fn open(path: &Path, rows: u64) -> Result<Self> {
+        let file = OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map_err(Error::io(path))?;
+        let len = file.metadata().map_err(Error::io(path))?.len();
+        Ok(CsvWriter {
             path: path.to_path_buf(),
             file,
+            len,
+            rows,
         })
     }
 
-    pub fn write(&mut self, r: &Row) -> Result<()> {
-        let line = format!(
-            "{},{:.9e},{:.6e},{:.9e},{:.6e},{:.6e},{:.3},{:.4e}\n",
-            r.step,
-            r.time,
-            r.dt,
-            r.kinetic_energy,
-            r.max_speed,
-            r.max_density_error,
-            r.wall_seconds,
-            r.particle_steps_per_second
-        );
-        self.file
-            .write_all(line.as_bytes())
-            .and_then(|_| self.file.flush())
-            .map_err(Error::io(&self.path))
+    /// Appends one line (ending in a newline).
+    pub fn write_line(&mut self, line: &str) -> Result<()> {
+        match guarded_write(&mut self.file, line.as_bytes()) {
+            Ok(()) => {
+                self.len += line.len() as u64;
+                self.rows += 1;
+                Ok(())
+            }
+            Err(e) => {
+                let _ = self.file.set_len(self.len);
+                Err(Error::Io {
+                    path: self.path.clone(),
+                    source: e,
+                })
+            }
+        }
     }
 }

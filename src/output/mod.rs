@@ -1,24 +1,67 @@
-//! The run directory: manifest, metrics table and result files, each written so that a final name
-//! never holds a half-written file.
+//! The run directory: manifest, metrics tables, checkpoints, VTK snapshots and result files, each
+//! written so that a final name never holds a half-written file.
 
+pub mod checkpoint;
 pub mod metrics;
+pub mod vtk;
 
 use std::fs::File;
 use std::io::Write;
 use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::OnceLock;
 
 use crate::error::{Error, Result};
 
-/// Writes `bytes` to `path` atomically: temporary file in the same directory, fsync, rename.
+/// Test hook: with `HE4SPH_FAIL_WRITES_AFTER_BYTES=N` set, every output write after the first N
+/// bytes fails with ENOSPC, as a full disk would (for machines where a small tmpfs cannot be
+/// mounted).
+fn budget() -> Option<&'static AtomicU64> {
+    static B: OnceLock<Option<AtomicU64>> = OnceLock::new();
+    B.get_or_init(|| {
+        std::env::var("HE4SPH_FAIL_WRITES_AFTER_BYTES")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .map(AtomicU64::new)
+    })
+    .as_ref()
+}
+
+/// `write_all` that honours the injected write budget.
+pub fn guarded_write(f: &mut File, bytes: &[u8]) -> std::io::Result<()> {
+    if let Some(b) = budget() {
+        let n = bytes.len() as u64;
+        let ok = b
+            .fetch_update(Ordering::SeqCst, Ordering::SeqCst, |left| {
+                left.checked_sub(n)
+            })
+            .is_ok();
+        if !ok {
+            return Err(std::io::Error::from_raw_os_error(28));
+        }
+    }
+    f.write_all(bytes)
+}
+
+/// Writes `bytes` to `path` atomically: temporary file in the same directory, fsync, rename. On
+/// failure the temporary file is removed and `path` keeps what it held.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = path.with_extension(format!(
         "{}.tmp",
         path.extension().and_then(|e| e.to_str()).unwrap_or("")
     ));
-    let mut f = File::create(&tmp).map_err(Error::io(&tmp))?;
-    f.write_all(bytes).map_err(Error::io(&tmp))?;
-    f.sync_all().map_err(Error::io(&tmp))?;
-    drop(f);
+    let result = (|| -> std::io::Result<()> {
+        let mut f = File::create(&tmp)?;
+        guarded_write(&mut f, bytes)?;
+        f.sync_all()
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(Error::Io {
+            path: path.to_path_buf(),
+            source: e,
+        });
+    }
     std::fs::rename(&tmp, path).map_err(Error::io(path))
 }
 

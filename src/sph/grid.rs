@@ -293,6 +293,9 @@ impl<T: Real> Neighbours<T> {
                             k += 1;
                         },
                     );
+                    // ascending j: the pair order, and so every sum, depends on the positions
+                    // only, not on when the lists were built (a resumed run matches bit for bit)
+                    out[..k.min(stride)].sort_unstable();
                     *count = k.min(stride) as u32;
                     k
                 })

@@ -16,6 +16,12 @@ pub trait Real:
     fn f64(self) -> f64;
     /// Raw bits widened to u64, for state hashes.
     fn bits(self) -> u64;
+    /// Bytes of one value in a checkpoint.
+    const BYTES: usize;
+    /// Appends the little-endian bytes (bit-exact).
+    fn put_le(self, out: &mut Vec<u8>);
+    /// Reads a value from `BYTES` little-endian bytes.
+    fn get_le(b: &[u8]) -> Self;
 }
 
 impl Real for f64 {
@@ -31,6 +37,15 @@ impl Real for f64 {
     fn bits(self) -> u64 {
         self.to_bits()
     }
+    const BYTES: usize = 8;
+    fn put_le(self, out: &mut Vec<u8>) {
+        out.extend_from_slice(&self.to_le_bytes());
+    }
+    fn get_le(b: &[u8]) -> Self {
+        let mut a = [0u8; 8];
+        a.copy_from_slice(&b[..8]);
+        f64::from_le_bytes(a)
+    }
 }
 
 impl Real for f32 {
@@ -45,5 +60,14 @@ impl Real for f32 {
     }
     fn bits(self) -> u64 {
         self.to_bits() as u64
+    }
+    const BYTES: usize = 4;
+    fn put_le(self, out: &mut Vec<u8>) {
+        out.extend_from_slice(&self.to_le_bytes());
+    }
+    fn get_le(b: &[u8]) -> Self {
+        let mut a = [0u8; 4];
+        a.copy_from_slice(&b[..4]);
+        f32::from_le_bytes(a)
     }
 }
