@@ -191,3 +191,177 @@ fn sweep_rejects_bad_grid_before_running() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("cavity.resolution"));
     assert!(!dir.path().join("sw").exists());
 }
+
+#[test]
+fn nan_value() {
+    check(
+        "nan",
+        OK,
+        &["--set", "run.end_time=nan"],
+        &["run.end_time", "NaN", "allowed"],
+    );
+}
+
+#[test]
+fn infinite_value() {
+    check(
+        "inf",
+        OK,
+        &["--set", "run.end_time=inf"],
+        &["run.end_time", "inf", "allowed"],
+    );
+}
+
+#[test]
+fn negative_integer() {
+    check(
+        "neg",
+        OK,
+        &["--set", "run.threads=-1"],
+        &["run.threads", "-1", "[0, 1024]"],
+    );
+}
+
+#[test]
+fn boolean_expected() {
+    check(
+        "bool",
+        OK,
+        &["--set", "sph.riemann=1"],
+        &["sph.riemann", "true or false"],
+    );
+}
+
+#[test]
+fn smoothing_length_out_of_range() {
+    check(
+        "h",
+        OK,
+        &["--set", "sph.h_over_dp=0.5"],
+        &["sph.h_over_dp", "0.5", "[1, 2]"],
+    );
+}
+
+#[test]
+fn empty_scene_name() {
+    check(
+        "name",
+        OK,
+        &["--set", "scene.name=\"\""],
+        &["scene.name", "non-empty"],
+    );
+}
+
+#[test]
+fn scene_name_with_path_separator() {
+    check(
+        "slash",
+        OK,
+        &["--set", "scene.name=\"a/b\""],
+        &["scene.name", "path separator"],
+    );
+}
+
+#[test]
+fn set_through_a_value() {
+    check(
+        "through",
+        OK,
+        &["--set", "run.end_time.x=1"],
+        &["run.end_time.x", "not a section"],
+    );
+}
+
+#[test]
+fn scene_path_is_a_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("scene.toml")).unwrap();
+    let out = run_in(dir.path(), &["run", "scene.toml", "-o", "out"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read scene file"));
+    assert!(!dir.path().join("out").exists());
+}
+
+#[test]
+fn scenes_directory_missing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run_in(dir.path(), &["scenes", "--dir", "nowhere"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nowhere"));
+}
+
+#[test]
+fn sweep_grid_without_values() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("scene.toml"), OK).unwrap();
+    let out = run_in(
+        dir.path(),
+        &[
+            "sweep",
+            "scene.toml",
+            "--grid",
+            "cavity.resolution",
+            "-o",
+            "sw",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("KEY=V1,V2"));
+    assert!(!dir.path().join("sw").exists());
+}
+
+/// Snapshot of every file under a directory, to show a refused command changed nothing.
+fn tree(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
+    let mut v = vec![];
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            v.extend(tree(&p));
+        } else {
+            v.push((p.display().to_string(), std::fs::read(&p).unwrap()));
+        }
+    }
+    v.sort();
+    v
+}
+
+#[test]
+fn resume_of_a_directory_that_is_not_a_run() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("notes.txt"), "x").unwrap();
+    let before = tree(dir.path());
+    let out = run_in(dir.path(), &["resume", "."]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not a run directory"));
+    assert_eq!(tree(dir.path()), before);
+}
+
+#[test]
+fn resume_without_checkpoints_changes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("scene.toml"), OK).unwrap();
+    let out = run_in(dir.path(), &["run", "scene.toml", "-o", "out", "--quiet"]);
+    assert!(out.status.success());
+    std::fs::remove_dir_all(dir.path().join("out/checkpoints")).unwrap();
+    let before = tree(&dir.path().join("out"));
+    let out = run_in(dir.path(), &["resume", "out"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no checkpoint"));
+    assert_eq!(tree(&dir.path().join("out")), before);
+}
+
+#[test]
+fn resume_with_a_bad_until() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("scene.toml"), OK).unwrap();
+    assert!(
+        run_in(dir.path(), &["run", "scene.toml", "-o", "out", "--quiet"])
+            .status
+            .success()
+    );
+    let before = tree(&dir.path().join("out"));
+    let out = run_in(dir.path(), &["resume", "out", "--until=-1"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("run.end_time"));
+    assert_eq!(tree(&dir.path().join("out")), before);
+}
