@@ -117,6 +117,7 @@ pub fn thread_pool(threads: u64) -> Result<rayon::ThreadPool> {
 
 /// Validates, prepares the run directory and runs the scene.
 pub fn run(opts: &RunOptions) -> Result<RunSummary> {
+    signal_flags();
     let scene = Scene::load(&opts.scene, &opts.sets)?;
     check_memory(&scene)?;
     let dir = opts
@@ -176,6 +177,7 @@ pub struct ResumeOptions {
 /// Continues a run from its newest valid checkpoint, cutting metrics, timing and VTK output back
 /// to it so that no row is missing or written twice.
 pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
+    signal_flags();
     let dir = &opts.dir;
     let scene_path = dir.join("scene.toml");
     if !scene_path.is_file() {
