@@ -11,6 +11,7 @@ pub mod cli;
 pub mod config;
 pub mod error;
 pub mod output;
+pub mod physics;
 pub mod run;
 pub mod scenes;
 pub mod sph;

@@ -70,6 +70,7 @@ fn resolution_key(scene: &Scene) -> (&'static str, u64) {
     match scene.kind {
         SceneKind::Cavity => ("cavity.resolution", scene.cavity.resolution),
         SceneKind::TaylorGreen => ("taylor_green.resolution", scene.taylor_green.resolution),
+        SceneKind::RotatingCylinder => ("cylinder.resolution", scene.cylinder.resolution),
     }
 }
 
@@ -139,7 +140,7 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
                 return Err(e);
             }
         };
-        let metrics = CsvWriter::create(&dir.join("metrics.csv"), METRICS_COLUMNS)?;
+        let metrics = CsvWriter::create(&dir.join("metrics.csv"), &metrics_columns(&scene))?;
         let timing = CsvWriter::create(&dir.join("timing.csv"), TIMING_COLUMNS)?;
         let mut d = Driver {
             next_output: scene.output.interval,
@@ -222,7 +223,7 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
         let b = restore_backend(&scene, &header, &payload)?;
         let metrics = CsvWriter::resume(
             &dir.join("metrics.csv"),
-            METRICS_COLUMNS,
+            &metrics_columns(&scene),
             header.metrics_rows,
         )?;
         let timing =
@@ -248,6 +249,46 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
         };
         d.run(opts.quiet)
     })
+}
+
+/// Columns of metrics.csv for a scene: the common ones, then for the rotating cylinder the
+/// kinetic energy per species, angular momentum, rigid-rotation fits and the clustering measure with
+/// its two baselines.
+pub fn metrics_columns(scene: &Scene) -> Vec<&'static str> {
+    let mut c = METRICS_COLUMNS.to_vec();
+    if scene.kind == SceneKind::RotatingCylinder {
+        c.extend(ROTATING_COLUMNS);
+    }
+    c
+}
+
+const ROTATING_COLUMNS: [&str; 8] = [
+    "kinetic_energy_superfluid",
+    "kinetic_energy_normal",
+    "angular_momentum",
+    "omega_fit_superfluid",
+    "omega_fit_normal",
+    "cluster_size",
+    "cluster_size_shuffled",
+    "cluster_size_rings",
+];
+
+/// The rotating-scene columns of one row.
+fn rotating_extras(scene: &Scene, s: &Snapshot, step: u64) -> Vec<f64> {
+    use crate::analysis::{clustering, rotation};
+    use crate::sph::state::Kind;
+    let dp = scene.cylinder.dp();
+    let c = clustering::clustering(s, dp, 3.0 * dp, 2, scene.seed.wrapping_add(step));
+    vec![
+        rotation::kinetic_energy(s, Kind::Superfluid),
+        rotation::kinetic_energy(s, Kind::Normal),
+        rotation::angular_momentum(s),
+        rotation::omega_fit(s, Kind::Superfluid),
+        rotation::omega_fit(s, Kind::Normal),
+        c.measure,
+        c.shuffled,
+        c.rings,
+    ]
 }
 
 fn precision_name(scene: &Scene) -> &'static str {
@@ -333,7 +374,12 @@ impl Driver<'_> {
             dt: self.b.dt(),
             kinetic_energy: ke,
             max_speed: s.max_speed(),
-            max_density_error: density_error(&s, self.scene.fluid.density),
+            max_density_error: density_error(&s, rest_density(self.scene)),
+            extra: if self.scene.kind == SceneKind::RotatingCylinder {
+                rotating_extras(self.scene, &s, self.b.steps())
+            } else {
+                vec![]
+            },
         };
         self.metrics.write_line(&row.line())?;
         let timing = format!("{},{:.3},{:.4e}\n", row.step, self.wall(), self.rate());
@@ -474,6 +520,7 @@ impl Driver<'_> {
         let validation = match scene.kind {
             SceneKind::Cavity => Some(cavity_results(scene, b, self.dir, steady_at)?),
             SceneKind::TaylorGreen => Some(taylor_green_results(scene, self.dir)?),
+            SceneKind::RotatingCylinder => Some(cylinder_results(scene, b, self.dir)?),
         };
         let status = if steady_at.is_some() {
             "steady"
@@ -543,6 +590,7 @@ fn manifest(
         "peak_rss_bytes": peak_rss(),
         "stage_seconds": b.timers().seconds(),
         "final_state_sha256": b.state_hash(),
+        "two_fluid": (scene.kind == SceneKind::RotatingCylinder).then(|| two_fluid_constants(scene)),
     })
 }
 
@@ -614,6 +662,79 @@ fn cavity_results(
             "relative change of kinetic energy < {} over {} s, t >= {} s",
             c.steady_tolerance, c.steady_window, c.steady_min_time
         ),
+        "end_time": b.time(),
+    });
+    write_json(&dir.join("validation.json"), &val)?;
+    Ok(val)
+}
+
+/// The derived constants of a two-fluid scene, for the manifest.
+fn two_fluid_constants(scene: &Scene) -> serde_json::Value {
+    use crate::physics::helium;
+    let c = &scene.cylinder;
+    json!({
+        "rho_s": c.rho_s(),
+        "rho_n": c.rho_n(),
+        "eta": c.eta(),
+        "kinematic_viscosity_normal": scene.viscosity(),
+        "spin_omega0": c.spin(),
+        "line_density0": c.line_density,
+        "friction_coefficient0": crate::sph::terms::mutual_friction::friction_coefficient(
+            c.rho_s(), c.helium.alpha, c.kappa, c.line_density),
+        "entropy_sigma0": helium::entropy_sigma0(c.temperature, c.helium.density),
+        "entropy_sigma": c.entropy(),
+        "entropy_scale_ce": helium::ENTROPY_SCALE,
+        "feynman_vortex_count": helium::feynman_density(c.omega, c.kappa)
+            * std::f64::consts::PI * (0.5 * c.diameter).powi(2),
+    })
+}
+
+/// Total rest density of the scene's fluid (g/cm³).
+fn rest_density(scene: &Scene) -> f64 {
+    match scene.kind {
+        SceneKind::RotatingCylinder => scene.cylinder.helium.density,
+        _ => scene.fluid.density,
+    }
+}
+
+/// Writes profile.csv and validation.json of a rotating run: rigid-rotation fits against Ω,
+/// clustering against its baselines, and the derived two-fluid constants.
+fn cylinder_results(scene: &Scene, b: &dyn Backend, dir: &Path) -> Result<serde_json::Value> {
+    use crate::analysis::{clustering, rotation};
+    use crate::physics::helium;
+    use crate::sph::state::Kind;
+    let c = &scene.cylinder;
+    let s = b.snapshot();
+    let radius = 0.5 * c.diameter;
+    write_atomic(
+        &dir.join("profile.csv"),
+        rotation::profile_csv(&s, radius, 20, c.omega).as_bytes(),
+    )?;
+    let ws = rotation::omega_fit(&s, Kind::Superfluid);
+    let wn = rotation::omega_fit(&s, Kind::Normal);
+    let rel = |w: f64| {
+        if c.omega > 0.0 {
+            Some((w - c.omega).abs() / c.omega)
+        } else {
+            None
+        }
+    };
+    let cl = clustering::clustering(&s, c.dp(), 3.0 * c.dp(), 5, scene.seed);
+    let val = json!({
+        "benchmark": "rotating cylinder, two-fluid model (Tsuzuki 2021, previous model without vortex dynamics)",
+        "omega": c.omega,
+        "omega_fit_superfluid": ws,
+        "omega_fit_normal": wn,
+        "omega_fit_superfluid_rel_error": rel(ws),
+        "omega_fit_normal_rel_error": rel(wn),
+        "clustering": cl,
+        "clustering_over_shuffled": cl.measure / cl.shuffled.max(1e-300),
+        "clustering_over_rings": cl.measure / cl.rings.max(1e-300),
+        "feynman_vortex_count": helium::feynman_density(c.omega, c.kappa) * std::f64::consts::PI * radius * radius,
+        "spin_omega0": c.spin(),
+        "entropy_sigma0": helium::entropy_sigma0(c.temperature, c.helium.density),
+        "entropy_sigma": c.entropy(),
+        "line_density_end": c.line_density / (1.0 + c.line_density * c.beta_v * b.time()),
         "end_time": b.time(),
     });
     write_json(&dir.join("validation.json"), &val)?;

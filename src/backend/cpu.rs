@@ -11,10 +11,13 @@ use crate::sph::params::{SolverParams, WallMotion};
 use crate::sph::real::Real;
 use crate::sph::state::{Kind, Particles, Snapshot};
 use crate::sph::terms::collision_shakibaeinia2012::collision_dv;
+use crate::sph::terms::mutual_friction::{friction_coefficient, mutual_friction_superfluid};
 use crate::sph::terms::pressure_hu_adams2006::{inter_particle_pressure, pressure_force_pair};
 use crate::sph::terms::pressure_interpolant_imoto2019::pressure_interpolant_term;
 use crate::sph::terms::riemann_zhang2017::riemann_pressure;
+use crate::sph::terms::rotational_viscosity::curl_pair;
 use crate::sph::terms::tait::Tait;
+use crate::sph::terms::thermomechanical::temperature_gradient_pair;
 use crate::sph::terms::transport_velocity_adami2013::transport_velocity_pair;
 use crate::sph::terms::viscosity_morris1997::morris_acceleration;
 use crate::sph::terms::walls_adami2012::WallSums;
@@ -142,8 +145,9 @@ impl<T: Real> CpuBackend<T> {
                 &mut self.scratch_a,
             )
         });
-        self.timers
-            .time("walls", || walls(&self.eos, &self.nb, &mut self.particles));
+        self.timers.time("walls", || {
+            walls(&self.params, &self.eos, &self.nb, &mut self.particles)
+        });
         self.timers.time("forces", || {
             forces(
                 &self.params,
@@ -153,6 +157,35 @@ impl<T: Real> CpuBackend<T> {
                 &mut self.scratch_b,
             )
         });
+        if let Some(tf) = &self.params.two_fluid {
+            if let Some(coef) = tf.rotational {
+                self.timers.time("rotational_force", || {
+                    rotational_force(coef, tf.spin, &self.nb, &mut self.particles)
+                });
+            }
+            if let Some((grad, sigma)) = tf.thermomechanical {
+                self.timers.time("thermomechanical", || {
+                    thermomechanical_force(
+                        grad,
+                        sigma,
+                        tf.rho_s / tf.rho_n,
+                        &self.nb,
+                        &mut self.particles,
+                    )
+                });
+            }
+            if let Some(mf) = tf.mutual_friction {
+                let cl = friction_coefficient(
+                    tf.rho_s,
+                    mf.alpha,
+                    mf.kappa,
+                    mf.line_density_at(self.time),
+                );
+                self.timers.time("mutual_friction", || {
+                    mutual_friction(cl, tf.rho_s, tf.rho_n, &self.nb, &mut self.particles)
+                });
+            }
+        }
     }
 
     fn next_dt(&self) -> f64 {
@@ -175,7 +208,7 @@ impl<T: Real> CpuBackend<T> {
         let p = &self.particles;
         let d = self.params.domain;
         let margin = 2.0 * self.params.h;
-        let c0 = self.params.c0;
+        let c0 = self.params.c_max;
         let bad = (0..p.len()).into_par_iter().find_first(|&i| {
             if !p.kind[i].is_fluid() {
                 return false;
@@ -340,6 +373,14 @@ fn collide<T: Real>(params: &SolverParams, nb: &Neighbours<T>, p: &mut Particles
     }
 }
 
+/// Rest density by particle kind (all ρ0 for a single fluid).
+fn rest_densities<T: Real>(params: &SolverParams) -> [T; 3] {
+    match &params.two_fluid {
+        Some(tf) => tf.rest_density.map(T::c),
+        None => [T::c(params.rho0); 3],
+    }
+}
+
 /// Summation density ρᵢ = mᵢ Σⱼ Wᵢⱼ (self and walls included) for fluid particles.
 fn density<T: Real>(kernel: &CubicSpline<T>, nb: &Neighbours<T>, p: &mut Particles<T>) {
     let w0 = kernel.w(T::zero());
@@ -369,9 +410,10 @@ fn pressure<T: Real>(
     raw.resize(p.len(), T::zero());
     {
         let (kind, rho) = (&p.kind, &p.rho);
+        let rest = rest_densities::<T>(params);
         raw.par_iter_mut().enumerate().for_each(|(i, r)| {
             if kind[i].is_fluid() {
-                *r = eos.tait_pressure(rho[i]);
+                *r = eos.tait_pressure_rest(rho[i], rest[kind[i] as usize]);
             }
         });
     }
@@ -405,8 +447,9 @@ fn pressure<T: Real>(
 }
 
 /// Adami ghost pressure, density and velocity of every wall particle.
-fn walls<T: Real>(eos: &Tait<T>, nb: &Neighbours<T>, p: &mut Particles<T>) {
+fn walls<T: Real>(params: &SolverParams, eos: &Tait<T>, nb: &Neighbours<T>, p: &mut Particles<T>) {
     let n = p.len();
+    let rest = rest_densities::<T>(params)[Kind::Wall as usize];
     let out: Vec<Option<(T, T, T, T)>> = (0..n)
         .into_par_iter()
         .map(|w| {
@@ -421,7 +464,7 @@ fn walls<T: Real>(eos: &Tait<T>, nb: &Neighbours<T>, p: &mut Particles<T>) {
                 }
             }
             let (pw, gx, gy) = s.adami_wall_state(p.vx[w], p.vy[w], p.ax[w], p.ay[w], eos.pb);
-            Some((pw, eos.tait_density(pw), gx, gy))
+            Some((pw, eos.tait_density_rest(pw, rest), gx, gy))
         })
         .collect();
     for (w, o) in out.into_iter().enumerate() {
@@ -454,12 +497,21 @@ fn forces<T: Real>(
     } else {
         vec![]
     };
-    let c0 = T::c(params.c0);
     let dp = T::c(params.dp);
     let tiny = T::c(1e-9 * params.dp);
-    let eta = T::c(params.rho0 * params.nu);
+    let tf = params.two_fluid.as_ref();
+    // sound speed by kind; the viscosity μ = ρ ν with ρ the normal fluid's rest density
+    let speed: [T; 3] = match tf {
+        Some(t) => t.sound_speed.map(T::c),
+        None => [T::c(params.c0); 3],
+    };
+    let eta = T::c(rest_densities::<f64>(params)[Kind::Normal as usize] * params.nu);
     let eta_sum = eta + eta;
     let viscous = params.nu > 0.0;
+    let interface = T::c(tf.map_or(0.0, |t| t.interface_pressure));
+    let has_interface = interface > T::zero();
+    let all_pairs = tf.is_none_or(|t| t.viscosity_all_pairs);
+    let two_fluid = tf.is_some();
     let eps = T::c(0.01 * params.h * params.h);
     let riemann = params.riemann;
     {
@@ -471,6 +523,10 @@ fn forces<T: Real>(
             }
             let (rho_i, p_i, m_i) = (p.rho[i], p.p[i], p.mass[i]);
             let vol_i = p.vol[i];
+            let ki = p.kind[i];
+            // superfluid particles are inviscid; a normal particle's viscosity sums over normal
+            // and wall neighbours (or all, `viscosity_pairs = "all"`)
+            let viscous_i = viscous && (!two_fluid || ki == Kind::Normal);
             let (vxi, vyi) = (p.vx[i], p.vy[i]);
             let (mut fx, mut fy) = (T::zero(), T::zero());
             let (mut avx, mut avy) = (T::zero(), T::zero());
@@ -479,18 +535,23 @@ fn forces<T: Real>(
                 let j = q.j as usize;
                 let (rho_j, p_j, m_j) = (p.rho[j], p.p[j], p.mass[j]);
                 let vol_j = p.vol[j];
-                let (vxj, vyj) = if p.kind[j] == Kind::Wall {
+                let kj = p.kind[j];
+                let (vxj, vyj) = if kj == Kind::Wall {
                     (p.gx[j], p.gy[j])
                 } else {
                     (p.vx[j], p.vy[j])
                 };
-                let pt = if riemann && q.r < dp && q.r > tiny {
+                let mut pt = if riemann && q.r < dp && q.r > tiny {
+                    let c = T::c(0.5) * (speed[ki as usize] + speed[kj as usize]);
                     riemann_pressure(
-                        rho_i, p_i, vxi, vyi, rho_j, p_j, vxj, vyj, q.dx, q.dy, q.r, c0,
+                        rho_i, p_i, vxi, vyi, rho_j, p_j, vxj, vyj, q.dx, q.dy, q.r, c,
                     )
                 } else {
                     inter_particle_pressure(rho_i, p_i, rho_j, p_j)
                 };
+                if has_interface && kj != ki && kj != Kind::Wall {
+                    pt += interface;
+                }
                 let (a, b) = pressure_force_pair(vol_i, vol_j, pt, q.f, q.dx, q.dy);
                 fx += a;
                 fy += b;
@@ -499,7 +560,7 @@ fn forces<T: Real>(
                     tbx += a;
                     tby += b;
                 }
-                if viscous {
+                if viscous_i && (all_pairs || kj != Kind::Superfluid) {
                     let (a, b) = morris_acceleration(
                         m_j,
                         eta_sum,
@@ -547,6 +608,135 @@ fn forces<T: Real>(
             p.ax[i] = out_x[i];
             p.ay[i] = out_y[i];
         }
+    }
+}
+
+/// Adds 2ηr/ρn (∇×ω) to every normal particle (`coef` = 2ηr/ρn, spin ω0 on normal and wall
+/// particles).
+fn rotational_force<T: Real>(coef: f64, spin: f64, nb: &Neighbours<T>, p: &mut Particles<T>) {
+    let spin_of = |k: Kind| {
+        if k == Kind::Superfluid {
+            T::zero()
+        } else {
+            T::c(spin)
+        }
+    };
+    let coef = T::c(coef);
+    let add: Vec<(T, T)> = (0..p.len())
+        .into_par_iter()
+        .map(|i| {
+            if p.kind[i] != Kind::Normal {
+                return (T::zero(), T::zero());
+            }
+            let wi = spin_of(p.kind[i]);
+            let (mut cx, mut cy) = (T::zero(), T::zero());
+            for q in nb.of(i) {
+                let j = q.j as usize;
+                let (a, b) = curl_pair(p.vol[j], q.f, q.dx, q.dy, wi + spin_of(p.kind[j]));
+                cx += a;
+                cy += b;
+            }
+            (coef * cx, coef * cy)
+        })
+        .collect();
+    for (i, (a, b)) in add.into_iter().enumerate() {
+        p.ax[i] += a;
+        p.ay[i] += b;
+    }
+}
+
+/// Adds the thermomechanical accelerations for T = T0 + (dT/dx) x.
+fn thermomechanical_force<T: Real>(
+    grad: f64,
+    sigma: f64,
+    s_over_n: f64,
+    nb: &Neighbours<T>,
+    p: &mut Particles<T>,
+) {
+    let g = T::c(grad);
+    let add: Vec<(T, T)> = (0..p.len())
+        .into_par_iter()
+        .map(|i| {
+            let k = p.kind[i];
+            if !k.is_fluid() {
+                return (T::zero(), T::zero());
+            }
+            let (mut tx, mut ty) = (T::zero(), T::zero());
+            for q in nb.of(i) {
+                // Tⱼ − Tᵢ = g (xⱼ − xᵢ) = −g dx
+                let (a, b) =
+                    temperature_gradient_pair(p.vol[q.j as usize], -g * q.dx, q.f, q.dx, q.dy);
+                tx += a;
+                ty += b;
+            }
+            let s = if k == Kind::Superfluid {
+                T::c(sigma)
+            } else {
+                -T::c(sigma * s_over_n)
+            };
+            (s * tx, s * ty)
+        })
+        .collect();
+    for (i, (a, b)) in add.into_iter().enumerate() {
+        p.ax[i] += a;
+        p.ay[i] += b;
+    }
+}
+
+/// Mutual friction: superfluid particles gather Fs from their normal neighbours, then normal
+/// particles gather the reaction (two gathers, so the result does not depend on threads).
+pub fn mutual_friction<T: Real>(
+    cl: f64,
+    rho_s: f64,
+    rho_n: f64,
+    nb: &Neighbours<T>,
+    p: &mut Particles<T>,
+) {
+    let cl = T::c(cl);
+    let n = p.len();
+    let pass1: Vec<((T, T), (T, T))> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let zero = ((T::zero(), T::zero()), (T::zero(), T::zero()));
+            if p.kind[i] != Kind::Superfluid {
+                return zero;
+            }
+            let (mut sx, mut sy, mut sw) = (T::zero(), T::zero(), T::zero());
+            for q in nb.of(i) {
+                let j = q.j as usize;
+                if p.kind[j] == Kind::Normal {
+                    sx += q.w * (p.vx[i] - p.vx[j]);
+                    sy += q.w * (p.vy[i] - p.vy[j]);
+                    sw += q.w;
+                }
+            }
+            mutual_friction_superfluid(cl, (sx, sy), sw, p.vol[i])
+        })
+        .collect();
+    let (inv_s, inv_n) = (T::c(1.0 / rho_s), T::c(1.0 / rho_n));
+    let reaction: Vec<(T, T)> = (0..n)
+        .into_par_iter()
+        .map(|j| {
+            if p.kind[j] != Kind::Normal {
+                return (T::zero(), T::zero());
+            }
+            let (mut gx, mut gy) = (T::zero(), T::zero());
+            for q in nb.of(j) {
+                let i = q.j as usize;
+                if p.kind[i] == Kind::Superfluid {
+                    let g = pass1[i].1;
+                    gx += g.0 * q.w;
+                    gy += g.1 * q.w;
+                }
+            }
+            let s = inv_n / p.vol[j];
+            (s * gx, s * gy)
+        })
+        .collect();
+    for i in 0..n {
+        let (f, _) = pass1[i];
+        p.ax[i] += reaction[i].0 - f.0 * inv_s;
+        p.ay[i] += reaction[i].1 - f.1 * inv_s;
     }
 }
 

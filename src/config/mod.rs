@@ -2,6 +2,7 @@
 //! keys, wrong types and out-of-range values are [`ConfigError`]s naming file, key, value and the
 //! allowed range.
 
+pub mod cylinder;
 pub mod reader;
 
 use std::path::Path;
@@ -19,6 +20,8 @@ pub enum SceneKind {
     Cavity,
     /// Periodic Taylor–Green vortices.
     TaylorGreen,
+    /// Superfluid and normal particles in a cylinder turning at Ω (two-fluid model).
+    RotatingCylinder,
 }
 
 /// Floating-point precision of the solver.
@@ -234,6 +237,7 @@ pub struct Scene {
     pub fluid: FluidSection,
     pub cavity: CavitySection,
     pub taylor_green: TaylorGreenSection,
+    pub cylinder: cylinder::CylinderConfig,
     /// The scene as TOML after `--set`, written into the run directory so that `resume` reads
     /// exactly what the run used.
     #[serde(skip)]
@@ -272,14 +276,19 @@ impl Scene {
             return Err(ConfigError::new(
                 file,
                 "scene.kind",
-                "missing `scene.kind`; choose one of cavity, taylor_green",
+                "missing `scene.kind`; choose one of cavity, taylor_green, rotating_cylinder",
             ));
         }
         let kind = match r
-            .choice("scene.kind", "", &["cavity", "taylor_green"])?
+            .choice(
+                "scene.kind",
+                "",
+                &["cavity", "taylor_green", "rotating_cylinder"],
+            )?
             .as_str()
         {
             "cavity" => SceneKind::Cavity,
+            "rotating_cylinder" => SceneKind::RotatingCylinder,
             _ => SceneKind::TaylorGreen,
         };
         let name = r.string("scene.name", &stem)?;
@@ -432,6 +441,7 @@ impl Scene {
                 Range::closed(0.0, 0.5, "× dp"),
             )?,
         };
+        let cylinder = cylinder::read(&mut r, kind == SceneKind::RotatingCylinder)?;
         r.finish()?;
 
         let scene = Scene {
@@ -446,6 +456,7 @@ impl Scene {
             fluid,
             cavity,
             taylor_green,
+            cylinder,
             resolved_toml: toml::to_string(&root).unwrap_or_default(),
         };
         scene.check_consistency()?;
@@ -455,7 +466,7 @@ impl Scene {
     /// Checks between fields.
     fn check_consistency(&self) -> Result<(), ConfigError> {
         let need = (2.0 * self.sph.h_over_dp).ceil() as u64;
-        if self.kind == SceneKind::Cavity && self.sph.wall_layers < need {
+        if self.kind != SceneKind::TaylorGreen && self.sph.wall_layers < need {
             return Err(ConfigError::new(
                 &self.file,
                 "sph.wall_layers",
@@ -465,6 +476,23 @@ impl Scene {
                     2.0 * self.sph.h_over_dp
                 ),
             ));
+        }
+        if self.kind == SceneKind::RotatingCylinder {
+            // dt ≈ 0.25 h / (c0 + ΩR) with c0 = factor·ΩR: refuse runs of more than 1e9 steps
+            let c = &self.cylinder;
+            let v = c.wall_speed().max(1e-300);
+            let dt = 0.25 * self.sph.h_over_dp * c.dp() / ((self.sph.sound_speed_factor + 1.0) * v);
+            let steps = self.run.end_time / dt;
+            if c.omega > 0.0 && steps > 1e9 {
+                return Err(ConfigError::new(
+                    &self.file,
+                    "cylinder.omega",
+                    format!(
+                        "`cylinder.omega` = {} gives a time step of {dt:.3e} s, so {:.2e} steps to run.end_time = {} s (limit 1e9); lower Ω, the resolution or the end time",
+                        c.omega, steps, self.run.end_time
+                    ),
+                ));
+            }
         }
         if self.kind == SceneKind::TaylorGreen {
             // The periodic cell grid needs ≥ 3 cells of size 2h per side.
@@ -495,6 +523,8 @@ impl Scene {
             SceneKind::TaylorGreen => {
                 self.taylor_green.speed * self.taylor_green.size / self.taylor_green.reynolds
             }
+            // (η + ηr)/ρn = 2 · 0.566 κ
+            SceneKind::RotatingCylinder => 2.0 * self.cylinder.eta() / self.cylinder.rho_n(),
         }
     }
 }

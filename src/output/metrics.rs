@@ -29,19 +29,26 @@ pub struct Row {
     pub kinetic_energy: f64,
     pub max_speed: f64,
     pub max_density_error: f64,
+    /// Scene-specific columns after the common ones (see `run::metrics_columns`).
+    pub extra: Vec<f64>,
 }
 
 impl Row {
     pub fn line(&self) -> String {
-        format!(
-            "{},{:.9e},{:.6e},{:.9e},{:.6e},{:.6e}\n",
+        let mut s = format!(
+            "{},{:.9e},{:.6e},{:.9e},{:.6e},{:.6e}",
             self.step,
             self.time,
             self.dt,
             self.kinetic_energy,
             self.max_speed,
             self.max_density_error
-        )
+        );
+        for v in &self.extra {
+            s.push_str(&format!(",{v:.9e}"));
+        }
+        s.push('\n');
+        s
     }
 }
 

@@ -1,6 +1,7 @@
 //! Scene setups: particle layouts, wall motions and solver parameters for each scene kind.
 
 pub mod cavity;
+pub mod rotating_cylinder;
 pub mod taylor_green;
 
 use crate::config::{Scene, SceneKind};
@@ -19,6 +20,7 @@ pub fn particle_count(scene: &Scene) -> usize {
     match scene.kind {
         SceneKind::Cavity => cavity::particle_count(scene),
         SceneKind::TaylorGreen => taylor_green::particle_count(scene),
+        SceneKind::RotatingCylinder => rotating_cylinder::particle_count(scene),
     }
 }
 
@@ -27,6 +29,7 @@ pub fn build<T: Real>(scene: &Scene) -> Setup<T> {
     match scene.kind {
         SceneKind::Cavity => cavity::build(scene),
         SceneKind::TaylorGreen => taylor_green::build(scene),
+        SceneKind::RotatingCylinder => rotating_cylinder::build(scene),
     }
 }
 
@@ -59,5 +62,7 @@ pub fn base_params(
         safety: scene.run.safety,
         domain,
         wall_motion: crate::sph::params::WallMotion::Fixed,
+        c_max: c0,
+        two_fluid: None,
     }
 }

@@ -11,6 +11,53 @@ pub enum WallMotion {
     Rotating { omega: f64, cx: f64, cy: f64 },
 }
 
+/// Mutual friction of SPEC §3 (Eqs. 9–10) with the Vinen decay of the line density.
+#[derive(Clone, Copy, Debug)]
+pub struct MutualFriction {
+    /// α.
+    pub alpha: f64,
+    /// κ (cm²/s).
+    pub kappa: f64,
+    /// L(0) (cm⁻²).
+    pub line_density: f64,
+    /// βv (cm²/s): 1/L(t) = 1/L(0) + βv t.
+    pub beta_v: f64,
+}
+
+impl MutualFriction {
+    /// L(t) (cm⁻²).
+    pub fn line_density_at(&self, t: f64) -> f64 {
+        if self.line_density <= 0.0 {
+            return 0.0;
+        }
+        1.0 / (1.0 / self.line_density + self.beta_v * t)
+    }
+}
+
+/// The two-fluid model's parameters (SPEC §2–3); absent for single-fluid scenes.
+#[derive(Clone, Debug)]
+pub struct TwoFluid {
+    /// Rest density by particle kind (normal, superfluid, wall) (g/cm³).
+    pub rest_density: [f64; 3],
+    /// Sound speed by kind (cm/s).
+    pub sound_speed: [f64; 3],
+    /// ρs, ρn: the coefficients of the equations (g/cm³).
+    pub rho_s: f64,
+    pub rho_n: f64,
+    /// Mutual friction, when enabled.
+    pub mutual_friction: Option<MutualFriction>,
+    /// 2ηr/ρn (cm²/s) of the rotational force 2ηr∇×ω, when enabled.
+    pub rotational: Option<f64>,
+    /// Fixed spin ω0 of normal and wall particles (rad/s).
+    pub spin: f64,
+    /// Extra pressure k·p0 of unlike fluid pairs (dyn/cm²); 0 = none.
+    pub interface_pressure: f64,
+    /// Viscosity of a normal particle over every neighbour (else normal and wall ones only).
+    pub viscosity_all_pairs: bool,
+    /// Thermomechanical term: (dT/dx (K/cm), σ (erg/(g K))), when the scene sets a gradient.
+    pub thermomechanical: Option<(f64, f64)>,
+}
+
 /// Everything a backend needs besides the particles.
 #[derive(Clone, Debug)]
 pub struct SolverParams {
@@ -49,6 +96,10 @@ pub struct SolverParams {
     pub domain: Domain,
     /// Motion of the wall particles.
     pub wall_motion: WallMotion,
+    /// Largest sound speed of any species (cm/s), for the time step and the blow-up check.
+    pub c_max: f64,
+    /// The two-fluid model, for the rotating cylinder.
+    pub two_fluid: Option<TwoFluid>,
 }
 
 impl SolverParams {
@@ -59,7 +110,7 @@ impl SolverParams {
 
     /// The stable time step for the given largest speed and acceleration (SPEC §3).
     pub fn time_step(&self, vmax: f64, amax: f64) -> f64 {
-        let mut dt = 0.25 * self.h / (self.c0 + vmax);
+        let mut dt = 0.25 * self.h / (self.c_max + vmax);
         if self.nu > 0.0 {
             dt = dt.min(0.125 * self.h * self.h / self.nu);
         }

@@ -26,7 +26,13 @@ impl<T: Real> Tait<T> {
     /// P(ρ).
     #[inline(always)]
     pub fn tait_pressure(&self, rho: T) -> T {
-        let r = rho / self.rho0;
+        self.tait_pressure_rest(rho, self.rho0)
+    }
+
+    /// P(ρ) of a species with rest density `rest` (Hu & Adams multiphase: common p0).
+    #[inline(always)]
+    pub fn tait_pressure_rest(&self, rho: T, rest: T) -> T {
+        let r = rho / rest;
         let r2 = r * r;
         self.p0 * (r2 * r2 * r2 * r) - self.p0 + self.pb
     }
@@ -35,8 +41,14 @@ impl<T: Real> Tait<T> {
     /// where P falls below the equation's range.
     #[inline(always)]
     pub fn tait_density(&self, p: T) -> T {
+        self.tait_density_rest(p, self.rho0)
+    }
+
+    /// ρ(P) of a species with rest density `rest`.
+    #[inline(always)]
+    pub fn tait_density_rest(&self, p: T, rest: T) -> T {
         let arg = ((p - self.pb) / self.p0 + T::one()).max(T::c(1e-21));
-        (self.rho0 * arg.powf(T::c(1.0 / 7.0))).max(T::c(1e-3) * self.rho0)
+        (rest * arg.powf(T::c(1.0 / 7.0))).max(T::c(1e-3) * rest)
     }
 }
 
