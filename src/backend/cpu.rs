@@ -16,6 +16,9 @@ use crate::sph::terms::pressure_hu_adams2006::{inter_particle_pressure, pressure
 use crate::sph::terms::pressure_interpolant_imoto2019::pressure_interpolant_term;
 use crate::sph::terms::riemann_zhang2017::riemann_pressure;
 use crate::sph::terms::rotational_viscosity::curl_pair;
+use crate::sph::terms::surface_tension_hu_adams2006::{
+    colour_gradient_pair, surface_force_pair, surface_stress, Stress,
+};
 use crate::sph::terms::tait::Tait;
 use crate::sph::terms::thermomechanical::temperature_gradient_pair;
 use crate::sph::terms::transport_velocity_adami2013::transport_velocity_pair;
@@ -172,6 +175,11 @@ impl<T: Real> CpuBackend<T> {
                         &self.nb,
                         &mut self.particles,
                     )
+                });
+            }
+            if tf.surface_tension > 0.0 {
+                self.timers.time("surface_tension", || {
+                    surface_tension(tf.surface_tension, &self.nb, &mut self.particles)
                 });
             }
             if let Some(mf) = tf.mutual_friction {
@@ -675,6 +683,59 @@ fn thermomechanical_force<T: Real>(
                 -T::c(sigma * s_over_n)
             };
             (s * tx, s * ty)
+        })
+        .collect();
+    for (i, (a, b)) in add.into_iter().enumerate() {
+        p.ax[i] += a;
+        p.ay[i] += b;
+    }
+}
+
+/// Hu–Adams surface stress between the species: colour gradients and stresses first, then the
+/// divergence of the stress.
+fn surface_tension<T: Real>(alpha: f64, nb: &Neighbours<T>, p: &mut Particles<T>) {
+    let alpha = T::c(alpha);
+    let n = p.len();
+    let stress: Vec<Stress<T>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let ki = p.kind[i];
+            if !ki.is_fluid() {
+                return (T::zero(), T::zero(), T::zero());
+            }
+            let (mut nx, mut ny) = (T::zero(), T::zero());
+            for q in nb.of(i) {
+                let j = q.j as usize;
+                let kj = p.kind[j];
+                if kj.is_fluid() && kj != ki {
+                    let (a, b) = colour_gradient_pair(
+                        p.vol[i], p.vol[j], p.rho[i], p.rho[j], q.f, q.dx, q.dy,
+                    );
+                    nx += a;
+                    ny += b;
+                }
+            }
+            surface_stress(alpha, nx / p.vol[i], ny / p.vol[i])
+        })
+        .collect();
+    let add: Vec<(T, T)> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            if !p.kind[i].is_fluid() {
+                return (T::zero(), T::zero());
+            }
+            let (mut fx, mut fy) = (T::zero(), T::zero());
+            for q in nb.of(i) {
+                let j = q.j as usize;
+                if p.kind[j].is_fluid() {
+                    let (a, b) = surface_force_pair(
+                        p.vol[i], stress[i], p.vol[j], stress[j], q.f, q.dx, q.dy,
+                    );
+                    fx += a;
+                    fy += b;
+                }
+            }
+            (fx / p.mass[i], fy / p.mass[i])
         })
         .collect();
     for (i, (a, b)) in add.into_iter().enumerate() {

@@ -24,6 +24,8 @@ pub enum InterfaceModel {
     None,
     /// An extra pressure k·p0 added to p̃ᵢⱼ of unlike fluid pairs.
     PairPressure,
+    /// The colour-function surface stress of Hu & Adams (2006), α = k·p0·dp (dyn/cm).
+    HuAdamsCsf,
 }
 
 /// Which neighbours the viscosity of a normal particle sums over.
@@ -84,9 +86,11 @@ pub struct CylinderConfig {
     pub kappa: f64,
     /// `[two_fluid] species_density`: `"equal"` or `"partial"`. Default `"equal"`.
     pub species_density: SpeciesDensity,
-    /// `[two_fluid] interface_model`: `"pair_pressure"` or `"none"`. Default `"pair_pressure"`.
+    /// `[two_fluid] interface_model`: `"pair_pressure"`, `"hu_adams_csf"` or `"none"`. Default
+    /// `"pair_pressure"`.
     pub interface_model: InterfaceModel,
-    /// `[two_fluid] interface_tension`: k, in units of p0, for unlike pairs. Default 0.01.
+    /// `[two_fluid] interface_tension`: k; the pair pressure is k·p0, the Hu–Adams surface-stress
+    /// coefficient α = k·p0·dp (dyn/cm). Default 0.01.
     pub interface_tension: f64,
     /// `[two_fluid] viscosity_pairs`: `"normal"` or `"all"`. Default `"normal"`.
     pub viscosity_pairs: ViscosityPairs,
@@ -189,11 +193,12 @@ pub fn read(r: &mut Reader, rotating: bool) -> Result<CylinderConfig, ConfigErro
         .choice(
             "two_fluid.interface_model",
             "pair_pressure",
-            &["pair_pressure", "none"],
+            &["pair_pressure", "hu_adams_csf", "none"],
         )?
         .as_str()
     {
         "none" => InterfaceModel::None,
+        "hu_adams_csf" => InterfaceModel::HuAdamsCsf,
         _ => InterfaceModel::PairPressure,
     };
     let interface_tension = r.f64(

@@ -124,7 +124,11 @@ pub fn build<T: Real>(scene: &Scene) -> Setup<T> {
         spin: c.spin(),
         interface_pressure: match c.interface_model {
             InterfaceModel::PairPressure => c.interface_tension * p0,
-            InterfaceModel::None => 0.0,
+            _ => 0.0,
+        },
+        surface_tension: match c.interface_model {
+            InterfaceModel::HuAdamsCsf => c.interface_tension * p0 * dp,
+            _ => 0.0,
         },
         viscosity_all_pairs: c.viscosity_pairs == ViscosityPairs::All,
         thermomechanical: (c.temperature_gradient != 0.0)

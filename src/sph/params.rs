@@ -52,6 +52,8 @@ pub struct TwoFluid {
     pub spin: f64,
     /// Extra pressure k·p0 of unlike fluid pairs (dyn/cm²); 0 = none.
     pub interface_pressure: f64,
+    /// Hu–Adams surface-stress coefficient α (dyn/cm); 0 = none.
+    pub surface_tension: f64,
     /// Viscosity of a normal particle over every neighbour (else normal and wall ones only).
     pub viscosity_all_pairs: bool,
     /// Thermomechanical term: (dT/dx (K/cm), σ (erg/(g K))), when the scene sets a gradient.

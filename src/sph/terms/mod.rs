@@ -8,6 +8,7 @@ pub mod pressure_hu_adams2006;
 pub mod pressure_interpolant_imoto2019;
 pub mod riemann_zhang2017;
 pub mod rotational_viscosity;
+pub mod surface_tension_hu_adams2006;
 pub mod tait;
 pub mod thermomechanical;
 pub mod transport_velocity_adami2013;
