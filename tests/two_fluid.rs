@@ -253,3 +253,51 @@ fn rotating_run_outputs() {
     );
     assert!(man["stage_seconds"]["mutual_friction"].as_f64().is_some());
 }
+
+/// A rotating run resumed from a checkpoint (rotating wall, species, mutual friction with its L(t))
+/// ends in the state and metrics of one uninterrupted run.
+#[test]
+fn rotating_run_resumes_bit_for_bit() {
+    let tmp = tempfile::tempdir().unwrap();
+    let base = [
+        "--quiet",
+        "--set",
+        "cylinder.resolution=20",
+        "--set",
+        "output.interval=0.02",
+        "--set",
+        "output.checkpoint_every=70",
+    ];
+    let a = tmp.path().join("a");
+    let mut args = base.to_vec();
+    args.extend(["--steps", "300"]);
+    assert_success(&run_scene(
+        "configs/rotating_cylinder_small.toml",
+        &a,
+        &args,
+    ));
+    let b = tmp.path().join("b");
+    let mut args = base.to_vec();
+    args.extend(["--steps", "170"]);
+    assert_success(&run_scene(
+        "configs/rotating_cylinder_small.toml",
+        &b,
+        &args,
+    ));
+    assert_success(
+        &he4sph()
+            .arg("resume")
+            .arg(&b)
+            .args(["--steps", "300", "--quiet"])
+            .output()
+            .unwrap(),
+    );
+    let read = |d: &std::path::Path, f: &str| std::fs::read_to_string(d.join(f)).unwrap();
+    let hash = |d: &std::path::Path| {
+        serde_json::from_str::<serde_json::Value>(&read(d, "manifest.json")).unwrap()
+            ["final_state_sha256"]
+            .clone()
+    };
+    assert_eq!(hash(&a), hash(&b));
+    assert_eq!(read(&a, "metrics.csv"), read(&b, "metrics.csv"));
+}
