@@ -153,7 +153,17 @@ fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
     prepare_dir(&dir, a.overrides.force)?;
     let exe = std::env::current_exe()
         .map_err(|e| Error::Other(format!("cannot find own executable: {e}")))?;
-    let error_keys = ["u_rms", "v_rms", "u_max", "v_max", "decay_rate_rel_error"];
+    let error_keys = [
+        "u_rms",
+        "v_rms",
+        "u_max",
+        "v_max",
+        "decay_rate_rel_error",
+        "omega_fit_superfluid_rel_error",
+        "omega_fit_normal_rel_error",
+        "clustering_over_shuffled",
+        "clustering_over_rings",
+    ];
     let mut header: Vec<String> = vec!["point".into()];
     header.extend(grid.iter().map(|(k, _)| k.clone()));
     header.extend(

@@ -79,9 +79,13 @@ fn sweep_tabulates_cost_and_error() {
     assert!(
         lines[0].contains("particle_steps_per_second") && lines[0].contains("decay_rate_rel_error")
     );
+    let col = lines[0]
+        .split(',')
+        .position(|c| c == "decay_rate_rel_error")
+        .unwrap();
     for l in &lines[1..] {
         assert!(l.contains(",ok,"), "{l}");
-        let err: f64 = l.rsplit(',').next().unwrap().parse().unwrap();
+        let err: f64 = l.split(',').nth(col).unwrap().parse().unwrap();
         assert!(err.is_finite());
     }
 }
