@@ -301,3 +301,38 @@ fn rotating_run_resumes_bit_for_bit() {
     assert_eq!(hash(&a), hash(&b));
     assert_eq!(read(&a, "metrics.csv"), read(&b, "metrics.csv"));
 }
+
+/// A temperature gradient drives the superfluid towards the warm side and the normal fluid away
+/// from it (the fountain effect's counterflow); with a uniform T the term is absent. (σ = 1.75e3
+/// erg/(g K), so 1e-3 K/cm already gives 1.75 cm/s²; 0.5 K/cm blows this scene up at once.)
+#[test]
+fn thermomechanical_counterflow() {
+    let sc = scene(
+        CYL,
+        &[
+            "cylinder.omega=0",
+            "two_fluid.interface_model=\"none\"",
+            "cylinder.temperature_gradient=0.001",
+            "physics.mutual_friction=false",
+        ],
+    );
+    let mut b = make_backend(&sc).unwrap();
+    for _ in 0..100 {
+        b.step().unwrap();
+    }
+    let s = b.snapshot();
+    let mean_vx = |k: Kind| {
+        let v: Vec<f64> = (0..s.x.len())
+            .filter(|&i| s.kind[i] == k)
+            .map(|i| s.vx[i])
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let (vs, vn) = (mean_vx(Kind::Superfluid), mean_vx(Kind::Normal));
+    assert!(vs > 0.0 && vn < 0.0, "superfluid {vs:e}, normal {vn:e}");
+    let m: serde_json::Value = serde_json::to_value(b.timers().seconds()).unwrap();
+    assert!(m.get("thermomechanical").is_some());
+    let mut uniform = make_backend(&scene(CYL, &["cylinder.omega=0"])).unwrap();
+    uniform.step().unwrap();
+    assert!(uniform.timers().seconds().get("thermomechanical").is_none());
+}
