@@ -334,5 +334,5 @@ fn thermomechanical_counterflow() {
     assert!(m.get("thermomechanical").is_some());
     let mut uniform = make_backend(&scene(CYL, &["cylinder.omega=0"])).unwrap();
     uniform.step().unwrap();
-    assert!(uniform.timers().seconds().get("thermomechanical").is_none());
+    assert!(!uniform.timers().seconds().contains_key("thermomechanical"));
 }
