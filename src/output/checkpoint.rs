@@ -264,6 +264,23 @@ mod tests {
         assert!(read(&path).is_err());
     }
 
+    /// The header's floats come back bit for bit (serde_json's default parser may be off by an
+    /// ulp, which made a resumed run diverge now and then; `float_roundtrip` is on).
+    #[test]
+    fn header_floats_round_trip_exactly() {
+        let mut rng = crate::sph::rng::SplitMix64::new(11);
+        for _ in 0..200_000 {
+            // random mantissas over the exponents of times, steps and energies (1e-12 .. 1e3)
+            let x = (1.0 + rng.next_f64()) * 2f64.powi((rng.next_u64() % 50) as i32 - 40);
+            let s = serde_json::to_string(&x).unwrap();
+            assert_eq!(
+                serde_json::from_str::<f64>(&s).unwrap().to_bits(),
+                x.to_bits(),
+                "{s}"
+            );
+        }
+    }
+
     #[test]
     fn keeps_the_newest() {
         let dir = tempfile::tempdir().unwrap();
