@@ -619,6 +619,14 @@ fn forces<T: Real>(
     }
 }
 
+/// Adds per-particle accelerations gathered by one of the passes below.
+fn add_accelerations<T: Real>(p: &mut Particles<T>, add: Vec<(T, T)>) {
+    for (i, (a, b)) in add.into_iter().enumerate() {
+        p.ax[i] += a;
+        p.ay[i] += b;
+    }
+}
+
 /// Adds 2ηr/ρn (∇×ω) to every normal particle (`coef` = 2ηr/ρn, spin ω0 on normal and wall
 /// particles).
 fn rotational_force<T: Real>(coef: f64, spin: f64, nb: &Neighbours<T>, p: &mut Particles<T>) {
@@ -647,10 +655,7 @@ fn rotational_force<T: Real>(coef: f64, spin: f64, nb: &Neighbours<T>, p: &mut P
             (coef * cx, coef * cy)
         })
         .collect();
-    for (i, (a, b)) in add.into_iter().enumerate() {
-        p.ax[i] += a;
-        p.ay[i] += b;
-    }
+    add_accelerations(p, add);
 }
 
 /// Adds the thermomechanical accelerations for T = T0 + (dT/dx) x.
@@ -685,10 +690,7 @@ fn thermomechanical_force<T: Real>(
             (s * tx, s * ty)
         })
         .collect();
-    for (i, (a, b)) in add.into_iter().enumerate() {
-        p.ax[i] += a;
-        p.ay[i] += b;
-    }
+    add_accelerations(p, add);
 }
 
 /// Hu–Adams surface stress between the species: colour gradients and stresses first, then the
@@ -738,10 +740,7 @@ fn surface_tension<T: Real>(alpha: f64, nb: &Neighbours<T>, p: &mut Particles<T>
             (fx / p.mass[i], fy / p.mass[i])
         })
         .collect();
-    for (i, (a, b)) in add.into_iter().enumerate() {
-        p.ax[i] += a;
-        p.ay[i] += b;
-    }
+    add_accelerations(p, add);
 }
 
 /// Mutual friction: superfluid particles gather Fs from their normal neighbours, then normal
