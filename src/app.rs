@@ -25,6 +25,34 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         }
         Command::Scenes { dir } => cmd_scenes(&dir),
         Command::Sweep(a) => cmd_sweep(a),
+        Command::Count(a) => {
+            if let Some(max) = a.max_area {
+                if max < a.min_area {
+                    return Err(Error::Refused(format!(
+                        "--max-area {max} is below --min-area {}",
+                        a.min_area
+                    )));
+                }
+            }
+            crate::analysis::count::run_count(&crate::analysis::count::CountArgs {
+                images: a.images,
+                opts: crate::analysis::count::CountOptions {
+                    method: a.threshold,
+                    dark: a.dark,
+                    min_area: a.min_area,
+                    max_area: a.max_area.unwrap_or(u64::MAX),
+                    circularity: a.circularity.unwrap_or((0.0, 1.0)),
+                },
+                results: a.results,
+                summary: a.summary,
+                circulation: a.circulation,
+            })?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Video(a) => {
+            crate::render::video::encode(&a.dir, &a.field, a.fps, a.out.as_deref())?;
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 

@@ -25,6 +25,10 @@ pub enum Command {
     },
     /// Run a scene over a grid of parameter values and tabulate cost against error.
     Sweep(SweepArgs),
+    /// Count particles (vortices) in images the way ImageJ's "Analyze Particles" does.
+    Count(CountCliArgs),
+    /// Encode a run's frames of one field into an mp4 movie (needs ffmpeg).
+    Video(VideoArgs),
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -131,4 +135,75 @@ pub struct SweepArgs {
     pub out: Option<PathBuf>,
     #[command(flatten)]
     pub overrides: Overrides,
+}
+
+fn parse_threshold(s: &str) -> Result<crate::analysis::count::Method, String> {
+    crate::analysis::count::Method::parse(s)
+        .ok_or_else(|| format!("`{s}`: expected default, otsu, isodata or a level 0-255"))
+}
+
+fn parse_range(s: &str) -> Result<(f64, f64), String> {
+    let (a, b) = s
+        .split_once('-')
+        .ok_or_else(|| format!("`{s}`: expected MIN-MAX, e.g. 0.5-1.0"))?;
+    let a: f64 = a
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{a}` is not a number"))?;
+    let b: f64 = b
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{b}` is not a number"))?;
+    if !(0.0..=1.0).contains(&a) || !(0.0..=1.0).contains(&b) || a > b {
+        return Err(format!(
+            "`{s}`: circularity bounds must satisfy 0 <= MIN <= MAX <= 1"
+        ));
+    }
+    Ok((a, b))
+}
+
+#[derive(Args, Debug)]
+pub struct CountCliArgs {
+    /// PNG images (any PNG: grey, RGB(A), palette, 8 or 16 bits).
+    #[arg(required = true)]
+    pub images: Vec<PathBuf>,
+    /// Threshold: default (ImageJ's IsoData variant), otsu, isodata, or a level 0-255.
+    #[arg(long, default_value = "default", value_parser = parse_threshold)]
+    pub threshold: crate::analysis::count::Method,
+    /// Bright objects on a dark background (objects are the pixels above the level).
+    #[arg(long)]
+    pub dark: bool,
+    /// Smallest particle kept (pixels).
+    #[arg(long, value_name = "PX", default_value_t = 0)]
+    pub min_area: u64,
+    /// Largest particle kept (pixels).
+    #[arg(long, value_name = "PX")]
+    pub max_area: Option<u64>,
+    /// Circularity range kept, e.g. 0.5-1.0.
+    #[arg(long, value_name = "MIN-MAX", value_parser = parse_range)]
+    pub circularity: Option<(f64, f64)>,
+    /// Write the per-particle table here (default: standard output).
+    #[arg(long, value_name = "FILE.csv")]
+    pub results: Option<PathBuf>,
+    /// Write the per-image summary here (default: standard output after --results, else stderr).
+    #[arg(long, value_name = "FILE.csv")]
+    pub summary: Option<PathBuf>,
+    /// A 16-bit circulation-density frame (with its sidecar) to integrate over each particle.
+    #[arg(long, value_name = "FRAME.png")]
+    pub circulation: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct VideoArgs {
+    /// Run directory with frames/ written by `he4sph run`.
+    pub dir: PathBuf,
+    /// Field whose frames are encoded.
+    #[arg(long, default_value = "species")]
+    pub field: String,
+    /// Frames per second.
+    #[arg(long, default_value_t = 15)]
+    pub fps: u32,
+    /// Output file (default RUN_DIR/FIELD.mp4).
+    #[arg(short, long, value_name = "FILE.mp4")]
+    pub out: Option<PathBuf>,
 }

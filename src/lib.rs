@@ -12,6 +12,7 @@ pub mod config;
 pub mod error;
 pub mod output;
 pub mod physics;
+pub mod render;
 pub mod run;
 pub mod scenes;
 pub mod sph;

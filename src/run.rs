@@ -18,6 +18,7 @@ use crate::output::checkpoint;
 use crate::output::metrics::{CsvWriter, Row, METRICS_COLUMNS, TIMING_COLUMNS};
 use crate::output::vtk;
 use crate::output::{write_atomic, write_json};
+use crate::render::{Field, FrameContext, FrameSettings, Renderer};
 use crate::scenes;
 use crate::sph::grid::Neighbours;
 use crate::sph::real::Real;
@@ -154,11 +155,13 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
             last_row_step: 0,
             wall_before: 0.0,
             start: Instant::now(),
+            frames: Frames::open(&scene),
         };
         d.write_row()?;
         if scene.output.vtk_every > 0 {
             d.write_vtk()?;
         }
+        d.write_frames()?;
         d.run(opts.quiet)
     })
 }
@@ -229,6 +232,7 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
         let timing =
             CsvWriter::resume(&dir.join("timing.csv"), TIMING_COLUMNS, header.timing_rows)?;
         vtk::truncate_after(dir, header.step, scene.output.vtk_every)?;
+        crate::render::truncate_after(dir, header.step)?;
         let wall_before = std::fs::read_to_string(dir.join("manifest.json"))
             .ok()
             .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
@@ -246,6 +250,7 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
             last_row_step: header.last_row_step,
             wall_before,
             start: Instant::now(),
+            frames: Frames::open(&scene),
         };
         d.run(opts.quiet)
     })
@@ -353,6 +358,66 @@ struct Driver<'a> {
     /// Wall seconds of earlier sessions of this run (resume).
     wall_before: f64,
     start: Instant,
+    /// Frames: the renderer, or why there is none.
+    frames: Frames,
+}
+
+/// The frame renderer of a run, if frames are asked for and a device serves.
+enum Frames {
+    Off,
+    On(Box<Renderer>),
+    Failed(String),
+}
+
+impl Frames {
+    fn open(scene: &Scene) -> Frames {
+        if scene.output.frame_every == 0 {
+            return Frames::Off;
+        }
+        match Renderer::new(frame_settings(scene)) {
+            Ok(r) => Frames::On(Box::new(r)),
+            Err(e) => {
+                eprintln!("warning: {e}; the run goes on without frames");
+                Frames::Failed(e)
+            }
+        }
+    }
+
+    fn manifest(&self) -> serde_json::Value {
+        match self {
+            Frames::Off => serde_json::Value::Null,
+            Frames::On(r) => json!({
+                "adapter": r.adapter(),
+                "frames_written": r.frames,
+                "render_seconds": r.seconds,
+            }),
+            Frames::Failed(e) => json!({"error": e}),
+        }
+    }
+}
+
+/// `[output]` frame keys as renderer settings.
+pub fn frame_settings(scene: &Scene) -> FrameSettings {
+    let o = &scene.output;
+    FrameSettings {
+        width: o.frame_width as u32,
+        fields: o.fields.iter().filter_map(|f| Field::parse(f)).collect(),
+        colormap: crate::render::colormap::ColourMap::parse(&o.colormap),
+        speed_max: o.speed_max,
+        radius_factor: o.frame_radius_factor,
+        arrows_across: o.arrows_across as u32,
+        cluster_link: o.cluster_link,
+        cluster_min: o.cluster_min as usize,
+    }
+}
+
+/// Speed that scales the speed colours and arrows (cm/s).
+fn reference_speed(scene: &Scene) -> f64 {
+    match scene.kind {
+        SceneKind::RotatingCylinder => scene.cylinder.wall_speed(),
+        SceneKind::Cavity => scene.cavity.lid_speed,
+        SceneKind::TaylorGreen => scene.taylor_green.speed,
+    }
 }
 
 impl Driver<'_> {
@@ -389,6 +454,38 @@ impl Driver<'_> {
         Ok(())
     }
 
+    /// Renders the scene's fields at the current step; a device failure turns frames off with a
+    /// warning, a write failure stops the run.
+    fn write_frames(&mut self) -> Result<()> {
+        let Frames::On(r) = &mut self.frames else {
+            return Ok(());
+        };
+        let s = self.b.snapshot();
+        let p = self.b.params();
+        let tf = p.two_fluid.as_ref();
+        let ctx = FrameContext {
+            scene: &self.scene.name,
+            step: self.b.steps(),
+            time: self.b.time(),
+            snapshot: &s,
+            dp: p.dp,
+            h: p.h,
+            spin: tf.map(|t| t.spin).unwrap_or(0.0),
+            kappa: (self.scene.kind == SceneKind::RotatingCylinder)
+                .then_some(self.scene.cylinder.kappa),
+            reference_speed: reference_speed(self.scene),
+            rotational: tf.and_then(|t| t.rotational),
+        };
+        if let Err(e) = r.write_all(&ctx, self.dir)? {
+            eprintln!(
+                "warning: rendering stopped at step {}: {e}; the run goes on without frames",
+                self.b.steps()
+            );
+            self.frames = Frames::Failed(e);
+        }
+        Ok(())
+    }
+
     fn write_vtk(&self) -> Result<()> {
         vtk::write(self.dir, self.b.steps(), self.b.time(), &self.b.snapshot())
     }
@@ -419,17 +516,18 @@ impl Driver<'_> {
     }
 
     fn write_manifest(&self, status: &str, message: Option<&str>) -> Result<()> {
-        write_json(
-            &self.dir.join("manifest.json"),
-            &manifest(
+        write_json(&self.dir.join("manifest.json"), &{
+            let mut m = manifest(
                 self.scene,
                 self.b.as_ref(),
                 self.threads,
                 self.wall(),
                 status,
                 message,
-            ),
-        )
+            );
+            m["frames"] = self.frames.manifest();
+            m
+        })
     }
 
     /// Steps to the end, writing rows, checkpoints and snapshots; on a write error the run stops
@@ -502,6 +600,9 @@ impl Driver<'_> {
             if scene.output.vtk_every > 0 && steps % scene.output.vtk_every == 0 {
                 self.write_vtk()?;
             }
+            if scene.output.frame_every > 0 && steps % scene.output.frame_every == 0 {
+                self.write_frames()?;
+            }
             if scene.output.checkpoint_every > 0 && steps % scene.output.checkpoint_every == 0 {
                 self.checkpoint()?;
             }
@@ -514,6 +615,9 @@ impl Driver<'_> {
         }
         if scene.output.vtk_every > 0 && self.b.steps() % scene.output.vtk_every != 0 {
             self.write_vtk()?;
+        }
+        if scene.output.frame_every > 0 && self.b.steps() % scene.output.frame_every != 0 {
+            self.write_frames()?;
         }
         progress.finish();
         let b = self.b.as_ref();

@@ -25,11 +25,9 @@ fn find(parent: &mut [usize], mut i: usize) -> usize {
     i
 }
 
-/// Σ s²/Σ s of the groups of `points` linked within `link` (union–find over a cell grid).
-pub fn size_weighted_mean_size(points: &[(f64, f64)], link: f64) -> f64 {
-    if points.is_empty() {
-        return 0.0;
-    }
+/// The groups of `points` linked within `link` (union–find over a cell grid): a group id per
+/// point, numbered 0, 1, ... in the order of each group's first point.
+pub fn components(points: &[(f64, f64)], link: f64) -> Vec<u32> {
     let cell = |x: f64| (x / link).floor() as i64;
     let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
     for (k, &(x, y)) in points.iter().enumerate() {
@@ -57,12 +55,32 @@ pub fn size_weighted_mean_size(points: &[(f64, f64)], link: f64) -> f64 {
             }
         }
     }
-    let mut size: HashMap<usize, usize> = HashMap::new();
-    for k in 0..points.len() {
-        *size.entry(find(&mut parent, k)).or_default() += 1;
+    let mut id: HashMap<usize, u32> = HashMap::new();
+    (0..points.len())
+        .map(|k| {
+            let root = find(&mut parent, k);
+            let next = id.len() as u32;
+            *id.entry(root).or_insert(next)
+        })
+        .collect()
+}
+
+/// Group sizes from `components` ids.
+pub fn sizes(ids: &[u32]) -> Vec<usize> {
+    let mut v = vec![0usize; ids.iter().map(|&i| i as usize + 1).max().unwrap_or(0)];
+    for &i in ids {
+        v[i as usize] += 1;
     }
-    let (s1, s2) = size
-        .values()
+    v
+}
+
+/// Σ s²/Σ s of the groups of `points` linked within `link`.
+pub fn size_weighted_mean_size(points: &[(f64, f64)], link: f64) -> f64 {
+    if points.is_empty() {
+        return 0.0;
+    }
+    let (s1, s2) = sizes(&components(points, link))
+        .iter()
         .fold((0.0, 0.0), |(a, b), &s| (a + s as f64, b + (s * s) as f64));
     s2 / s1
 }

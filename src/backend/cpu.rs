@@ -805,6 +805,10 @@ impl<T: Real> Backend for CpuBackend<T> {
         format!("cpu-rayon {}", T::NAME)
     }
 
+    fn params(&self) -> &SolverParams {
+        &self.params
+    }
+
     fn len(&self) -> usize {
         self.particles.len()
     }

@@ -72,4 +72,6 @@ pub trait Backend: Send {
     fn precision(&self) -> &'static str;
     /// The full particle state, bit-exact, for a checkpoint (see `output::checkpoint`).
     fn encode_state(&self) -> Vec<u8>;
+    /// The solver parameters the backend runs with.
+    fn params(&self) -> &crate::sph::params::SolverParams;
 }

@@ -71,6 +71,27 @@ pub struct OutputSection {
     pub checkpoint_keep: u64,
     /// Steps between VTK particle snapshots (`vtk/*.vtu` + `particles.pvd`); 0 = none. Default 0.
     pub vtk_every: u64,
+    /// Steps between rendered frames (`frames/FIELD_STEP.png` + `.json`), also at the first and
+    /// last step; 0 = none. Needs a wgpu adapter (a software one serves). Default 0.
+    pub frame_every: u64,
+    /// Frame width of the field of view (px); the height follows the domain. Default 1024.
+    pub frame_width: u64,
+    /// Fields drawn: species, speed, spin, pressure, cluster, circulation, velocity, forces.
+    /// Default ["species"].
+    pub fields: Vec<String>,
+    /// Colour map of the continuous fields ("auto": speed viridis, spin cividis, pressure
+    /// coolwarm; or viridis, magma, cividis, coolwarm). Default "auto".
+    pub colormap: String,
+    /// Top of the speed scale (cm/s); 0 = 1.2 × the scene's reference speed. Default 0.
+    pub speed_max: f64,
+    /// Disc radius over the true radius √(V/π). Default 1.
+    pub frame_radius_factor: f64,
+    /// Velocity arrows across the view in the `velocity` field. Default 24.
+    pub arrows_across: u64,
+    /// Normal particles closer than this many dp form one cluster (`cluster`, `forces`). Default 1.2.
+    pub cluster_link: f64,
+    /// Smallest cluster (particles) drawn as one in `cluster` and `forces`. Default 5.
+    pub cluster_min: u64,
 }
 
 impl Default for OutputSection {
@@ -80,6 +101,15 @@ impl Default for OutputSection {
             checkpoint_every: 2000,
             checkpoint_keep: 3,
             vtk_every: 0,
+            frame_every: 0,
+            frame_width: 1024,
+            fields: vec!["species".into()],
+            colormap: "auto".into(),
+            speed_max: 0.0,
+            frame_radius_factor: 1.0,
+            arrows_across: 24,
+            cluster_link: 1.2,
+            cluster_min: 5,
         }
     }
 }
@@ -330,6 +360,31 @@ impl Scene {
             )?,
             checkpoint_keep: r.u64("output.checkpoint_keep", d.checkpoint_keep, 1, 1000)?,
             vtk_every: r.u64("output.vtk_every", d.vtk_every, 0, u64::MAX >> 1)?,
+            frame_every: r.u64("output.frame_every", d.frame_every, 0, u64::MAX >> 1)?,
+            frame_width: r.u64("output.frame_width", d.frame_width, 16, 8192)?,
+            fields: r.string_list("output.fields", &["species"], crate::render::Field::NAMES)?,
+            colormap: {
+                let mut allowed = vec!["auto"];
+                allowed.extend_from_slice(crate::render::colormap::ColourMap::NAMES);
+                r.choice("output.colormap", &d.colormap, &allowed)?
+            },
+            speed_max: r.f64(
+                "output.speed_max",
+                d.speed_max,
+                Range::closed(0.0, 1e9, "cm/s"),
+            )?,
+            frame_radius_factor: r.f64(
+                "output.frame_radius_factor",
+                d.frame_radius_factor,
+                Range::closed(0.1, 10.0, ""),
+            )?,
+            arrows_across: r.u64("output.arrows_across", d.arrows_across, 1, 512)?,
+            cluster_link: r.f64(
+                "output.cluster_link",
+                d.cluster_link,
+                Range::closed(0.5, 5.0, "dp"),
+            )?,
+            cluster_min: r.u64("output.cluster_min", d.cluster_min, 1, 1 << 30)?,
         };
         let d = SphSection::default();
         let sph = SphSection {
@@ -465,6 +520,23 @@ impl Scene {
 
     /// Checks between fields.
     fn check_consistency(&self) -> Result<(), ConfigError> {
+        if self.kind != SceneKind::RotatingCylinder {
+            if let Some(f) = self
+                .output
+                .fields
+                .iter()
+                .find(|f| crate::render::Field::parse(f).is_some_and(|f| f.needs_two_fluid()))
+            {
+                return Err(ConfigError::new(
+                    &self.file,
+                    "output.fields",
+                    format!(
+                        "`output.fields` holds \"{f}\", which needs the two-fluid model of a rotating_cylinder scene; this scene is {}",
+                        match self.kind { SceneKind::Cavity => "a cavity", _ => "taylor_green" }
+                    ),
+                ));
+            }
+        }
         let need = (2.0 * self.sph.h_over_dp).ceil() as u64;
         if self.kind != SceneKind::TaylorGreen && self.sph.wall_layers < need {
             return Err(ConfigError::new(

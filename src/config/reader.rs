@@ -208,6 +208,59 @@ impl<'a> Reader<'a> {
         }
     }
 
+    /// An array of strings, each one of `allowed`, without repeats.
+    pub fn string_list(
+        &mut self,
+        key: &str,
+        default: &[&str],
+        allowed: &[&str],
+    ) -> Result<Vec<String>, ConfigError> {
+        let list: Vec<String> = match self.get(key) {
+            None => return Ok(default.iter().map(|s| s.to_string()).collect()),
+            Some(Value::Array(a)) => a
+                .iter()
+                .map(|v| match v {
+                    Value::String(s) => Ok(s.clone()),
+                    other => Err(self.err(
+                        key,
+                        format!(
+                            "`{key}` must be an array of strings, got {} {other} in it",
+                            type_name(other)
+                        ),
+                    )),
+                })
+                .collect::<Result<_, _>>()?,
+            Some(other) => {
+                return Err(self.err(
+                    key,
+                    format!(
+                        "`{key}` must be an array of strings, e.g. [\"{}\"], got {} {other}",
+                        allowed.first().copied().unwrap_or(""),
+                        type_name(other)
+                    ),
+                ))
+            }
+        };
+        for (k, s) in list.iter().enumerate() {
+            if !allowed.contains(&s.as_str()) {
+                let hint = nearest(s, allowed)
+                    .map(|n| format!(" (did you mean \"{n}\"?)"))
+                    .unwrap_or_default();
+                return Err(self.err(
+                    key,
+                    format!(
+                        "`{key}` holds \"{s}\", which is not allowed{hint}; choose from {}",
+                        allowed.join(", ")
+                    ),
+                ));
+            }
+            if list[..k].contains(s) {
+                return Err(self.err(key, format!("`{key}` lists \"{s}\" twice")));
+            }
+        }
+        Ok(list)
+    }
+
     /// One of `allowed` (a string).
     pub fn choice(
         &mut self,

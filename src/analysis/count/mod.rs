@@ -1,0 +1,304 @@
+//! The image-based vortex counter (SPEC §7): ImageJ's "Analyze Particles" on any PNG — grey
+//! conversion, automatic or fixed threshold, 8-connected particles with area, centroid, perimeter
+//! and circularity, a size and circularity filter, a summary — and, with a frame's sidecar, areas
+//! in cm² and circulations integrated over a circulation-density frame.
+
+pub mod image;
+pub mod particles;
+pub mod threshold;
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+use crate::render::meta::FrameMeta;
+pub use image::{load_png, GreyImage};
+pub use particles::Blob;
+pub use threshold::Method;
+
+/// What `count` does with an image.
+#[derive(Clone, Debug)]
+pub struct CountOptions {
+    pub method: Method,
+    /// Bright objects on a dark background.
+    pub dark: bool,
+    /// Size filter (px), inclusive.
+    pub min_area: u64,
+    pub max_area: u64,
+    /// Circularity filter, inclusive.
+    pub circularity: (f64, f64),
+}
+
+impl Default for CountOptions {
+    fn default() -> Self {
+        CountOptions {
+            method: Method::Default,
+            dark: false,
+            min_area: 0,
+            max_area: u64::MAX,
+            circularity: (0.0, 1.0),
+        }
+    }
+}
+
+/// The particles of one image and the level that made them.
+#[derive(Clone, Debug)]
+pub struct Analysis {
+    pub width: usize,
+    pub height: usize,
+    pub level: u8,
+    pub blobs: Vec<Blob>,
+}
+
+impl Analysis {
+    pub fn total_area(&self) -> u64 {
+        self.blobs.iter().map(|b| b.area).sum()
+    }
+}
+
+/// Thresholds the grey image and measures its particles, keeping those that pass the filters.
+pub fn analyze(img: &GreyImage, opts: &CountOptions) -> Analysis {
+    let hist = threshold::histogram(&img.grey);
+    let level = threshold::level(opts.method, &hist);
+    let mask: Vec<bool> = img
+        .grey
+        .iter()
+        .map(|&g| if opts.dark { g > level } else { g <= level })
+        .collect();
+    let blobs = particles::blobs(&mask, img.width, img.height)
+        .into_iter()
+        .filter(|b| {
+            b.area >= opts.min_area
+                && b.area <= opts.max_area
+                && b.circularity >= opts.circularity.0
+                && b.circularity <= opts.circularity.1
+        })
+        .collect();
+    Analysis {
+        width: img.width,
+        height: img.height,
+        level,
+        blobs,
+    }
+}
+
+/// A circulation-density frame: 16-bit values with their scale.
+pub struct CirculationFrame {
+    pub raw: Vec<u16>,
+    pub meta: FrameMeta,
+}
+
+impl CirculationFrame {
+    pub fn load(path: &Path) -> Result<Self> {
+        let img = load_png(path)?;
+        let Some(raw) = img.raw16 else {
+            return Err(Error::Refused(format!(
+                "{}: a circulation frame must be a 16-bit grey PNG (as `circulation_*.png`)",
+                path.display()
+            )));
+        };
+        let meta = FrameMeta::for_image(path)
+            .map_err(Error::Refused)?
+            .ok_or_else(|| {
+                Error::Refused(format!(
+                    "{}: no sidecar {} with the frame's scale",
+                    path.display(),
+                    FrameMeta::path_for(path).display()
+                ))
+            })?;
+        let (Some(scale), Some(offset)) = (meta.scale, meta.offset) else {
+            return Err(Error::Refused(format!(
+                "{}: the sidecar has no `scale` and `offset`; it is not a 16-bit field frame",
+                FrameMeta::path_for(path).display()
+            )));
+        };
+        let _ = (scale, offset);
+        Ok(CirculationFrame { raw, meta })
+    }
+
+    /// Γ of a blob: the density integrated over its pixels (cm²/s).
+    pub fn circulation(&self, blob: &Blob) -> f64 {
+        let (scale, offset) = (
+            self.meta.scale.unwrap_or(0.0),
+            self.meta.offset.unwrap_or(0.0),
+        );
+        let sum: f64 = blob
+            .pixels
+            .iter()
+            .map(|&p| offset + scale * self.raw[p as usize] as f64)
+            .sum();
+        sum * self.meta.pixel_area()
+    }
+}
+
+/// One counted image with what was found next to it.
+pub struct Counted {
+    pub label: String,
+    pub analysis: Analysis,
+    pub meta: Option<FrameMeta>,
+    pub circulation: Option<Vec<f64>>,
+    pub kappa: Option<f64>,
+}
+
+/// Counts one image file, reading its sidecar and the circulation frame where given.
+pub fn count_file(
+    path: &Path,
+    opts: &CountOptions,
+    circulation: Option<&CirculationFrame>,
+) -> Result<Counted> {
+    let img = load_png(path)?;
+    let meta = FrameMeta::for_image(path).map_err(Error::Refused)?;
+    let analysis = analyze(&img, opts);
+    let circ = match circulation {
+        Some(c) => {
+            if (c.meta.width as usize, c.meta.height as usize) != (img.width, img.height)
+                || c.raw.len() != img.width * img.height
+            {
+                return Err(Error::Refused(format!(
+                    "{}: {}×{} pixels, but the circulation frame is {}×{}",
+                    path.display(),
+                    img.width,
+                    img.height,
+                    c.meta.width,
+                    c.meta.height
+                )));
+            }
+            Some(analysis.blobs.iter().map(|b| c.circulation(b)).collect())
+        }
+        None => None,
+    };
+    Ok(Counted {
+        label: path
+            .file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        kappa: circulation.and_then(|c| c.meta.kappa),
+        analysis,
+        meta,
+        circulation: circ,
+    })
+}
+
+/// The results table: ImageJ's columns, then cm² and circulation where known, then the image.
+pub fn results_csv(items: &[Counted]) -> String {
+    let cm = items.iter().any(|c| c.meta.is_some());
+    let circ = items.iter().any(|c| c.circulation.is_some());
+    let mut s = String::from(" ,Area,X,Y,Perim.,Circ.");
+    if cm {
+        s.push_str(",Area_cm2");
+    }
+    if circ {
+        s.push_str(",Circulation,Circulation_over_kappa");
+    }
+    s.push_str(",Label\n");
+    let mut n = 0;
+    for c in items {
+        for (k, b) in c.analysis.blobs.iter().enumerate() {
+            n += 1;
+            let _ = write!(
+                s,
+                "{n},{},{:.3},{:.3},{:.3},{:.3}",
+                b.area, b.x, b.y, b.perimeter, b.circularity
+            );
+            if cm {
+                match &c.meta {
+                    Some(m) => {
+                        let _ = write!(s, ",{:.6e}", b.area as f64 * m.pixel_area());
+                    }
+                    None => s.push(','),
+                }
+            }
+            if circ {
+                match &c.circulation {
+                    Some(g) => {
+                        let _ = write!(s, ",{:.6e}", g[k]);
+                        match c.kappa {
+                            Some(kappa) if kappa > 0.0 => {
+                                let _ = write!(s, ",{:.4}", g[k] / kappa);
+                            }
+                            _ => s.push(','),
+                        }
+                    }
+                    None => s.push_str(",,"),
+                }
+            }
+            let _ = writeln!(s, ",{}", csv_field(&c.label));
+        }
+    }
+    s
+}
+
+/// The summary table: one row per image.
+pub fn summary_csv(items: &[Counted], method: Method, dark: bool) -> String {
+    let mut s =
+        String::from("Slice,Count,Total Area,Average Size,%Area,Threshold,Level,Total_Area_cm2,Total_Circulation\n");
+    for c in items {
+        let a = &c.analysis;
+        let total = a.total_area();
+        let n = a.blobs.len();
+        let avg = if n > 0 { total as f64 / n as f64 } else { 0.0 };
+        let pct = 100.0 * total as f64 / (a.width * a.height) as f64;
+        let cm2 = c
+            .meta
+            .as_ref()
+            .map(|m| format!("{:.6e}", total as f64 * m.pixel_area()))
+            .unwrap_or_default();
+        let g = c
+            .circulation
+            .as_ref()
+            .map(|g| format!("{:.6e}", g.iter().sum::<f64>()))
+            .unwrap_or_default();
+        let _ = writeln!(
+            s,
+            "{},{n},{total},{avg:.3},{pct:.3},{}{},{},{cm2},{g}",
+            csv_field(&c.label),
+            method.name(),
+            if dark { " dark" } else { "" },
+            a.level
+        );
+    }
+    s
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// The `count` command's resolved arguments.
+pub struct CountArgs {
+    pub images: Vec<PathBuf>,
+    pub opts: CountOptions,
+    pub results: Option<PathBuf>,
+    pub summary: Option<PathBuf>,
+    pub circulation: Option<PathBuf>,
+}
+
+/// Counts every image and writes (or prints) the tables.
+pub fn run_count(a: &CountArgs) -> Result<()> {
+    let circ = a
+        .circulation
+        .as_deref()
+        .map(CirculationFrame::load)
+        .transpose()?;
+    let items = a
+        .images
+        .iter()
+        .map(|p| count_file(p, &a.opts, circ.as_ref()))
+        .collect::<Result<Vec<_>>>()?;
+    let results = results_csv(&items);
+    let summary = summary_csv(&items, a.opts.method, a.opts.dark);
+    match &a.results {
+        Some(p) => crate::output::write_atomic(p, results.as_bytes())?,
+        None => print!("{results}"),
+    }
+    match &a.summary {
+        Some(p) => crate::output::write_atomic(p, summary.as_bytes())?,
+        None if a.results.is_some() => print!("{summary}"),
+        None => eprint!("{summary}"),
+    }
+    Ok(())
+}

@@ -1,0 +1,118 @@
+//! Offscreen frames through wgpu: particle colour maps and arrow overlays every
+//! `output.frame_every` steps, written as `frames/FIELD_STEP.png` with a `FIELD_STEP.json`
+//! sidecar; and movies of them (`video`).
+
+pub mod colormap;
+#[rustfmt::skip]
+mod colormap_tables;
+pub mod draw;
+pub mod frame;
+pub mod meta;
+pub mod splat;
+pub mod video;
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::error::Result;
+use crate::output::write_atomic;
+pub use frame::{Field, FrameContext, FrameSettings, View};
+pub use splat::Gpu;
+
+/// Renders the frames of a run into `dir/frames`.
+pub struct Renderer {
+    gpu: Gpu,
+    pub settings: FrameSettings,
+    view: Option<View>,
+    /// Seconds spent drawing and writing frames, and frames written.
+    pub seconds: f64,
+    pub frames: u64,
+}
+
+/// File stem of a frame: `FIELD_STEP` with the step zero-padded to 8 digits.
+pub fn stem(field: Field, step: u64) -> String {
+    format!("{}_{step:08}", field.name())
+}
+
+impl Renderer {
+    /// Opens a device; the error explains how to get one.
+    pub fn new(settings: FrameSettings) -> std::result::Result<Renderer, String> {
+        Ok(Renderer {
+            gpu: Gpu::new()?,
+            settings,
+            view: None,
+            seconds: 0.0,
+            frames: 0,
+        })
+    }
+
+    pub fn adapter(&self) -> &str {
+        &self.gpu.adapter
+    }
+
+    /// Fixes the field of view (from the first frame's particles unless set here).
+    pub fn set_view(&mut self, view: View) {
+        self.view = Some(view);
+    }
+
+    /// Draws every listed field of `ctx` and writes PNG + sidecar atomically. A device failure is
+    /// returned as `Ok(Err(message))` so the caller can go on without frames; a write failure is
+    /// an error.
+    pub fn write_all(
+        &mut self,
+        ctx: &FrameContext,
+        dir: &Path,
+    ) -> Result<std::result::Result<Vec<PathBuf>, String>> {
+        let t0 = Instant::now();
+        let view = *self
+            .view
+            .get_or_insert_with(|| View::fit(ctx.snapshot, ctx.dp, self.settings.width));
+        let frames_dir = dir.join("frames");
+        std::fs::create_dir_all(&frames_dir).map_err(crate::error::Error::io(&frames_dir))?;
+        let mut written = Vec::new();
+        for &field in &self.settings.fields {
+            let f = match frame::render(&self.gpu, ctx, &view, &self.settings, field) {
+                Ok(f) => f,
+                Err(e) => return Ok(Err(e)),
+            };
+            let png = match frame::encode_png(&f.image) {
+                Ok(p) => p,
+                Err(e) => return Ok(Err(format!("encoding the {} frame: {e}", field.name()))),
+            };
+            let path = frames_dir.join(format!("{}.png", stem(field, ctx.step)));
+            write_atomic(&path, &png)?;
+            let mut json = serde_json::to_string_pretty(&f.meta)
+                .map_err(|e| crate::error::Error::Other(e.to_string()))?;
+            json.push('\n');
+            write_atomic(&meta::FrameMeta::path_for(&path), json.as_bytes())?;
+            written.push(path);
+            self.frames += 1;
+        }
+        self.seconds += t0.elapsed().as_secs_f64();
+        Ok(Ok(written))
+    }
+}
+
+/// Removes the frames of steps after `step` (resume from a checkpoint at `step`).
+pub fn truncate_after(dir: &Path, step: u64) -> Result<()> {
+    let frames = dir.join("frames");
+    let Ok(rd) = std::fs::read_dir(&frames) else {
+        return Ok(());
+    };
+    for e in rd.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(stem) = name
+            .strip_suffix(".png")
+            .or_else(|| name.strip_suffix(".json"))
+        else {
+            continue;
+        };
+        let Some((_, s)) = stem.rsplit_once('_') else {
+            continue;
+        };
+        if s.parse::<u64>().is_ok_and(|s| s > step) {
+            std::fs::remove_file(e.path()).map_err(crate::error::Error::io(e.path()))?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,323 @@
+//! The headless wgpu device and the splatting stage (`shaders/splat.wgsl`): particles drawn as
+//! discs of their true radius into a pixel buffer by compute passes, read back to the host.
+
+use std::sync::mpsc;
+
+use bytemuck::{Pod, Zeroable};
+
+/// Uniforms, mirrored from `Params` in `shaders/splat.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+struct Params {
+    width: u32,
+    height: u32,
+    n: u32,
+    mode: u32,
+    vmin: f32,
+    vmax: f32,
+    background: u32,
+    tiles_per_side: u32,
+    pixel_area: f32,
+    groups_x: u32,
+    pixel_groups_x: u32,
+    wall: u32,
+}
+
+/// One particle in pixel units, mirrored from `Particle` in the shader.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct GpuParticle {
+    pub x: f32,
+    pub y: f32,
+    pub r: f32,
+    pub value: f32,
+}
+
+/// How pixels get their value.
+#[derive(Clone, Copy, Debug)]
+pub enum Shade {
+    /// `lut[value]`.
+    Categorical,
+    /// `lut` over [vmin, vmax].
+    Map { vmin: f32, vmax: f32 },
+    /// value / (pixels of the particle · pixel area), as f32 bits: integrates to the value.
+    Density { pixel_area: f32 },
+}
+
+/// A headless device with the splatting pipelines.
+pub struct Gpu {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    pub adapter: String,
+    layout: wgpu::BindGroupLayout,
+    splat: wgpu::ComputePipeline,
+    count: wgpu::ComputePipeline,
+    shade: wgpu::ComputePipeline,
+    max_buffer: u64,
+}
+
+/// Why no frames can be drawn, with how to fix it.
+pub fn no_adapter_help(detail: &str) -> String {
+    format!(
+        "no GPU adapter for rendering ({detail}). Frames need any wgpu adapter: a GPU driver, \
+         or a software one (Debian/Ubuntu: `apt-get install -y mesa-vulkan-drivers` for Vulkan \
+         lavapipe; Mesa's GL llvmpipe also serves). `WGPU_BACKEND=vulkan` or `gl` picks one. \
+         The simulation itself does not need an adapter: set `output.frame_every = 0` to run \
+         without frames"
+    )
+}
+
+impl Gpu {
+    /// Opens the first adapter wgpu offers (`WGPU_BACKEND` honoured), with its own limits.
+    pub fn new() -> Result<Gpu, String> {
+        // Vulkan (or Metal/DX12) first; GL only where none serves, since probing EGL prints
+        // display warnings on headless machines. `WGPU_BACKEND` overrides both.
+        let from_env = wgpu::Backends::from_env();
+        let tries = match from_env {
+            Some(b) => vec![b],
+            None => vec![wgpu::Backends::PRIMARY, wgpu::Backends::GL],
+        };
+        let mut last = String::from("no backend enabled");
+        let mut found = None;
+        for backends in tries {
+            let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+            desc.backends = backends;
+            let instance = wgpu::Instance::new(desc);
+            match pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+                power_preference: wgpu::PowerPreference::HighPerformance,
+                force_fallback_adapter: false,
+                compatible_surface: None,
+                apply_limit_buckets: false,
+            })) {
+                Ok(a) => {
+                    found = Some(a);
+                    break;
+                }
+                Err(e) => last = format!("{backends:?}: {e}"),
+            }
+        }
+        let adapter = found.ok_or_else(|| no_adapter_help(&last))?;
+        let info = adapter.get_info();
+        let limits = adapter.limits();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("he4sph render"),
+            required_features: wgpu::Features::empty(),
+            required_limits: limits.clone(),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .map_err(|e| no_adapter_help(&format!("{} refused a device: {e}", info.name)))?;
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("splat.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/splat.wgsl").into()),
+        });
+        let entry = |binding: u32, ty: wgpu::BufferBindingType| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let ro = wgpu::BufferBindingType::Storage { read_only: true };
+        let rw = wgpu::BufferBindingType::Storage { read_only: false };
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("splat"),
+            entries: &[
+                entry(0, wgpu::BufferBindingType::Uniform),
+                entry(1, ro),
+                entry(2, rw),
+                entry(3, rw),
+                entry(4, rw),
+                entry(5, ro),
+            ],
+        });
+        let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("splat"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = |entry: &str| {
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(entry),
+                layout: Some(&pl),
+                module: &module,
+                entry_point: Some(entry),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+        };
+        let (splat, count, shade) = (pipeline("splat"), pipeline("count"), pipeline("shade"));
+        Ok(Gpu {
+            adapter: format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type),
+            max_buffer: limits
+                .max_storage_buffer_binding_size
+                .min(limits.max_buffer_size),
+            device,
+            queue,
+            layout,
+            splat,
+            count,
+            shade,
+        })
+    }
+
+    /// Draws `particles` into a `width`×`height` image; returns one word per pixel (packed RGBA8,
+    /// or f32 bits for `Shade::Density`), row-major from the top-left.
+    pub fn draw(
+        &self,
+        width: u32,
+        height: u32,
+        particles: &[GpuParticle],
+        shade: Shade,
+        lut: &[u32; 256],
+        background: u32,
+    ) -> Result<Vec<u32>, String> {
+        let pixels = width as u64 * height as u64;
+        if pixels == 0 {
+            return Err("a frame needs at least one pixel".into());
+        }
+        if pixels * 4 > self.max_buffer || particles.len() as u64 * 16 > self.max_buffer {
+            return Err(format!(
+                "a {width}×{height} frame of {} particles exceeds the adapter's buffer limit of {} MiB",
+                particles.len(),
+                self.max_buffer >> 20
+            ));
+        }
+        if particles.len() >= 1 << 24 {
+            return Err("the renderer draws at most 16.7 million particles".into());
+        }
+        let rmax = particles.iter().map(|p| p.r).fold(0.0f32, f32::max);
+        let tiles_per_side = ((2.0 * rmax + 2.0) / 32.0).ceil().max(1.0) as u32;
+        if tiles_per_side * tiles_per_side > 65535 {
+            return Err(format!("a disc radius of {rmax} px is too large to draw"));
+        }
+        let groups = (particles.len() as u32).div_ceil(64).max(1);
+        let gx = groups.min(65535);
+        let gy = groups.div_ceil(gx);
+        let pgroups = (pixels as u32).div_ceil(256);
+        let pgx = pgroups.min(65535);
+        let pgy = pgroups.div_ceil(pgx);
+        let (mode, vmin, vmax, pixel_area) = match shade {
+            Shade::Categorical => (0, 0.0, 1.0, 1.0),
+            Shade::Map { vmin, vmax } => (1, vmin, vmax, 1.0),
+            Shade::Density { pixel_area } => (2, 0.0, 1.0, pixel_area),
+        };
+        let params = Params {
+            width,
+            height,
+            n: particles.len() as u32,
+            mode,
+            vmin,
+            vmax,
+            background,
+            tiles_per_side,
+            pixel_area,
+            groups_x: gx,
+            pixel_groups_x: pgx,
+            wall: super::colormap::pack(super::colormap::WALL),
+        };
+        use wgpu::util::DeviceExt;
+        let d = &self.device;
+        let init = |label: &str, bytes: &[u8], usage: wgpu::BufferUsages| {
+            d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: bytes,
+                usage,
+            })
+        };
+        let storage = wgpu::BufferUsages::STORAGE;
+        let params_buf = init(
+            "params",
+            bytemuck::bytes_of(&params),
+            wgpu::BufferUsages::UNIFORM,
+        );
+        // A buffer may not be empty: one unused particle stands in for none.
+        let dummy = [GpuParticle::zeroed()];
+        let pbytes: &[u8] = if particles.is_empty() {
+            bytemuck::cast_slice(&dummy)
+        } else {
+            bytemuck::cast_slice(particles)
+        };
+        let particles_buf = init("particles", pbytes, storage);
+        let lut_buf = init("lut", bytemuck::cast_slice(lut), storage);
+        let empty = |label: &str, size: u64, usage: wgpu::BufferUsages| {
+            d.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        let keys = empty("keys", pixels * 4, storage | wgpu::BufferUsages::COPY_DST);
+        let counts = empty(
+            "counts",
+            (particles.len().max(1) as u64) * 4,
+            storage | wgpu::BufferUsages::COPY_DST,
+        );
+        let out = empty("out", pixels * 4, storage | wgpu::BufferUsages::COPY_SRC);
+        let staging = empty(
+            "staging",
+            pixels * 4,
+            wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        );
+        let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("splat"),
+            layout: &self.layout,
+            entries: &[
+                (0, &params_buf),
+                (1, &particles_buf),
+                (2, &keys),
+                (3, &counts),
+                (4, &out),
+                (5, &lut_buf),
+            ]
+            .map(|(binding, b)| wgpu::BindGroupEntry {
+                binding,
+                resource: b.as_entire_binding(),
+            }),
+        });
+        let mut enc = d.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+        enc.clear_buffer(&keys, 0, None);
+        enc.clear_buffer(&counts, 0, None);
+        {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("splat"),
+                timestamp_writes: None,
+            });
+            pass.set_bind_group(0, &bind, &[]);
+            if !particles.is_empty() {
+                pass.set_pipeline(&self.splat);
+                pass.dispatch_workgroups(gx, gy, tiles_per_side * tiles_per_side);
+            }
+            if mode == 2 {
+                pass.set_pipeline(&self.count);
+                pass.dispatch_workgroups(pgx, pgy, 1);
+            }
+            pass.set_pipeline(&self.shade);
+            pass.dispatch_workgroups(pgx, pgy, 1);
+        }
+        enc.copy_buffer_to_buffer(&out, 0, &staging, 0, pixels * 4);
+        self.queue.submit([enc.finish()]);
+        let (tx, rx) = mpsc::channel();
+        staging.map_async(wgpu::MapMode::Read, .., move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| format!("the GPU did not finish the frame: {e}"))?;
+        rx.recv()
+            .map_err(|e| e.to_string())?
+            .map_err(|e| format!("reading the frame back failed: {e}"))?;
+        let view = staging
+            .get_mapped_range(..)
+            .map_err(|e| format!("reading the frame back failed: {e}"))?;
+        let words: Vec<u32> = bytemuck::cast_slice(&view).to_vec();
+        drop(view);
+        staging.unmap();
+        Ok(words)
+    }
+}
