@@ -873,3 +873,23 @@ fn taylor_green_results(scene: &Scene, dir: &Path) -> Result<serde_json::Value> 
     write_json(&dir.join("validation.json"), &val)?;
     Ok(val)
 }
+
+/// The particle state of a run's newest valid checkpoint, with its scene.
+pub fn load_checkpoint(dir: &Path) -> Result<(Scene, Box<dyn Backend>)> {
+    let scene_path = dir.join("scene.toml");
+    if !scene_path.is_file() {
+        return Err(Error::Refused(format!(
+            "{}: not a run directory (no scene.toml)",
+            dir.display()
+        )));
+    }
+    let scene = Scene::load(&scene_path, &[])?;
+    let (_, header, payload) = checkpoint::newest_valid(dir)?;
+    let b = restore_backend(&scene, &header, &payload)?;
+    Ok((scene, b))
+}
+
+/// The snapshot of a run's newest valid checkpoint.
+pub fn load_snapshot(dir: &Path) -> Result<Snapshot> {
+    Ok(load_checkpoint(dir)?.1.snapshot())
+}

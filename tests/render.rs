@@ -1,0 +1,377 @@
+//! Frames on a real wgpu adapter (lavapipe or llvmpipe here): golden frames compared with a
+//! tolerance, discs of their true size at any width, circulation frames that integrate to the
+//! solver's Σ 2ωm/ρ, and counts of rendered species frames against the solver's own clusters.
+//! Skipped with a message where no adapter exists, unless CI is set.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use he4sph::analysis::count::{analyze, image::GreyImage, CountOptions, Method};
+use he4sph::render::frame::{
+    self, cluster_ids, particle_circulation, Field, FrameContext, FrameSettings, Image, View,
+};
+use he4sph::render::Gpu;
+use he4sph::sph::state::{Kind, Snapshot};
+
+fn gpu() -> Option<Gpu> {
+    match Gpu::new() {
+        Ok(g) => Some(g),
+        Err(e) => {
+            assert!(
+                std::env::var("CI").is_err(),
+                "CI must provide a wgpu adapter: {e}"
+            );
+            eprintln!("SKIPPED: {e}");
+            None
+        }
+    }
+}
+
+/// The small rotating scene at step 0, set turning rigidly (speed Ωr) with a radial pressure.
+fn scene_state(sets: &[&str]) -> (he4sph::config::Scene, Snapshot) {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let scene =
+        he4sph::config::Scene::load(&common::root("configs/rotating_cylinder_small.toml"), &sets)
+            .unwrap();
+    let setup = he4sph::scenes::build::<f64>(&scene);
+    let mut s = Snapshot::from_particles(&setup.particles);
+    let omega = scene.cylinder.omega;
+    for k in 0..s.x.len() {
+        if s.kind[k].is_fluid() {
+            s.vx[k] = -omega * s.y[k];
+            s.vy[k] = omega * s.x[k];
+            s.p[k] = 100.0 * (s.x[k] * s.x[k] + s.y[k] * s.y[k]) / 0.01 - 20.0;
+        }
+    }
+    (scene, s)
+}
+
+fn context<'a>(scene: &'a he4sph::config::Scene, s: &'a Snapshot) -> FrameContext<'a> {
+    let c = &scene.cylinder;
+    FrameContext {
+        scene: &scene.name,
+        step: 0,
+        time: 0.0,
+        snapshot: s,
+        dp: c.dp(),
+        h: scene.sph.h_over_dp * c.dp(),
+        spin: c.spin(),
+        kappa: Some(c.kappa),
+        reference_speed: c.wall_speed(),
+        rotational: Some(1.0),
+    }
+}
+
+fn rgb(img: &Image) -> (u32, u32, Vec<u8>) {
+    match img {
+        Image::Rgb(c) => (c.width, c.height, c.rgb.clone()),
+        Image::Grey16 {
+            width,
+            height,
+            data,
+        } => (
+            *width,
+            *height,
+            data.iter().flat_map(|&v| [(v >> 8) as u8; 3]).collect(),
+        ),
+    }
+}
+
+fn write_rgb(path: &Path, w: u32, h: u32, data: &[u8]) {
+    let f = std::fs::File::create(path).unwrap();
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(f), w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.write_header().unwrap().write_image_data(data).unwrap();
+}
+
+fn read_rgb(path: &Path) -> (u32, u32, Vec<u8>) {
+    let mut dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    dec.set_transformations(png::Transformations::EXPAND);
+    let mut r = dec.read_info().unwrap();
+    let mut buf = vec![0; r.output_buffer_size().unwrap()];
+    let info = r.next_frame(&mut buf).unwrap();
+    buf.truncate(info.buffer_size());
+    (info.width, info.height, buf)
+}
+
+/// Compares with tests/golden/NAME.png: at most 0.3 % of pixels may differ by more than 24 in
+/// a channel and the mean difference must stay below 1.5. On failure NAME-actual.png and
+/// NAME-difference.png (×4) are written to target/golden-failures. `HE4SPH_BLESS=1` rewrites
+/// the golden frame.
+fn golden(name: &str, img: &Image) {
+    let (w, h, actual) = rgb(img);
+    let path = common::root(&format!("tests/golden/{name}.png"));
+    if std::env::var("HE4SPH_BLESS").is_ok() {
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        write_rgb(&path, w, h, &actual);
+        return;
+    }
+    assert!(
+        path.is_file(),
+        "{} missing; create it with HE4SPH_BLESS=1",
+        path.display()
+    );
+    let (gw, gh, want) = read_rgb(&path);
+    let fail_dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("golden-failures");
+    let report = |why: String| {
+        std::fs::create_dir_all(&fail_dir).unwrap();
+        write_rgb(&fail_dir.join(format!("{name}-actual.png")), w, h, &actual);
+        if (gw, gh) == (w, h) {
+            let diff: Vec<u8> = actual
+                .iter()
+                .zip(&want)
+                .map(|(a, b)| ((*a as i32 - *b as i32).unsigned_abs() * 4).min(255) as u8)
+                .collect();
+            write_rgb(
+                &fail_dir.join(format!("{name}-difference.png")),
+                w,
+                h,
+                &diff,
+            );
+        }
+        panic!("golden frame {name}: {why}; see {}", fail_dir.display());
+    };
+    if (gw, gh) != (w, h) {
+        report(format!("size {w}×{h}, golden {gw}×{gh}"));
+    }
+    let mut bad = 0usize;
+    let mut total = 0u64;
+    for (a, b) in actual.chunks(3).zip(want.chunks(3)) {
+        let d = (0..3)
+            .map(|c| (a[c] as i32 - b[c] as i32).unsigned_abs())
+            .max()
+            .unwrap();
+        total += d as u64;
+        if d > 24 {
+            bad += 1;
+        }
+    }
+    let n = (w * h) as usize;
+    let mean = total as f64 / n as f64;
+    if bad as f64 > 0.003 * n as f64 || mean > 1.5 {
+        report(format!(
+            "{bad} of {n} pixels differ by more than 24, mean difference {mean:.3}"
+        ));
+    }
+}
+
+#[test]
+fn golden_frames() {
+    let Some(gpu) = gpu() else { return };
+    let (scene, s) = scene_state(&[]);
+    let ctx = context(&scene, &s);
+    let settings = FrameSettings {
+        width: 256,
+        arrows_across: 12,
+        ..Default::default()
+    };
+    let view = View::fit(&s, ctx.dp, settings.width);
+    for field in [
+        Field::Species,
+        Field::Speed,
+        Field::Pressure,
+        Field::Cluster,
+        Field::Velocity,
+        Field::Forces,
+        Field::Circulation,
+    ] {
+        let f = frame::render(&gpu, &ctx, &view, &settings, field).unwrap();
+        assert_eq!(f.meta.field, field.name());
+        golden(field.name(), &f.image);
+    }
+}
+
+fn grey_of(img: &Image) -> GreyImage {
+    let (w, h, data) = rgb(img);
+    GreyImage {
+        width: w as usize,
+        height: h as usize,
+        grey: data
+            .chunks(3)
+            .map(|c| he4sph::analysis::count::image::rgb_to_grey(c[0], c[1], c[2]))
+            .collect(),
+        raw16: None,
+    }
+}
+
+/// A lone particle covers π r² of the picture whatever the frame width.
+#[test]
+fn discs_have_their_true_size_at_any_width() {
+    let Some(gpu) = gpu() else { return };
+    let mut s = Snapshot::default();
+    let dp = 0.01;
+    let pts = [
+        (Kind::Normal, 0.0, 0.0),
+        (Kind::Superfluid, 0.5, 0.5),
+        (Kind::Wall, -0.5, 0.4),
+    ];
+    for (kind, x, y) in pts {
+        s.kind.push(kind);
+        s.x.push(x);
+        s.y.push(y);
+        s.vx.push(0.0);
+        s.vy.push(0.0);
+        s.mass.push(0.145 * dp * dp);
+        s.rho.push(0.145);
+        s.p.push(0.0);
+    }
+    let scene =
+        he4sph::config::Scene::load(&common::root("configs/rotating_cylinder_small.toml"), &[])
+            .unwrap();
+    let mut ctx = context(&scene, &s);
+    ctx.dp = dp;
+    for width in [200u32, 800, 2000] {
+        let view = View::fit(&s, dp, width);
+        let f = frame::render(
+            &gpu,
+            &ctx,
+            &view,
+            &FrameSettings {
+                width,
+                ..Default::default()
+            },
+            Field::Species,
+        )
+        .unwrap();
+        let a = analyze(
+            &grey_of(&f.image),
+            &CountOptions {
+                method: Method::Level(150),
+                dark: true,
+                ..Default::default()
+            },
+        );
+        assert_eq!(a.blobs.len(), 1, "width {width}");
+        let area_cm2 = a.blobs[0].area as f64 * view.cm_per_pixel.powi(2);
+        let want = dp * dp; // π r² with r = √(V/π)
+        let px = dp / view.cm_per_pixel;
+        let tol = if px > 10.0 { 0.05 } else { 0.35 };
+        assert!(
+            (area_cm2 / want - 1.0).abs() < tol,
+            "width {width}: {area_cm2} vs {want} ({px:.1} px per dp)"
+        );
+        let (cx, cy) = view.to_px(0.0, 0.0);
+        assert!(
+            (a.blobs[0].x - cx).abs() < 0.75 && (a.blobs[0].y - cy).abs() < 0.75,
+            "width {width}: centroid"
+        );
+    }
+}
+
+/// The circulation frame integrates to Σ 2ωm/ρ: over the whole frame, and over each blob of
+/// the species frame for the normal particles whose centres fall in it.
+#[test]
+fn circulation_frame_integrates_to_the_solver_sum() {
+    let Some(gpu) = gpu() else { return };
+    let (scene, s) = scene_state(&[]);
+    let ctx = context(&scene, &s);
+    let settings = FrameSettings {
+        width: 700,
+        ..Default::default()
+    };
+    let view = View::fit(&s, ctx.dp, settings.width);
+    let species = frame::render(&gpu, &ctx, &view, &settings, Field::Species).unwrap();
+    let circ = frame::render(&gpu, &ctx, &view, &settings, Field::Circulation).unwrap();
+    let Image::Grey16 { data, .. } = &circ.image else {
+        panic!("grey16 expected")
+    };
+    let scale = circ.meta.scale.unwrap();
+    let pa = view.cm_per_pixel.powi(2);
+    let gamma = particle_circulation(&s, ctx.spin);
+    let total: f64 = gamma.iter().sum();
+    let image_total: f64 = data.iter().map(|&v| v as f64 * scale * pa).sum();
+    assert!(total > 0.0);
+    assert!(
+        (image_total / total - 1.0).abs() < 1e-3,
+        "{image_total} vs {total}"
+    );
+    let a = analyze(
+        &grey_of(&species.image),
+        &CountOptions {
+            dark: true,
+            ..Default::default()
+        },
+    );
+    assert!(a.blobs.len() > 100, "{} blobs", a.blobs.len());
+    let mut owner = vec![usize::MAX; (view.width * view.height) as usize];
+    for (b, blob) in a.blobs.iter().enumerate() {
+        for &p in &blob.pixels {
+            owner[p as usize] = b;
+        }
+    }
+    let mut solver = vec![0.0; a.blobs.len()];
+    for k in 0..s.x.len() {
+        if s.kind[k] != Kind::Normal {
+            continue;
+        }
+        let (px, py) = view.to_px(s.x[k], s.y[k]);
+        let b = owner[(py as u32 * view.width + px as u32) as usize];
+        assert!(b != usize::MAX, "normal particle {k} is not in any blob");
+        solver[b] += gamma[k];
+    }
+    for (b, blob) in a.blobs.iter().enumerate() {
+        let image: f64 = blob
+            .pixels
+            .iter()
+            .map(|&p| data[p as usize] as f64 * scale * pa)
+            .sum();
+        assert!(
+            (image / solver[b] - 1.0).abs() < 2e-3,
+            "blob {}: {image} vs {}",
+            b + 1,
+            solver[b]
+        );
+    }
+}
+
+/// Counts the species frame of a spun-up state like ImageJ would and compares with the solver's
+/// normal-particle clusters of at least two particles linked within 1.13 dp (the distance at
+/// which two discs of radius √(V/π) touch).
+#[test]
+fn species_frame_count_matches_solver_clusters() {
+    let Some(gpu) = gpu() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let out = common::run_scene(
+        "configs/rotating_cylinder_small.toml",
+        &run,
+        &[
+            "--steps",
+            "1500",
+            "--quiet",
+            "--set",
+            "output.frame_every=1500",
+            "--set",
+            "output.fields=[\"species\",\"circulation\"]",
+        ],
+    );
+    common::assert_success(&out);
+    let frame = run.join("frames/species_00001500.png");
+    let img = he4sph::analysis::count::load_png(&frame).unwrap();
+    let meta = he4sph::render::meta::FrameMeta::for_image(&frame)
+        .unwrap()
+        .unwrap();
+    let dp = 0.2 / 80.0;
+    let single = dp * dp / meta.pixel_area();
+    let a = analyze(
+        &img,
+        &CountOptions {
+            dark: true,
+            min_area: (1.5 * single) as u64,
+            ..Default::default()
+        },
+    );
+    // The solver's state at that step, from the final checkpoint.
+    let resumed = he4sph::run::load_snapshot(&run).unwrap();
+    let ids = cluster_ids(&resumed, 1.13 * dp, 2);
+    let solver = ids.iter().copied().max().unwrap_or(0);
+    let image = a.blobs.len();
+    eprintln!("blobs {image}, solver clusters {solver}");
+    assert!(solver > 50, "{solver}");
+    let rel = (image as f64 - solver as f64).abs() / solver as f64;
+    assert!(rel <= 0.05, "image {image} vs solver {solver}");
+    let _ = Path::new(&run);
+    let _ = gpu;
+}
