@@ -1,0 +1,191 @@
+//! `he4sph count` and `he4sph video` end to end: tables from a rendered run with cm² and
+//! circulations, bad input refused with exit 2 and no output written, and a movie whose frame
+//! count ffprobe confirms.
+
+mod common;
+
+use std::process::Command;
+
+use common::{assert_success, he4sph, run_scene};
+
+/// A short rotating run with species and circulation frames at steps 0, 300 and 600.
+fn rendered_run(dir: &std::path::Path) -> Option<std::path::PathBuf> {
+    let run = dir.join("run");
+    let out = run_scene(
+        "configs/rotating_cylinder_small.toml",
+        &run,
+        &[
+            "--steps",
+            "600",
+            "--quiet",
+            "--set",
+            "output.frame_every=300",
+            "--set",
+            "output.frame_width=400",
+            "--set",
+            "output.fields=[\"species\",\"circulation\"]",
+        ],
+    );
+    assert_success(&out);
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("manifest.json")).unwrap()).unwrap();
+    if m["frames"]["error"].is_string() {
+        assert!(std::env::var("CI").is_err(), "CI must provide a wgpu adapter: {}", m["frames"]);
+        eprintln!("SKIPPED: no wgpu adapter");
+        return None;
+    }
+    assert_eq!(m["frames"]["frames_written"], 6);
+    Some(run)
+}
+
+#[test]
+fn count_writes_imagej_columns_with_area_and_circulation() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(run) = rendered_run(dir.path()) else { return };
+    let frames = run.join("frames");
+    let results = dir.path().join("results.csv");
+    let summary = dir.path().join("summary.csv");
+    let out = he4sph()
+        .arg("count")
+        .arg(frames.join("species_00000600.png"))
+        .args(["--dark", "--min-area", "2", "--results"])
+        .arg(&results)
+        .arg("--summary")
+        .arg(&summary)
+        .arg("--circulation")
+        .arg(frames.join("circulation_00000600.png"))
+        .output()
+        .unwrap();
+    assert_success(&out);
+    let text = std::fs::read_to_string(&results).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        " ,Area,X,Y,Perim.,Circ.,Area_cm2,Circulation,Circulation_over_kappa,Label"
+    );
+    let rows: Vec<Vec<String>> = lines.map(|l| l.split(',').map(String::from).collect()).collect();
+    assert!(rows.len() > 100, "{} particles", rows.len());
+    let meta: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(frames.join("species_00000600.json")).unwrap(),
+    )
+    .unwrap();
+    let cmpp = meta["cm_per_pixel"].as_f64().unwrap();
+    let kappa = meta["kappa"].as_f64().unwrap();
+    let mut total_gamma = 0.0;
+    for r in &rows {
+        let area: f64 = r[1].parse().unwrap();
+        let cm2: f64 = r[6].parse().unwrap();
+        assert!((cm2 / (area * cmpp * cmpp) - 1.0).abs() < 1e-5);
+        let g: f64 = r[7].parse().unwrap();
+        let gk: f64 = r[8].parse().unwrap();
+        assert!(g > 0.0 && (gk - g / kappa).abs() < 1e-3 * gk.max(1.0));
+        total_gamma += g;
+        assert_eq!(r[9], "species_00000600.png");
+    }
+    // Every normal particle is in some blob: the blob circulations add up to 2ω0 Σ V over them.
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("manifest.json")).unwrap()).unwrap();
+    let omega0 = m["two_fluid"]["spin_omega0"].as_f64().unwrap();
+    let s = he4sph::run::load_snapshot(&run).unwrap();
+    let want: f64 = (0..s.x.len())
+        .filter(|&k| s.kind[k] == he4sph::sph::state::Kind::Normal)
+        .map(|k| 2.0 * omega0 * s.mass[k] / s.rho[k])
+        .sum();
+    assert!((total_gamma / want - 1.0).abs() < 2e-3, "{total_gamma} vs {want}");
+    let sum = std::fs::read_to_string(&summary).unwrap();
+    assert!(sum.starts_with("Slice,Count,Total Area,Average Size,%Area,Threshold,Level"));
+    assert!(sum.lines().nth(1).unwrap().contains(&format!(",{},", rows.len())));
+}
+
+#[test]
+fn count_refuses_bad_input_with_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let not_png = dir.path().join("fake.png");
+    std::fs::write(&not_png, b"GIF89a not a png").unwrap();
+    let results = dir.path().join("r.csv");
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec!["missing.png".into()], "missing.png"),
+        (vec![not_png.display().to_string()], "not a readable PNG"),
+        (vec![not_png.display().to_string(), "--threshold".into(), "triangle".into()], "expected default, otsu"),
+        (vec![not_png.display().to_string(), "--threshold".into(), "256".into()], "level 0-255"),
+        (vec![not_png.display().to_string(), "--circularity".into(), "0.9-0.2".into()], "MIN <= MAX"),
+        (vec![not_png.display().to_string(), "--min-area".into(), "9".into(), "--max-area".into(), "3".into()], "below --min-area"),
+        (vec![not_png.display().to_string(), "--circulation".into(), not_png.display().to_string()], "not a readable PNG"),
+    ];
+    for (args, needle) in cases {
+        let out = he4sph()
+            .arg("count")
+            .args(&args)
+            .arg("--results")
+            .arg(&results)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!results.exists(), "{args:?} wrote results");
+    }
+}
+
+#[test]
+fn count_refuses_a_circulation_frame_without_sidecar_or_of_another_size() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(run) = rendered_run(dir.path()) else { return };
+    let frames = run.join("frames");
+    // An 8-bit image is no circulation frame.
+    let out = he4sph()
+        .arg("count")
+        .arg(frames.join("species_00000000.png"))
+        .arg("--circulation")
+        .arg(frames.join("species_00000000.png"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("16-bit grey"));
+    // A 16-bit frame without its sidecar.
+    let lone = dir.path().join("lone.png");
+    std::fs::copy(frames.join("circulation_00000000.png"), &lone).unwrap();
+    let out = he4sph().arg("count").arg(frames.join("species_00000000.png")).arg("--circulation").arg(&lone).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no sidecar"));
+}
+
+fn has(cmd: &str) -> bool {
+    let ok = Command::new(cmd).arg("-version").output().is_ok();
+    if !ok {
+        assert!(std::env::var("CI").is_err(), "CI must install {cmd} (apt-get install -y ffmpeg)");
+        eprintln!("SKIPPED: {cmd} not installed");
+    }
+    ok
+}
+
+#[test]
+fn video_has_one_frame_per_rendered_step() {
+    if !has("ffmpeg") || !has("ffprobe") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let Some(run) = rendered_run(dir.path()) else { return };
+    let movie = dir.path().join("species.mp4");
+    let out = he4sph()
+        .arg("video")
+        .arg(&run)
+        .args(["--field", "species", "--fps", "5", "-o"])
+        .arg(&movie)
+        .output()
+        .unwrap();
+    assert_success(&out);
+    let probe = Command::new("ffprobe")
+        .args(["-v", "error", "-count_frames", "-select_streams", "v:0", "-show_entries"])
+        .args(["stream=nb_read_frames,codec_name,pix_fmt", "-of", "csv=p=0"])
+        .arg(&movie)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&probe.stdout);
+    assert_eq!(text.trim(), "h264,yuv420p,3", "{text}");
+    // No frames of that field: exit 2, nothing written.
+    let none = dir.path().join("none.mp4");
+    let out = he4sph().arg("video").arg(&run).args(["--field", "speed", "-o"]).arg(&none).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(!none.exists());
+}
