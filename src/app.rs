@@ -19,6 +19,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
                 steps: a.steps,
                 threads: a.threads,
                 quiet: a.quiet,
+                rerun: rerun_target(&a.rerun),
             })?;
             report(&s);
             Ok(ExitCode::SUCCESS)
@@ -63,10 +64,18 @@ fn cmd_run(a: RunArgs) -> Result<ExitCode> {
         sets: a.overrides.assignments(),
         force: a.overrides.force,
         quiet: a.overrides.quiet,
+        rerun: rerun_target(&a.rerun),
     };
     let s = run(&opts)?;
     report(&s);
     Ok(ExitCode::SUCCESS)
+}
+
+fn rerun_target(a: &crate::cli::RerunArgs) -> crate::telemetry::rerun_sink::Target {
+    crate::telemetry::rerun_sink::Target {
+        save: a.rerun_save.clone(),
+        connect: a.rerun_connect.clone(),
+    }
 }
 
 /// Prints the one-line summary of a finished run and its validation numbers.

@@ -102,6 +102,19 @@ pub struct RunArgs {
     pub out: Option<PathBuf>,
     #[command(flatten)]
     pub overrides: Overrides,
+    #[command(flatten)]
+    pub rerun: RerunArgs,
+}
+
+/// Rerun streaming (needs a build with `--features rerun`).
+#[derive(Args, Debug, Clone, Default)]
+pub struct RerunArgs {
+    /// Record particles, clusters, forces, scalars and frames to this .rrd file.
+    #[arg(long, value_name = "FILE.rrd", conflicts_with = "rerun_connect")]
+    pub rerun_save: Option<PathBuf>,
+    /// Stream to a running Rerun viewer: HOST:PORT (e.g. 127.0.0.1:9876) or a rerun+http:// URL.
+    #[arg(long, value_name = "ADDR")]
+    pub rerun_connect: Option<String>,
 }
 
 #[derive(Args, Debug)]
@@ -120,6 +133,8 @@ pub struct ResumeArgs {
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub rerun: RerunArgs,
 }
 
 #[derive(Args, Debug)]

@@ -24,6 +24,7 @@ use crate::sph::grid::Neighbours;
 use crate::sph::real::Real;
 use crate::sph::state::{Particles, Snapshot};
 use crate::telemetry::progress::Progress;
+use crate::telemetry::rerun_sink::{self, Sink, Target as RerunTarget};
 use crate::telemetry::{available_memory, peak_rss};
 
 /// What `he4sph run` was asked for.
@@ -36,6 +37,8 @@ pub struct RunOptions {
     pub sets: Vec<String>,
     pub force: bool,
     pub quiet: bool,
+    /// Rerun recording or viewer, if any.
+    pub rerun: RerunTarget,
 }
 
 /// What a finished run reports.
@@ -127,6 +130,13 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
         .clone()
         .unwrap_or_else(|| Path::new("runs").join(&scene.name));
     prepare_dir(&dir, opts.force)?;
+    let rerun = match open_rerun(&opts.rerun, &scene) {
+        Ok(r) => r,
+        Err(e) => {
+            let _ = std::fs::remove_dir(&dir);
+            return Err(e);
+        }
+    };
     write_atomic(&dir.join("scene.toml"), scene.resolved_toml.as_bytes())?;
     let pool = thread_pool(scene.run.threads)?;
     let threads = pool.current_num_threads();
@@ -156,6 +166,7 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
             wall_before: 0.0,
             start: Instant::now(),
             frames: Frames::open(&scene),
+            rerun,
         };
         d.write_row()?;
         if scene.output.vtk_every > 0 {
@@ -176,6 +187,7 @@ pub struct ResumeOptions {
     pub steps: Option<u64>,
     pub threads: Option<u64>,
     pub quiet: bool,
+    pub rerun: RerunTarget,
 }
 
 /// Continues a run from its newest valid checkpoint, cutting metrics, timing and VTK output back
@@ -219,6 +231,7 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
         header.step,
         header.time
     );
+    let rerun = open_rerun(&opts.rerun, &scene)?;
     write_atomic(&scene_path, scene.resolved_toml.as_bytes())?;
     let pool = thread_pool(scene.run.threads)?;
     let threads = pool.current_num_threads();
@@ -251,6 +264,7 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
             wall_before,
             start: Instant::now(),
             frames: Frames::open(&scene),
+            rerun,
         };
         d.run(opts.quiet)
     })
@@ -360,6 +374,7 @@ struct Driver<'a> {
     start: Instant,
     /// Frames: the renderer, or why there is none.
     frames: Frames,
+    rerun: Option<Sink>,
 }
 
 /// The frame renderer of a run, if frames are asked for and a device serves.
@@ -394,6 +409,16 @@ impl Frames {
             Frames::Failed(e) => json!({"error": e}),
         }
     }
+}
+
+/// Opens the Rerun sink a run asked for (exit 2 when it cannot be opened).
+fn open_rerun(target: &RerunTarget, scene: &Scene) -> Result<Option<Sink>> {
+    if !target.is_some() {
+        return Ok(None);
+    }
+    Sink::open(target, &scene.name)
+        .map(Some)
+        .map_err(Error::Refused)
 }
 
 /// `[output]` frame keys as renderer settings.
@@ -447,6 +472,22 @@ impl Driver<'_> {
             },
         };
         self.metrics.write_line(&row.line())?;
+        if let Some(r) = &self.rerun {
+            r.time(row.step, row.time);
+            let cols = metrics_columns(self.scene);
+            let vals = [
+                row.dt,
+                row.kinetic_energy,
+                row.max_speed,
+                row.max_density_error,
+            ];
+            for (name, v) in cols[2..].iter().zip(vals.iter().chain(row.extra.iter())) {
+                r.scalar(name, *v);
+            }
+            if self.scene.output.frame_every == 0 {
+                r.state(&self.rerun_scene(&s));
+            }
+        }
         let timing = format!("{},{:.3},{:.4e}\n", row.step, self.wall(), self.rate());
         self.timing.write_line(&timing)?;
         self.last_row_step = row.step;
@@ -454,13 +495,37 @@ impl Driver<'_> {
         Ok(())
     }
 
+    fn rerun_scene<'s>(&self, s: &'s Snapshot) -> rerun_sink::Scene<'s> {
+        let p = self.b.params();
+        let tf = p.two_fluid.as_ref();
+        rerun_sink::Scene {
+            snapshot: s,
+            dp: p.dp,
+            h: p.h,
+            spin: tf.map(|t| t.spin).unwrap_or(0.0),
+            kappa: (self.scene.kind == SceneKind::RotatingCylinder)
+                .then_some(self.scene.cylinder.kappa),
+            rotational: tf.and_then(|t| t.rotational),
+            cluster_link: self.scene.output.cluster_link,
+            cluster_min: self.scene.output.cluster_min as usize,
+            reference_speed: reference_speed(self.scene),
+        }
+    }
+
     /// Renders the scene's fields at the current step; a device failure turns frames off with a
     /// warning, a write failure stops the run.
     fn write_frames(&mut self) -> Result<()> {
+        if self.scene.output.frame_every == 0 {
+            return Ok(());
+        }
+        let s = self.b.snapshot();
+        if let Some(r) = &self.rerun {
+            r.time(self.b.steps(), self.b.time());
+            r.state(&self.rerun_scene(&s));
+        }
         let Frames::On(r) = &mut self.frames else {
             return Ok(());
         };
-        let s = self.b.snapshot();
         let p = self.b.params();
         let tf = p.two_fluid.as_ref();
         let ctx = FrameContext {
@@ -476,7 +541,17 @@ impl Driver<'_> {
             reference_speed: reference_speed(self.scene),
             rotational: tf.and_then(|t| t.rotational),
         };
-        if let Err(e) = r.write_all(&ctx, self.dir)? {
+        let written = r.write_all(&ctx, self.dir)?;
+        if let (Ok(paths), Some(rr)) = (&written, &self.rerun) {
+            for p in paths {
+                if let (Ok(bytes), Some(field)) =
+                    (std::fs::read(p), p.file_stem().and_then(|s| s.to_str()))
+                {
+                    rr.frame(field.rsplit_once('_').map(|x| x.0).unwrap_or(field), bytes);
+                }
+            }
+        }
+        if let Err(e) = written {
             eprintln!(
                 "warning: rendering stopped at step {}: {e}; the run goes on without frames",
                 self.b.steps()
@@ -534,6 +609,9 @@ impl Driver<'_> {
     /// with the error and the last good checkpoint stays in place.
     fn run(&mut self, quiet: bool) -> Result<RunSummary> {
         let result = self.step_loop(quiet);
+        if let Some(r) = &self.rerun {
+            r.flush();
+        }
         if let Err(e) = &result {
             if !matches!(e, Error::BlowUp(_) | Error::Interrupted { .. }) {
                 let _ = self.write_manifest("failed", Some(&e.to_string()));

@@ -365,3 +365,43 @@ fn resume_with_a_bad_until() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("run.end_time"));
     assert_eq!(tree(&dir.path().join("out")), before);
 }
+
+#[test]
+fn frame_keys() {
+    check(
+        "unknown field",
+        OK,
+        &["--set", "output.fields=[\"species\", \"vorticty\"]"],
+        &["output.fields", "vorticty", "choose from"],
+    );
+    check(
+        "field twice",
+        OK,
+        &["--set", "output.fields=[\"speed\", \"speed\"]"],
+        &["output.fields", "twice"],
+    );
+    check(
+        "fields not an array",
+        OK,
+        &["--set", "output.fields=\"speed\""],
+        &["output.fields", "array of strings"],
+    );
+    check(
+        "two-fluid field in a cavity",
+        OK,
+        &["--set", "output.fields=[\"circulation\"]"],
+        &["output.fields", "circulation", "rotating_cylinder"],
+    );
+    check(
+        "frame width",
+        OK,
+        &["--set", "output.frame_width=9000"],
+        &["output.frame_width", "[16, 8192]"],
+    );
+    check(
+        "colour map",
+        OK,
+        &["--set", "output.colormap=\"jet\""],
+        &["output.colormap", "viridis"],
+    );
+}

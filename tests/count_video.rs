@@ -30,7 +30,11 @@ fn rendered_run(dir: &std::path::Path) -> Option<std::path::PathBuf> {
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("manifest.json")).unwrap()).unwrap();
     if m["frames"]["error"].is_string() {
-        assert!(std::env::var("CI").is_err(), "CI must provide a wgpu adapter: {}", m["frames"]);
+        assert!(
+            std::env::var("CI").is_err(),
+            "CI must provide a wgpu adapter: {}",
+            m["frames"]
+        );
         eprintln!("SKIPPED: no wgpu adapter");
         return None;
     }
@@ -41,7 +45,9 @@ fn rendered_run(dir: &std::path::Path) -> Option<std::path::PathBuf> {
 #[test]
 fn count_writes_imagej_columns_with_area_and_circulation() {
     let dir = tempfile::tempdir().unwrap();
-    let Some(run) = rendered_run(dir.path()) else { return };
+    let Some(run) = rendered_run(dir.path()) else {
+        return;
+    };
     let frames = run.join("frames");
     let results = dir.path().join("results.csv");
     let summary = dir.path().join("summary.csv");
@@ -63,7 +69,9 @@ fn count_writes_imagej_columns_with_area_and_circulation() {
         lines.next().unwrap(),
         " ,Area,X,Y,Perim.,Circ.,Area_cm2,Circulation,Circulation_over_kappa,Label"
     );
-    let rows: Vec<Vec<String>> = lines.map(|l| l.split(',').map(String::from).collect()).collect();
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
     assert!(rows.len() > 100, "{} particles", rows.len());
     let meta: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(frames.join("species_00000600.json")).unwrap(),
@@ -91,10 +99,17 @@ fn count_writes_imagej_columns_with_area_and_circulation() {
         .filter(|&k| s.kind[k] == he4sph::sph::state::Kind::Normal)
         .map(|k| 2.0 * omega0 * s.mass[k] / s.rho[k])
         .sum();
-    assert!((total_gamma / want - 1.0).abs() < 2e-3, "{total_gamma} vs {want}");
+    assert!(
+        (total_gamma / want - 1.0).abs() < 2e-3,
+        "{total_gamma} vs {want}"
+    );
     let sum = std::fs::read_to_string(&summary).unwrap();
     assert!(sum.starts_with("Slice,Count,Total Area,Average Size,%Area,Threshold,Level"));
-    assert!(sum.lines().nth(1).unwrap().contains(&format!(",{},", rows.len())));
+    assert!(sum
+        .lines()
+        .nth(1)
+        .unwrap()
+        .contains(&format!(",{},", rows.len())));
 }
 
 #[test]
@@ -106,11 +121,48 @@ fn count_refuses_bad_input_with_exit_2() {
     let cases: Vec<(Vec<String>, &str)> = vec![
         (vec!["missing.png".into()], "missing.png"),
         (vec![not_png.display().to_string()], "not a readable PNG"),
-        (vec![not_png.display().to_string(), "--threshold".into(), "triangle".into()], "expected default, otsu"),
-        (vec![not_png.display().to_string(), "--threshold".into(), "256".into()], "level 0-255"),
-        (vec![not_png.display().to_string(), "--circularity".into(), "0.9-0.2".into()], "MIN <= MAX"),
-        (vec![not_png.display().to_string(), "--min-area".into(), "9".into(), "--max-area".into(), "3".into()], "below --min-area"),
-        (vec![not_png.display().to_string(), "--circulation".into(), not_png.display().to_string()], "not a readable PNG"),
+        (
+            vec![
+                not_png.display().to_string(),
+                "--threshold".into(),
+                "triangle".into(),
+            ],
+            "expected default, otsu",
+        ),
+        (
+            vec![
+                not_png.display().to_string(),
+                "--threshold".into(),
+                "256".into(),
+            ],
+            "level 0-255",
+        ),
+        (
+            vec![
+                not_png.display().to_string(),
+                "--circularity".into(),
+                "0.9-0.2".into(),
+            ],
+            "MIN <= MAX",
+        ),
+        (
+            vec![
+                not_png.display().to_string(),
+                "--min-area".into(),
+                "9".into(),
+                "--max-area".into(),
+                "3".into(),
+            ],
+            "below --min-area",
+        ),
+        (
+            vec![
+                not_png.display().to_string(),
+                "--circulation".into(),
+                not_png.display().to_string(),
+            ],
+            "not a readable PNG",
+        ),
     ];
     for (args, needle) in cases {
         let out = he4sph()
@@ -130,7 +182,9 @@ fn count_refuses_bad_input_with_exit_2() {
 #[test]
 fn count_refuses_a_circulation_frame_without_sidecar_or_of_another_size() {
     let dir = tempfile::tempdir().unwrap();
-    let Some(run) = rendered_run(dir.path()) else { return };
+    let Some(run) = rendered_run(dir.path()) else {
+        return;
+    };
     let frames = run.join("frames");
     // An 8-bit image is no circulation frame.
     let out = he4sph()
@@ -145,7 +199,13 @@ fn count_refuses_a_circulation_frame_without_sidecar_or_of_another_size() {
     // A 16-bit frame without its sidecar.
     let lone = dir.path().join("lone.png");
     std::fs::copy(frames.join("circulation_00000000.png"), &lone).unwrap();
-    let out = he4sph().arg("count").arg(frames.join("species_00000000.png")).arg("--circulation").arg(&lone).output().unwrap();
+    let out = he4sph()
+        .arg("count")
+        .arg(frames.join("species_00000000.png"))
+        .arg("--circulation")
+        .arg(&lone)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no sidecar"));
 }
@@ -153,7 +213,10 @@ fn count_refuses_a_circulation_frame_without_sidecar_or_of_another_size() {
 fn has(cmd: &str) -> bool {
     let ok = Command::new(cmd).arg("-version").output().is_ok();
     if !ok {
-        assert!(std::env::var("CI").is_err(), "CI must install {cmd} (apt-get install -y ffmpeg)");
+        assert!(
+            std::env::var("CI").is_err(),
+            "CI must install {cmd} (apt-get install -y ffmpeg)"
+        );
         eprintln!("SKIPPED: {cmd} not installed");
     }
     ok
@@ -165,7 +228,9 @@ fn video_has_one_frame_per_rendered_step() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let Some(run) = rendered_run(dir.path()) else { return };
+    let Some(run) = rendered_run(dir.path()) else {
+        return;
+    };
     let movie = dir.path().join("species.mp4");
     let out = he4sph()
         .arg("video")
@@ -176,7 +241,14 @@ fn video_has_one_frame_per_rendered_step() {
         .unwrap();
     assert_success(&out);
     let probe = Command::new("ffprobe")
-        .args(["-v", "error", "-count_frames", "-select_streams", "v:0", "-show_entries"])
+        .args([
+            "-v",
+            "error",
+            "-count_frames",
+            "-select_streams",
+            "v:0",
+            "-show_entries",
+        ])
         .args(["stream=nb_read_frames,codec_name,pix_fmt", "-of", "csv=p=0"])
         .arg(&movie)
         .output()
@@ -185,7 +257,13 @@ fn video_has_one_frame_per_rendered_step() {
     assert_eq!(text.trim(), "h264,yuv420p,3", "{text}");
     // No frames of that field: exit 2, nothing written.
     let none = dir.path().join("none.mp4");
-    let out = he4sph().arg("video").arg(&run).args(["--field", "speed", "-o"]).arg(&none).output().unwrap();
+    let out = he4sph()
+        .arg("video")
+        .arg(&run)
+        .args(["--field", "speed", "-o"])
+        .arg(&none)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(!none.exists());
 }

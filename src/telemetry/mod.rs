@@ -1,6 +1,7 @@
 //! Progress display and process measurements.
 
 pub mod progress;
+pub mod rerun_sink;
 
 /// Bytes of memory the kernel reports as available (MemAvailable), if it can be read.
 pub fn available_memory() -> Option<u64> {

@@ -38,7 +38,8 @@ pub fn scale16(v: &[u16]) -> Vec<u8> {
 
 /// Reads a PNG file. Errors name the file: missing, not a PNG, truncated, or empty.
 pub fn load_png(path: &Path) -> Result<GreyImage> {
-    let file = std::fs::File::open(path).map_err(|e| bad(path, format!("cannot open the image ({e})")))?;
+    let file =
+        std::fs::File::open(path).map_err(|e| bad(path, format!("cannot open the image ({e})")))?;
     decode_png(BufReader::new(file)).map_err(|e| bad(path, e))
 }
 

@@ -1,0 +1,258 @@
+//! Streaming to a Rerun viewer or an `.rrd` file (cargo feature `rerun`). Timelines `step`
+//! (sequence) and `sim_time` (seconds). Entity paths, documented in the README:
+//!
+//! - `particles/normal`, `particles/superfluid`, `particles/wall`: Points2D at (x, −y) cm (so the
+//!   view is upright like the frames), radius √(V/π), species colours;
+//! - `clusters`: Points2D at the mass centres of normal clusters, labelled with Γ/κ;
+//! - `forces/rotational`: Arrows2D, the rotational force Σ m a of each cluster (length scaled so
+//!   the largest spans 3 dp), coloured by magnitude;
+//! - `velocity`: Arrows2D of the coarse-grid mean velocity (the reference speed spans one cell);
+//! - `scalars/COLUMN`: every numeric column of metrics.csv, plus `scalars/clusters`, the number
+//!   of normal clusters of at least `output.cluster_min` particles;
+//! - `frames/FIELD`: the rendered frames (EncodedImage, PNG).
+
+use crate::sph::state::Snapshot;
+
+/// Where to send the recording.
+#[derive(Clone, Debug, Default)]
+pub struct Target {
+    pub save: Option<std::path::PathBuf>,
+    pub connect: Option<String>,
+}
+
+impl Target {
+    pub fn is_some(&self) -> bool {
+        self.save.is_some() || self.connect.is_some()
+    }
+}
+
+/// `HOST:PORT` becomes `rerun+http://HOST:PORT/proxy`; full URLs pass unchanged.
+pub fn connect_url(addr: &str) -> String {
+    if addr.contains("://") {
+        addr.to_string()
+    } else {
+        format!("rerun+http://{addr}/proxy")
+    }
+}
+
+/// What one logging call draws on, besides the snapshot.
+pub struct Scene<'a> {
+    pub snapshot: &'a Snapshot,
+    pub dp: f64,
+    pub h: f64,
+    pub spin: f64,
+    pub kappa: Option<f64>,
+    pub rotational: Option<f64>,
+    pub cluster_link: f64,
+    pub cluster_min: usize,
+    pub reference_speed: f64,
+}
+
+#[cfg(feature = "rerun")]
+mod imp {
+    use super::*;
+    use crate::render::colormap::{self, ColourMap};
+    use crate::render::frame::{cluster_ids, particle_circulation, rotational_acceleration};
+    use crate::sph::state::Kind;
+
+    pub struct Sink {
+        rec: rerun::RecordingStream,
+    }
+
+    impl Sink {
+        pub fn open(target: &Target, name: &str) -> Result<Sink, String> {
+            let b = rerun::RecordingStreamBuilder::new("he4sph").recording_name(name);
+            let rec = match (&target.save, &target.connect) {
+                (Some(p), None) => b.save(p).map_err(|e| {
+                    format!("{}: cannot write the Rerun recording ({e})", p.display())
+                })?,
+                (None, Some(a)) => b
+                    .connect_grpc_opts(connect_url(a))
+                    .map_err(|e| format!("cannot connect to the Rerun viewer at {a} ({e})"))?,
+                _ => return Err("give either --rerun-save or --rerun-connect, not both".into()),
+            };
+            Ok(Sink { rec })
+        }
+
+        pub fn time(&self, step: u64, t: f64) {
+            self.rec.set_time_sequence("step", step as i64);
+            self.rec.set_duration_secs("sim_time", t);
+        }
+
+        pub fn scalar(&self, name: &str, v: f64) {
+            if v.is_finite() {
+                let _ = self
+                    .rec
+                    .log(format!("scalars/{name}"), &rerun::Scalars::new([v]));
+            }
+        }
+
+        pub fn frame(&self, field: &str, png: Vec<u8>) {
+            let _ = self.rec.log(
+                format!("frames/{field}"),
+                &rerun::EncodedImage::from_file_contents(png).with_media_type("image/png"),
+            );
+        }
+
+        pub fn state(&self, sc: &Scene) {
+            let s = sc.snapshot;
+            for (kind, path, col) in [
+                (Kind::Normal, "particles/normal", colormap::NORMAL),
+                (
+                    Kind::Superfluid,
+                    "particles/superfluid",
+                    colormap::SUPERFLUID,
+                ),
+                (Kind::Wall, "particles/wall", colormap::WALL),
+            ] {
+                let idx: Vec<usize> = (0..s.x.len()).filter(|&k| s.kind[k] == kind).collect();
+                let pts = idx.iter().map(|&k| (s.x[k] as f32, -s.y[k] as f32));
+                let radii = idx
+                    .iter()
+                    .map(|&k| (s.mass[k] / s.rho[k] / std::f64::consts::PI).sqrt() as f32);
+                let _ = self.rec.log(
+                    path,
+                    &rerun::Points2D::new(pts)
+                        .with_radii(radii)
+                        .with_colors([rerun::Color::from_rgb(col[0], col[1], col[2])]),
+                );
+            }
+            let ids = cluster_ids(s, sc.cluster_link * sc.dp, sc.cluster_min);
+            let n = ids.iter().copied().max().unwrap_or(0);
+            self.scalar("clusters", n as f64);
+            if n > 0 && sc.spin > 0.0 {
+                let gamma = particle_circulation(s, sc.spin);
+                let acc = sc
+                    .rotational
+                    .map(|c| rotational_acceleration(s, sc.h, sc.spin, c));
+                // per cluster: Σm x, Σm y, Σm, Γ, Σ m ax, Σ m ay
+                let mut c = vec![[0.0f64; 6]; n + 1];
+                for k in 0..s.x.len() {
+                    let e = &mut c[ids[k]];
+                    let m = s.mass[k];
+                    e[0] += m * s.x[k];
+                    e[1] += m * s.y[k];
+                    e[2] += m;
+                    e[3] += gamma[k];
+                    if let Some(a) = &acc {
+                        e[4] += m * a[k].0;
+                        e[5] += m * a[k].1;
+                    }
+                }
+                let c = &c[1..];
+                let centres: Vec<(f32, f32)> = c
+                    .iter()
+                    .map(|e| ((e[0] / e[2]) as f32, (-e[1] / e[2]) as f32))
+                    .collect();
+                let kappa = sc.kappa.unwrap_or(1.0);
+                let labels = c.iter().map(|e| format!("Γ/κ = {:.2}", e[3] / kappa));
+                let _ = self.rec.log(
+                    "clusters",
+                    &rerun::Points2D::new(centres.clone())
+                        .with_radii([(0.5 * sc.dp) as f32])
+                        .with_labels(labels),
+                );
+                if acc.is_some() {
+                    let fmax = c.iter().map(|e| e[4].hypot(e[5])).fold(0.0, f64::max);
+                    if fmax > 0.0 {
+                        let span = 3.0 * sc.dp / fmax;
+                        let vecs = c
+                            .iter()
+                            .map(|e| ((e[4] * span) as f32, (-e[5] * span) as f32));
+                        let cols = c.iter().map(|e| {
+                            let q = ColourMap::Magma.at(0.3 + 0.7 * e[4].hypot(e[5]) / fmax);
+                            rerun::Color::from_rgb(q[0], q[1], q[2])
+                        });
+                        let _ = self.rec.log(
+                            "forces/rotational",
+                            &rerun::Arrows2D::from_vectors(vecs)
+                                .with_origins(centres)
+                                .with_colors(cols),
+                        );
+                    }
+                }
+            }
+            self.velocity(sc);
+        }
+
+        fn velocity(&self, sc: &Scene) {
+            let s = sc.snapshot;
+            let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+            for k in 0..s.x.len() {
+                x0 = x0.min(s.x[k]);
+                x1 = x1.max(s.x[k]);
+                y0 = y0.min(s.y[k]);
+                y1 = y1.max(s.y[k]);
+            }
+            let nx = 24usize;
+            let cell = (x1 - x0).max(1e-30) / nx as f64;
+            let ny = ((y1 - y0) / cell).ceil().max(1.0) as usize;
+            let mut acc = vec![(0.0, 0.0, 0u32); nx * ny];
+            for k in 0..s.x.len() {
+                if !s.kind[k].is_fluid() {
+                    continue;
+                }
+                let i = (((s.x[k] - x0) / cell) as usize).min(nx - 1);
+                let j = (((s.y[k] - y0) / cell) as usize).min(ny - 1);
+                let a = &mut acc[j * nx + i];
+                a.0 += s.vx[k];
+                a.1 += s.vy[k];
+                a.2 += 1;
+            }
+            let scale = cell / (1.2 * sc.reference_speed.max(1e-30));
+            let (mut origins, mut vecs) = (vec![], vec![]);
+            for j in 0..ny {
+                for i in 0..nx {
+                    let (vx, vy, m) = acc[j * nx + i];
+                    if m >= 3 {
+                        let (vx, vy) = (vx / m as f64, vy / m as f64);
+                        origins.push((
+                            (x0 + (i as f64 + 0.5) * cell) as f32,
+                            -(y0 + (j as f64 + 0.5) * cell) as f32,
+                        ));
+                        vecs.push(((vx * scale) as f32, (-vy * scale) as f32));
+                    }
+                }
+            }
+            let _ = self.rec.log(
+                "velocity",
+                &rerun::Arrows2D::from_vectors(vecs).with_origins(origins),
+            );
+        }
+
+        pub fn flush(&self) {
+            let _ = self.rec.flush_blocking();
+        }
+    }
+}
+
+#[cfg(not(feature = "rerun"))]
+mod imp {
+    use super::*;
+
+    /// Stands in where the `rerun` feature is off: it cannot be opened.
+    pub enum Sink {}
+
+    impl Sink {
+        pub fn open(_: &Target, _: &str) -> Result<Sink, String> {
+            Err("this he4sph was built without Rerun support; rebuild with `cargo build --release --features rerun` to use --rerun-save or --rerun-connect".into())
+        }
+        pub fn time(&self, _: u64, _: f64) {
+            match *self {}
+        }
+        pub fn scalar(&self, _: &str, _: f64) {
+            match *self {}
+        }
+        pub fn frame(&self, _: &str, _: Vec<u8>) {
+            match *self {}
+        }
+        pub fn state(&self, _: &Scene) {
+            match *self {}
+        }
+        pub fn flush(&self) {
+            match *self {}
+        }
+    }
+}
+
+pub use imp::Sink;
