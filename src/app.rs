@@ -50,6 +50,12 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
             })?;
             Ok(ExitCode::SUCCESS)
         }
+        Command::Render(a) => {
+            for p in crate::run::render_checkpoint(&a.dir, &a.fields, a.width)? {
+                println!("{}", p.display());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Video(a) => {
             crate::render::video::encode(&a.dir, &a.field, a.fps, a.out.as_deref())?;
             Ok(ExitCode::SUCCESS)

@@ -29,6 +29,8 @@ pub enum Command {
     Count(CountCliArgs),
     /// Encode a run's frames of one field into an mp4 movie (needs ffmpeg).
     Video(VideoArgs),
+    /// Render frames of a run's newest checkpoint (other fields or sizes, after the run).
+    Render(RenderArgs),
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -221,4 +223,16 @@ pub struct VideoArgs {
     /// Output file (default RUN_DIR/FIELD.mp4).
     #[arg(short, long, value_name = "FILE.mp4")]
     pub out: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// Run directory written by `he4sph run`.
+    pub dir: PathBuf,
+    /// Field to draw (repeatable); default: the scene's `output.fields`.
+    #[arg(long = "field", value_name = "FIELD")]
+    pub fields: Vec<String>,
+    /// Frame width (px); default: the scene's `output.frame_width`.
+    #[arg(long, value_name = "PX")]
+    pub width: Option<u64>,
 }

@@ -971,3 +971,46 @@ pub fn load_checkpoint(dir: &Path) -> Result<(Scene, Box<dyn Backend>)> {
 pub fn load_snapshot(dir: &Path) -> Result<Snapshot> {
     Ok(load_checkpoint(dir)?.1.snapshot())
 }
+
+/// Renders the newest checkpoint of a run into its frames directory; returns the files written.
+pub fn render_checkpoint(
+    dir: &Path,
+    fields: &[String],
+    width: Option<u64>,
+) -> Result<Vec<PathBuf>> {
+    let mut sets: Vec<String> = vec![];
+    if !fields.is_empty() {
+        let list: Vec<String> = fields.iter().map(|f| format!("{f:?}")).collect();
+        sets.push(format!("output.fields=[{}]", list.join(",")));
+    }
+    if let Some(w) = width {
+        sets.push(format!("output.frame_width={w}"));
+    }
+    let scene_path = dir.join("scene.toml");
+    if !scene_path.is_file() {
+        return Err(Error::Refused(format!(
+            "{}: not a run directory (no scene.toml)",
+            dir.display()
+        )));
+    }
+    let scene = Scene::load(&scene_path, &sets)?;
+    let (_, header, payload) = checkpoint::newest_valid(dir)?;
+    let b = restore_backend(&scene, &header, &payload)?;
+    let mut r = Renderer::new(frame_settings(&scene)).map_err(Error::Refused)?;
+    let s = b.snapshot();
+    let p = b.params();
+    let tf = p.two_fluid.as_ref();
+    let ctx = FrameContext {
+        scene: &scene.name,
+        step: b.steps(),
+        time: b.time(),
+        snapshot: &s,
+        dp: p.dp,
+        h: p.h,
+        spin: tf.map(|t| t.spin).unwrap_or(0.0),
+        kappa: (scene.kind == SceneKind::RotatingCylinder).then_some(scene.cylinder.kappa),
+        reference_speed: reference_speed(&scene),
+        rotational: tf.and_then(|t| t.rotational),
+    };
+    r.write_all(&ctx, dir)?.map_err(Error::Other)
+}

@@ -359,7 +359,7 @@ fn species_frame_count_matches_solver_clusters() {
         &img,
         &CountOptions {
             dark: true,
-            min_area: (1.5 * single) as u64,
+            min_area: (1.2 * single) as u64,
             ..Default::default()
         },
     );

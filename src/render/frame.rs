@@ -516,11 +516,12 @@ pub fn render(
 }
 
 fn canvas_of(view: &View, words: &[u32], bar: u32) -> Canvas {
+    let w = (view.width + bar) as usize;
     let mut c = Canvas::new(view.width + bar, view.height, colormap::BACKGROUND);
-    for y in 0..view.height {
-        for x in 0..view.width {
-            let w = words[(y * view.width + x) as usize];
-            c.put(x as i64, y as i64, colormap::unpack(w));
+    for (y, row) in words.chunks_exact(view.width as usize).enumerate() {
+        let out = &mut c.rgb[y * w * 3..(y * w + view.width as usize) * 3];
+        for (px, &word) in out.chunks_exact_mut(3).zip(row) {
+            px.copy_from_slice(&colormap::unpack(word));
         }
     }
     c
@@ -581,8 +582,10 @@ fn velocity_arrows(c: &mut Canvas, ctx: &FrameContext, view: &View, settings: &F
     }
 }
 
-/// One arrow per cluster at its mass centre: the total rotational force Σ m a over its
-/// particles, scaled so the largest spans 3 dp; colour by magnitude.
+/// The rotational force on clusters: a thin arrow on each clustered normal particle (its
+/// acceleration; the 95th percentile spans 1.5 dp), which shows the torque the force exerts along
+/// the cluster's edge, and one thick arrow per cluster at its mass centre for the net force
+/// Σ m a (the largest spans 4 dp); colour by magnitude within each set.
 fn force_arrows(
     c: &mut Canvas,
     ctx: &FrameContext,
@@ -597,6 +600,29 @@ fn force_arrows(
         return;
     }
     let acc = rotational_acceleration(s, ctx.h, ctx.spin, coef);
+    let px_per_dp = ctx.dp / view.cm_per_pixel;
+    let mut mags: Vec<f64> = (0..s.x.len())
+        .filter(|&k| ids[k] > 0)
+        .map(|k| acc[k].0.hypot(acc[k].1))
+        .collect();
+    mags.sort_by(f64::total_cmp);
+    let p95 = mags.get(mags.len() * 95 / 100).copied().unwrap_or(0.0);
+    if p95 > 0.0 {
+        let thin = (px_per_dp / 8.0).clamp(1.0, 3.0).round();
+        for k in (0..s.x.len()).filter(|&k| ids[k] > 0) {
+            let (ax, ay) = acc[k];
+            let a = ax.hypot(ay);
+            let len = 1.5 * px_per_dp * (a / p95).min(1.5);
+            let (cx, cy) = view.to_px(s.x[k], s.y[k]);
+            let (ux, uy) = (ax / a.max(1e-300), -ay / a.max(1e-300));
+            c.arrow(
+                (cx, cy),
+                (cx + len * ux, cy + len * uy),
+                thin,
+                ColourMap::Magma.at(0.3 + 0.7 * (a / p95).min(1.0)),
+            );
+        }
+    }
     let mut sum = vec![(0.0, 0.0, 0.0, 0.0, 0.0); nclusters + 1];
     for k in 0..s.x.len() {
         if ids[k] == 0 {
@@ -614,19 +640,14 @@ fn force_arrows(
     if fmax <= 0.0 {
         return;
     }
-    let span = 3.0 * ctx.dp / view.cm_per_pixel;
-    let thick = (view.width as f64 / 500.0).max(1.0).round();
+    let thick = (px_per_dp / 3.0).clamp(2.0, 6.0).round();
     for e in &sum[1..] {
         let (cx, cy) = view.to_px(e.0 / e.2, e.1 / e.2);
         let f = e.3.hypot(e.4);
-        let len = span * f / fmax;
+        let len = 4.0 * px_per_dp * f / fmax;
         let (ux, uy) = (e.3 / f.max(1e-300), -e.4 / f.max(1e-300));
-        c.arrow(
-            (cx, cy),
-            (cx + len * ux, cy + len * uy),
-            thick,
-            ColourMap::Magma.at(0.3 + 0.7 * f / fmax),
-        );
+        let colour = ColourMap::Viridis.at(0.4 + 0.6 * f / fmax);
+        c.arrow((cx, cy), (cx + len * ux, cy + len * uy), thick, colour);
     }
 }
 

@@ -54,6 +54,18 @@ pub struct Gpu {
     count: wgpu::ComputePipeline,
     shade: wgpu::ComputePipeline,
     max_buffer: u64,
+    /// Pixel and particle buffers of the last frame, reused while they are large enough.
+    cache: std::sync::Mutex<Option<Buffers>>,
+}
+
+struct Buffers {
+    pixels: u64,
+    particles: u64,
+    particles_buf: wgpu::Buffer,
+    keys: wgpu::Buffer,
+    counts: wgpu::Buffer,
+    out: wgpu::Buffer,
+    staging: wgpu::Buffer,
 }
 
 /// Why no frames can be drawn, with how to fix it.
@@ -162,7 +174,31 @@ impl Gpu {
             splat,
             count,
             shade,
+            cache: std::sync::Mutex::new(None),
         })
+    }
+
+    fn buffers(&self, pixels: u64, particles: u64) -> Buffers {
+        let d = &self.device;
+        let empty = |label: &str, size: u64, usage: wgpu::BufferUsages| {
+            d.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        let storage = wgpu::BufferUsages::STORAGE;
+        let dst = wgpu::BufferUsages::COPY_DST;
+        Buffers {
+            pixels,
+            particles,
+            particles_buf: empty("particles", particles * 16, storage | dst),
+            keys: empty("keys", pixels * 4, storage | dst),
+            counts: empty("counts", particles * 4, storage | dst),
+            out: empty("out", pixels * 4, storage | wgpu::BufferUsages::COPY_SRC),
+            staging: empty("staging", pixels * 4, wgpu::BufferUsages::MAP_READ | dst),
+        }
     }
 
     /// Draws `particles` into a `width`×`height` image; returns one word per pixel (packed RGBA8,
@@ -235,44 +271,39 @@ impl Gpu {
             bytemuck::bytes_of(&params),
             wgpu::BufferUsages::UNIFORM,
         );
-        // A buffer may not be empty: one unused particle stands in for none.
-        let dummy = [GpuParticle::zeroed()];
-        let pbytes: &[u8] = if particles.is_empty() {
-            bytemuck::cast_slice(&dummy)
-        } else {
-            bytemuck::cast_slice(particles)
-        };
-        let particles_buf = init("particles", pbytes, storage);
         let lut_buf = init("lut", bytemuck::cast_slice(lut), storage);
-        let empty = |label: &str, size: u64, usage: wgpu::BufferUsages| {
-            d.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size,
-                usage,
-                mapped_at_creation: false,
-            })
-        };
-        let keys = empty("keys", pixels * 4, storage | wgpu::BufferUsages::COPY_DST);
-        let counts = empty(
-            "counts",
-            (particles.len().max(1) as u64) * 4,
-            storage | wgpu::BufferUsages::COPY_DST,
-        );
-        let out = empty("out", pixels * 4, storage | wgpu::BufferUsages::COPY_SRC);
-        let staging = empty(
-            "staging",
-            pixels * 4,
-            wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        let mut cache = self
+            .cache
+            .lock()
+            .map_err(|_| "renderer state poisoned".to_string())?;
+        let np = particles.len().max(1) as u64;
+        if !cache
+            .as_ref()
+            .is_some_and(|b| b.pixels == pixels && b.particles >= np)
+        {
+            *cache = Some(self.buffers(pixels, np.next_power_of_two()));
+        }
+        let bufs = cache.as_ref().expect("just set");
+        if !particles.is_empty() {
+            self.queue
+                .write_buffer(&bufs.particles_buf, 0, bytemuck::cast_slice(particles));
+        }
+        let (particles_buf, keys, counts, out, staging) = (
+            &bufs.particles_buf,
+            &bufs.keys,
+            &bufs.counts,
+            &bufs.out,
+            &bufs.staging,
         );
         let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("splat"),
             layout: &self.layout,
             entries: &[
                 (0, &params_buf),
-                (1, &particles_buf),
-                (2, &keys),
-                (3, &counts),
-                (4, &out),
+                (1, particles_buf),
+                (2, keys),
+                (3, counts),
+                (4, out),
                 (5, &lut_buf),
             ]
             .map(|(binding, b)| wgpu::BindGroupEntry {
@@ -281,8 +312,8 @@ impl Gpu {
             }),
         });
         let mut enc = d.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
-        enc.clear_buffer(&keys, 0, None);
-        enc.clear_buffer(&counts, 0, None);
+        enc.clear_buffer(keys, 0, None);
+        enc.clear_buffer(counts, 0, None);
         {
             let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("splat"),
@@ -300,7 +331,7 @@ impl Gpu {
             pass.set_pipeline(&self.shade);
             pass.dispatch_workgroups(pgx, pgy, 1);
         }
-        enc.copy_buffer_to_buffer(&out, 0, &staging, 0, pixels * 4);
+        enc.copy_buffer_to_buffer(out, 0, staging, 0, pixels * 4);
         self.queue.submit([enc.finish()]);
         let (tx, rx) = mpsc::channel();
         staging.map_async(wgpu::MapMode::Read, .., move |r| {
