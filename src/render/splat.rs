@@ -352,3 +352,39 @@ impl Gpu {
         Ok(words)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shader parses and validates without a device (naga, as wgpu does), and its structs
+    /// have the sizes of their Rust mirrors.
+    #[test]
+    fn shader_validates_and_mirrors_match() {
+        use wgpu::naga;
+        let src = include_str!("../../shaders/splat.wgsl");
+        let module = naga::front::wgsl::parse_str(src).expect("splat.wgsl parses");
+        naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::empty(),
+        )
+        .validate(&module)
+        .expect("splat.wgsl validates");
+        let size_of = |name: &str| {
+            let (h, _) = module
+                .types
+                .iter()
+                .find(|(_, t)| t.name.as_deref() == Some(name))
+                .unwrap_or_else(|| panic!("struct {name} in splat.wgsl"));
+            module.types[h].inner.size(module.to_ctx()) as usize
+        };
+        assert_eq!(size_of("Params"), std::mem::size_of::<Params>());
+        assert_eq!(size_of("Particle"), std::mem::size_of::<GpuParticle>());
+        for entry in ["splat", "count", "shade"] {
+            assert!(
+                module.entry_points.iter().any(|e| e.name == entry),
+                "{entry}"
+            );
+        }
+    }
+}
