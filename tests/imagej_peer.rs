@@ -150,8 +150,22 @@ impl Lcg {
     }
 }
 
-/// Writes an image of discs: coverage by 4×4 supersampling when `aa`, plus Gaussian noise.
-fn discs(path: &Path, w: u32, h: u32, seed: u64, aa: bool, noise: f64, rgb: bool, bright: bool) {
+/// How a test image of discs is drawn.
+struct Look {
+    seed: u64,
+    /// Anti-aliased edges (4×4 supersampled coverage).
+    aa: bool,
+    /// Standard deviation of the Gaussian noise (grey levels).
+    noise: f64,
+    /// Tinted RGB instead of grey.
+    rgb: bool,
+    /// Bright discs on a dark background (else dark on bright).
+    bright: bool,
+}
+
+/// Writes a w×h image of 40 random discs.
+fn discs(path: &Path, w: u32, h: u32, look: &Look) {
+    let Look { seed, aa, noise, rgb, bright } = *look;
     let mut rng = Lcg(seed);
     let discs: Vec<(f64, f64, f64)> = (0..40)
         .map(|_| {
@@ -220,7 +234,7 @@ fn counter_matches_imagej_on_generated_discs() {
     ];
     for (name, seed, aa, noise, rgb, bright) in cases {
         let p = dir.path().join(name);
-        discs(&p, 320, 240, seed, aa, noise, rgb, bright);
+        discs(&p, 320, 240, &Look { seed, aa, noise, rgb, bright });
         for method in [Method::Default, Method::Otsu, Method::IsoData] {
             let n = compare(&jar, &p, method, bright);
             assert!(n >= 10, "{name}: only {n} particles");

@@ -302,14 +302,14 @@ fn circulation_frame_integrates_to_the_solver_sum() {
         }
     }
     let mut solver = vec![0.0; a.blobs.len()];
-    for k in 0..s.x.len() {
+    for (k, g) in gamma.iter().enumerate() {
         if s.kind[k] != Kind::Normal {
             continue;
         }
         let (px, py) = view.to_px(s.x[k], s.y[k]);
         let b = owner[(py as u32 * view.width + px as u32) as usize];
         assert!(b != usize::MAX, "normal particle {k} is not in any blob");
-        solver[b] += gamma[k];
+        solver[b] += g;
     }
     for (b, blob) in a.blobs.iter().enumerate() {
         let image: f64 = blob
