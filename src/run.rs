@@ -436,6 +436,24 @@ pub fn frame_settings(scene: &Scene) -> FrameSettings {
     }
 }
 
+/// What frames and Rerun draw a snapshot of the backend with.
+fn frame_context<'a>(scene: &'a Scene, b: &dyn Backend, s: &'a Snapshot) -> FrameContext<'a> {
+    let p = b.params();
+    let tf = p.two_fluid.as_ref();
+    FrameContext {
+        scene: &scene.name,
+        step: b.steps(),
+        time: b.time(),
+        snapshot: s,
+        dp: p.dp,
+        h: p.h,
+        spin: tf.map(|t| t.spin).unwrap_or(0.0),
+        kappa: (scene.kind == SceneKind::RotatingCylinder).then_some(scene.cylinder.kappa),
+        reference_speed: reference_speed(scene),
+        rotational: tf.and_then(|t| t.rotational),
+    }
+}
+
 /// Speed that scales the speed colours and arrows (cm/s).
 fn reference_speed(scene: &Scene) -> f64 {
     match scene.kind {
@@ -485,7 +503,12 @@ impl Driver<'_> {
                 r.scalar(name, *v);
             }
             if self.scene.output.frame_every == 0 {
-                r.state(&self.rerun_scene(&s));
+                let ctx = frame_context(self.scene, self.b.as_ref(), &s);
+                let settings = frame_settings(self.scene);
+                r.state(&rerun_sink::Scene {
+                    ctx: &ctx,
+                    settings: &settings,
+                });
             }
         }
         let timing = format!("{},{:.3},{:.4e}\n", row.step, self.wall(), self.rate());
@@ -495,23 +518,6 @@ impl Driver<'_> {
         Ok(())
     }
 
-    fn rerun_scene<'s>(&self, s: &'s Snapshot) -> rerun_sink::Scene<'s> {
-        let p = self.b.params();
-        let tf = p.two_fluid.as_ref();
-        rerun_sink::Scene {
-            snapshot: s,
-            dp: p.dp,
-            h: p.h,
-            spin: tf.map(|t| t.spin).unwrap_or(0.0),
-            kappa: (self.scene.kind == SceneKind::RotatingCylinder)
-                .then_some(self.scene.cylinder.kappa),
-            rotational: tf.and_then(|t| t.rotational),
-            cluster_link: self.scene.output.cluster_link,
-            cluster_min: self.scene.output.cluster_min as usize,
-            reference_speed: reference_speed(self.scene),
-        }
-    }
-
     /// Renders the scene's fields at the current step; a device failure turns frames off with a
     /// warning, a write failure stops the run.
     fn write_frames(&mut self) -> Result<()> {
@@ -519,27 +525,17 @@ impl Driver<'_> {
             return Ok(());
         }
         let s = self.b.snapshot();
+        let ctx = frame_context(self.scene, self.b.as_ref(), &s);
         if let Some(r) = &self.rerun {
             r.time(self.b.steps(), self.b.time());
-            r.state(&self.rerun_scene(&s));
+            let settings = frame_settings(self.scene);
+            r.state(&rerun_sink::Scene {
+                ctx: &ctx,
+                settings: &settings,
+            });
         }
         let Frames::On(r) = &mut self.frames else {
             return Ok(());
-        };
-        let p = self.b.params();
-        let tf = p.two_fluid.as_ref();
-        let ctx = FrameContext {
-            scene: &self.scene.name,
-            step: self.b.steps(),
-            time: self.b.time(),
-            snapshot: &s,
-            dp: p.dp,
-            h: p.h,
-            spin: tf.map(|t| t.spin).unwrap_or(0.0),
-            kappa: (self.scene.kind == SceneKind::RotatingCylinder)
-                .then_some(self.scene.cylinder.kappa),
-            reference_speed: reference_speed(self.scene),
-            rotational: tf.and_then(|t| t.rotational),
         };
         let written = r.write_all(&ctx, self.dir)?;
         if let (Ok(paths), Some(rr)) = (&written, &self.rerun) {
@@ -998,19 +994,6 @@ pub fn render_checkpoint(
     let b = restore_backend(&scene, &header, &payload)?;
     let mut r = Renderer::new(frame_settings(&scene)).map_err(Error::Refused)?;
     let s = b.snapshot();
-    let p = b.params();
-    let tf = p.two_fluid.as_ref();
-    let ctx = FrameContext {
-        scene: &scene.name,
-        step: b.steps(),
-        time: b.time(),
-        snapshot: &s,
-        dp: p.dp,
-        h: p.h,
-        spin: tf.map(|t| t.spin).unwrap_or(0.0),
-        kappa: (scene.kind == SceneKind::RotatingCylinder).then_some(scene.cylinder.kappa),
-        reference_speed: reference_speed(&scene),
-        rotational: tf.and_then(|t| t.rotational),
-    };
+    let ctx = frame_context(&scene, b.as_ref(), &s);
     r.write_all(&ctx, dir)?.map_err(Error::Other)
 }

@@ -53,3 +53,44 @@ pub fn assert_success(out: &Output) {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// Runs the small rotating scene into `out` for `steps` steps with frames every `every` steps of
+/// `fields` at `width` px, plus `extra` flags. Returns false (the caller skips) when the run found
+/// no wgpu adapter, which CI does not allow.
+pub fn run_with_frames(
+    out: &std::path::Path,
+    steps: u64,
+    every: u64,
+    width: u32,
+    fields: &[&str],
+    extra: &[&str],
+) -> bool {
+    let list: Vec<String> = fields.iter().map(|f| format!("\"{f}\"")).collect();
+    let mut args = vec![
+        "--steps".to_string(),
+        steps.to_string(),
+        "--quiet".into(),
+        "--set".into(),
+        format!("output.frame_every={every}"),
+        "--set".into(),
+        format!("output.frame_width={width}"),
+        "--set".into(),
+        format!("output.fields=[{}]", list.join(",")),
+    ];
+    args.extend(extra.iter().map(|s| s.to_string()));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = run_scene("configs/rotating_cylinder_small.toml", out, &args);
+    assert_success(&o);
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    if m["frames"]["error"].is_string() {
+        assert!(
+            std::env::var("CI").is_err(),
+            "CI must provide a wgpu adapter: {}",
+            m["frames"]
+        );
+        eprintln!("SKIPPED: no wgpu adapter");
+        return false;
+    }
+    true
+}

@@ -6,38 +6,16 @@ mod common;
 
 use std::process::Command;
 
-use common::{assert_success, he4sph, run_scene};
+use common::{assert_success, he4sph};
 
 /// A short rotating run with species and circulation frames at steps 0, 300 and 600.
 fn rendered_run(dir: &std::path::Path) -> Option<std::path::PathBuf> {
     let run = dir.join("run");
-    let out = run_scene(
-        "configs/rotating_cylinder_small.toml",
-        &run,
-        &[
-            "--steps",
-            "600",
-            "--quiet",
-            "--set",
-            "output.frame_every=300",
-            "--set",
-            "output.frame_width=400",
-            "--set",
-            "output.fields=[\"species\",\"circulation\"]",
-        ],
-    );
-    assert_success(&out);
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("manifest.json")).unwrap()).unwrap();
-    if m["frames"]["error"].is_string() {
-        assert!(
-            std::env::var("CI").is_err(),
-            "CI must provide a wgpu adapter: {}",
-            m["frames"]
-        );
-        eprintln!("SKIPPED: no wgpu adapter");
+    if !common::run_with_frames(&run, 600, 300, 400, &["species", "circulation"], &[]) {
         return None;
     }
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(m["frames"]["frames_written"], 6);
     Some(run)
 }

@@ -165,7 +165,13 @@ struct Look {
 
 /// Writes a w×h image of 40 random discs.
 fn discs(path: &Path, w: u32, h: u32, look: &Look) {
-    let Look { seed, aa, noise, rgb, bright } = *look;
+    let Look {
+        seed,
+        aa,
+        noise,
+        rgb,
+        bright,
+    } = *look;
     let mut rng = Lcg(seed);
     let discs: Vec<(f64, f64, f64)> = (0..40)
         .map(|_| {
@@ -234,7 +240,18 @@ fn counter_matches_imagej_on_generated_discs() {
     ];
     for (name, seed, aa, noise, rgb, bright) in cases {
         let p = dir.path().join(name);
-        discs(&p, 320, 240, &Look { seed, aa, noise, rgb, bright });
+        discs(
+            &p,
+            320,
+            240,
+            &Look {
+                seed,
+                aa,
+                noise,
+                rgb,
+                bright,
+            },
+        );
         for method in [Method::Default, Method::Otsu, Method::IsoData] {
             let n = compare(&jar, &p, method, bright);
             assert!(n >= 10, "{name}: only {n} particles");
@@ -247,31 +264,7 @@ fn counter_matches_imagej_on_rendered_frames() {
     let Some(jar) = imagej_jar() else { return };
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
-    let out = common::run_scene(
-        "configs/rotating_cylinder_small.toml",
-        &run,
-        &[
-            "--steps",
-            "400",
-            "--quiet",
-            "--set",
-            "output.frame_every=400",
-            "--set",
-            "output.frame_width=600",
-            "--set",
-            "output.fields=[\"species\",\"speed\"]",
-        ],
-    );
-    common::assert_success(&out);
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("manifest.json")).unwrap()).unwrap();
-    if m["frames"]["error"].is_string() {
-        assert!(
-            std::env::var("CI").is_err(),
-            "CI must provide a wgpu adapter: {}",
-            m["frames"]
-        );
-        eprintln!("SKIPPED: no wgpu adapter");
+    if !common::run_with_frames(&run, 400, 400, 600, &["species", "speed"], &[]) {
         return;
     }
     for f in [

@@ -334,20 +334,9 @@ fn species_frame_count_matches_solver_clusters() {
     let Some(gpu) = gpu() else { return };
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
-    let out = common::run_scene(
-        "configs/rotating_cylinder_small.toml",
-        &run,
-        &[
-            "--steps",
-            "1500",
-            "--quiet",
-            "--set",
-            "output.frame_every=1500",
-            "--set",
-            "output.fields=[\"species\",\"circulation\"]",
-        ],
-    );
-    common::assert_success(&out);
+    if !common::run_with_frames(&run, 1500, 1500, 1024, &["species", "circulation"], &[]) {
+        return;
+    }
     let frame = run.join("frames/species_00001500.png");
     let img = he4sph::analysis::count::load_png(&frame).unwrap();
     let meta = he4sph::render::meta::FrameMeta::for_image(&frame)

@@ -22,26 +22,22 @@ fn recording_verifies_and_holds_the_documented_entities() {
     }
     let dir = tempfile::tempdir().unwrap();
     let rrd = dir.path().join("run.rrd");
-    let out = common::run_scene(
-        "configs/rotating_cylinder_small.toml",
+    let extra = [
+        "--set",
+        "output.cluster_min=3",
+        "--rerun-save",
+        rrd.to_str().unwrap(),
+    ];
+    if !common::run_with_frames(
         &dir.path().join("run"),
-        &[
-            "--steps",
-            "400",
-            "--quiet",
-            "--set",
-            "output.frame_every=200",
-            "--set",
-            "output.frame_width=300",
-            "--set",
-            "output.fields=[\"species\",\"forces\"]",
-            "--set",
-            "output.cluster_min=3",
-            "--rerun-save",
-            rrd.to_str().unwrap(),
-        ],
-    );
-    common::assert_success(&out);
+        400,
+        200,
+        300,
+        &["species", "forces"],
+        &extra,
+    ) {
+        return;
+    }
     let v = Command::new("rerun")
         .args(["rrd", "verify"])
         .arg(&rrd)

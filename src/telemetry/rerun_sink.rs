@@ -11,7 +11,7 @@
 //!   of normal clusters of at least `output.cluster_min` particles;
 //! - `frames/FIELD`: the rendered frames (EncodedImage, PNG).
 
-use crate::sph::state::Snapshot;
+use crate::render::{FrameContext, FrameSettings};
 
 /// Where to send the recording.
 #[derive(Clone, Debug, Default)]
@@ -35,17 +35,10 @@ pub fn connect_url(addr: &str) -> String {
     }
 }
 
-/// What one logging call draws on, besides the snapshot.
+/// What one logging call draws on: the frame context and the cluster settings.
 pub struct Scene<'a> {
-    pub snapshot: &'a Snapshot,
-    pub dp: f64,
-    pub h: f64,
-    pub spin: f64,
-    pub kappa: Option<f64>,
-    pub rotational: Option<f64>,
-    pub cluster_link: f64,
-    pub cluster_min: usize,
-    pub reference_speed: f64,
+    pub ctx: &'a FrameContext<'a>,
+    pub settings: &'a FrameSettings,
 }
 
 #[cfg(feature = "rerun")]
@@ -95,7 +88,7 @@ mod imp {
         }
 
         pub fn state(&self, sc: &Scene) {
-            let s = sc.snapshot;
+            let (s, fc) = (sc.ctx.snapshot, sc.ctx);
             for (kind, path, col) in [
                 (Kind::Normal, "particles/normal", colormap::NORMAL),
                 (
@@ -117,14 +110,14 @@ mod imp {
                         .with_colors([rerun::Color::from_rgb(col[0], col[1], col[2])]),
                 );
             }
-            let ids = cluster_ids(s, sc.cluster_link * sc.dp, sc.cluster_min);
+            let ids = cluster_ids(s, sc.settings.cluster_link * fc.dp, sc.settings.cluster_min);
             let n = ids.iter().copied().max().unwrap_or(0);
             self.scalar("clusters", n as f64);
-            if n > 0 && sc.spin > 0.0 {
-                let gamma = particle_circulation(s, sc.spin);
+            if n > 0 && fc.spin > 0.0 {
+                let gamma = particle_circulation(s, fc.spin);
                 let acc = sc
                     .rotational
-                    .map(|c| rotational_acceleration(s, sc.h, sc.spin, c));
+                    .map(|c| rotational_acceleration(s, fc.h, fc.spin, c));
                 // per cluster: Σm x, Σm y, Σm, Γ, Σ m ax, Σ m ay
                 let mut c = vec![[0.0f64; 6]; n + 1];
                 for k in 0..s.x.len() {
@@ -144,18 +137,18 @@ mod imp {
                     .iter()
                     .map(|e| ((e[0] / e[2]) as f32, (-e[1] / e[2]) as f32))
                     .collect();
-                let kappa = sc.kappa.unwrap_or(1.0);
+                let kappa = fc.kappa.unwrap_or(1.0);
                 let labels = c.iter().map(|e| format!("Γ/κ = {:.2}", e[3] / kappa));
                 let _ = self.rec.log(
                     "clusters",
                     &rerun::Points2D::new(centres.clone())
-                        .with_radii([(0.5 * sc.dp) as f32])
+                        .with_radii([(0.5 * fc.dp) as f32])
                         .with_labels(labels),
                 );
                 if acc.is_some() {
                     let fmax = c.iter().map(|e| e[4].hypot(e[5])).fold(0.0, f64::max);
                     if fmax > 0.0 {
-                        let span = 3.0 * sc.dp / fmax;
+                        let span = 3.0 * fc.dp / fmax;
                         let vecs = c
                             .iter()
                             .map(|e| ((e[4] * span) as f32, (-e[5] * span) as f32));
@@ -176,7 +169,7 @@ mod imp {
         }
 
         fn velocity(&self, sc: &Scene) {
-            let s = sc.snapshot;
+            let (s, fc) = (sc.ctx.snapshot, sc.ctx);
             let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
             for k in 0..s.x.len() {
                 x0 = x0.min(s.x[k]);
@@ -199,7 +192,7 @@ mod imp {
                 a.1 += s.vy[k];
                 a.2 += 1;
             }
-            let scale = cell / (1.2 * sc.reference_speed.max(1e-30));
+            let scale = cell / (1.2 * fc.reference_speed.max(1e-30));
             let (mut origins, mut vecs) = (vec![], vec![]);
             for j in 0..ny {
                 for i in 0..nx {

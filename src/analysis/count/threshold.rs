@@ -173,11 +173,11 @@ mod tests {
 
     #[test]
     fn default_clips_a_dominant_background() {
-        // Without the clip the mean below is pulled to 20 and the level would drop.
+        // The background bin is cut to 1500: the mean below (20·1500 + 60·1000)/2500 = 36 and the
+        // mean above 200 meet at 118. Unclipped, the mean below would be 20.4 and the level 110.
         let mut h = two_peaks(20, 100_000, 200, 1000);
-        h[100] = 1000;
-        let t = ij_default(&h);
-        assert!(t > 100, "{t}");
+        h[60] = 1000;
+        assert_eq!(ij_default(&h), 118);
     }
 
     #[test]
