@@ -245,7 +245,7 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
         let timing =
             CsvWriter::resume(&dir.join("timing.csv"), TIMING_COLUMNS, header.timing_rows)?;
         vtk::truncate_after(dir, header.step, scene.output.vtk_every)?;
-        crate::render::truncate_after(dir, header.step)?;
+        crate::render::truncate_after(dir, header.step, scene.output.frame_every)?;
         let wall_before = std::fs::read_to_string(dir.join("manifest.json"))
             .ok()
             .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
@@ -390,7 +390,10 @@ impl Frames {
             return Frames::Off;
         }
         match Renderer::new(frame_settings(scene)) {
-            Ok(r) => Frames::On(Box::new(r)),
+            Ok(mut r) => {
+                r.set_view(initial_view(scene));
+                Frames::On(Box::new(r))
+            }
             Err(e) => {
                 eprintln!("warning: {e}; the run goes on without frames");
                 Frames::Failed(e)
@@ -419,6 +422,14 @@ fn open_rerun(target: &RerunTarget, scene: &Scene) -> Result<Option<Sink>> {
     Sink::open(target, &scene.name)
         .map(Some)
         .map_err(Error::Refused)
+}
+
+/// The field of view of a scene's frames: fitted to its initial state, so that a resumed run or
+/// a later `render` draws in the same pixels as the run did.
+fn initial_view(scene: &Scene) -> crate::render::View {
+    let setup = scenes::build::<f64>(scene);
+    let s = Snapshot::from_particles(&setup.particles);
+    crate::render::View::fit(&s, setup.params.dp, scene.output.frame_width as u32)
 }
 
 /// `[output]` frame keys as renderer settings.
@@ -993,6 +1004,7 @@ pub fn render_checkpoint(
     let (_, header, payload) = checkpoint::newest_valid(dir)?;
     let b = restore_backend(&scene, &header, &payload)?;
     let mut r = Renderer::new(frame_settings(&scene)).map_err(Error::Refused)?;
+    r.set_view(initial_view(&scene));
     let s = b.snapshot();
     let ctx = frame_context(&scene, b.as_ref(), &s);
     r.write_all(&ctx, dir)?.map_err(Error::Other)

@@ -245,3 +245,19 @@ fn video_has_one_frame_per_rendered_step() {
     assert_eq!(out.status.code(), Some(2));
     assert!(!none.exists());
 }
+
+#[test]
+fn video_without_ffmpeg_says_how_to_install_it() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(dir.path().join("frames")).unwrap();
+    std::fs::write(dir.path().join("frames/species_00000000.png"), b"x").unwrap();
+    let out = he4sph()
+        .env("PATH", dir.path())
+        .arg("video")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("apt-get install -y ffmpeg"));
+    assert!(!dir.path().join("species.mp4").exists());
+}

@@ -364,3 +364,72 @@ fn species_frame_count_matches_solver_clusters() {
     let _ = Path::new(&run);
     let _ = gpu;
 }
+
+/// A run stopped at step 450 (an off-schedule end frame) and resumed to 900 leaves the same
+/// frames, byte for byte, as one run to 900.
+#[test]
+fn resumed_run_has_the_frames_of_one_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let fields = ["species", "circulation"];
+    if !common::run_with_frames(&a, 900, 300, 200, &fields, &[]) {
+        return;
+    }
+    assert!(common::run_with_frames(&b, 450, 300, 200, &fields, &[]));
+    assert!(b.join("frames/species_00000450.png").is_file());
+    let out = common::he4sph()
+        .arg("resume")
+        .arg(&b)
+        .args(["--steps", "900", "--quiet"])
+        .output()
+        .unwrap();
+    common::assert_success(&out);
+    let list = |d: &Path| {
+        let mut v: Vec<String> = std::fs::read_dir(d.join("frames"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(list(&a), list(&b));
+    assert!(!list(&b).iter().any(|f| f.contains("450")));
+    for f in list(&a).iter().filter(|f| f.ends_with(".png")) {
+        let (x, y) = (
+            std::fs::read(a.join("frames").join(f)).unwrap(),
+            std::fs::read(b.join("frames").join(f)).unwrap(),
+        );
+        assert!(x == y, "{f} differs");
+    }
+}
+
+/// Without any adapter the run warns how to get one, records why in the manifest, and still
+/// runs to the end.
+#[test]
+fn no_adapter_warns_and_the_run_goes_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let out = common::he4sph()
+        .env("WGPU_BACKEND", "metal")
+        .arg("run")
+        .arg(common::root("configs/rotating_cylinder_small.toml"))
+        .arg("-o")
+        .arg(&run)
+        .args(["--steps", "20", "--quiet"])
+        .output()
+        .unwrap();
+    common::assert_success(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no GPU adapter") && err.contains("mesa-vulkan-drivers"),
+        "{err}"
+    );
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(m["status"], "completed");
+    assert!(m["frames"]["error"]
+        .as_str()
+        .unwrap()
+        .contains("output.frame_every = 0"));
+    assert!(!run.join("frames").exists());
+}

@@ -93,8 +93,9 @@ impl Renderer {
     }
 }
 
-/// Removes the frames of steps after `step` (resume from a checkpoint at `step`).
-pub fn truncate_after(dir: &Path, step: u64) -> Result<()> {
+/// Removes the frames a run continued from a checkpoint at `step` would not have written: those
+/// after `step`, and the off-schedule end-of-run frame at `step` (every `every` steps).
+pub fn truncate_after(dir: &Path, step: u64, every: u64) -> Result<()> {
     let frames = dir.join("frames");
     let Ok(rd) = std::fs::read_dir(&frames) else {
         return Ok(());
@@ -110,7 +111,8 @@ pub fn truncate_after(dir: &Path, step: u64) -> Result<()> {
         let Some((_, s)) = stem.rsplit_once('_') else {
             continue;
         };
-        if s.parse::<u64>().is_ok_and(|s| s > step) {
+        let keep = |s: u64| s < step || (s == step && every > 0 && s % every == 0);
+        if s.parse::<u64>().is_ok_and(|s| !keep(s)) {
             std::fs::remove_file(e.path()).map_err(crate::error::Error::io(e.path()))?;
         }
     }

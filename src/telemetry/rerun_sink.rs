@@ -115,7 +115,7 @@ mod imp {
             self.scalar("clusters", n as f64);
             if n > 0 && fc.spin > 0.0 {
                 let gamma = particle_circulation(s, fc.spin);
-                let acc = sc
+                let acc = fc
                     .rotational
                     .map(|c| rotational_acceleration(s, fc.h, fc.spin, c));
                 // per cluster: Σm x, Σm y, Σm, Γ, Σ m ax, Σ m ay
