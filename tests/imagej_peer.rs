@@ -11,8 +11,11 @@ use std::process::Command;
 
 use he4sph::analysis::count::{analyze, load_png, CountOptions, Method};
 
+/// ImageJ's jar: `HE4SPH_IJ_JAR`, else where Debian's libij-java puts it.
 fn imagej_jar() -> Option<PathBuf> {
-    let p = PathBuf::from("/usr/share/java/ij.jar");
+    let p = std::env::var_os("HE4SPH_IJ_JAR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("/usr/share/java/ij.jar"));
     let ok = p.is_file()
         && Command::new("xvfb-run").arg("--help").output().is_ok()
         && Command::new("java").arg("-version").output().is_ok();
