@@ -527,58 +527,80 @@ fn canvas_of(view: &View, words: &[u32], bar: u32) -> Canvas {
     c
 }
 
-/// Mean velocity of the fluid particles in each cell of a coarse grid, as arrows scaled so that
-/// the reference speed spans one cell; colour by speed.
-fn velocity_arrows(c: &mut Canvas, ctx: &FrameContext, view: &View, settings: &FrameSettings) {
-    let s = ctx.snapshot;
-    let nx = settings.arrows_across.max(1);
-    let cell = view.width as f64 / nx as f64;
-    let ny = (view.height as f64 / cell).ceil() as u32;
-    let mut acc = vec![(0.0, 0.0, 0u32); (nx * ny) as usize];
+/// Mean velocity of the fluid particles in each cell of an `nx`×`ny` grid of `cell`-cm cells
+/// whose top-left corner is (x0, y_top); cells with fewer than 3 particles are left out. Returns
+/// (centre x, centre y, vx, vy) in cm and cm/s.
+pub fn velocity_grid(
+    s: &Snapshot,
+    (x0, y_top): (f64, f64),
+    cell: f64,
+    (nx, ny): (usize, usize),
+) -> Vec<(f64, f64, f64, f64)> {
+    let mut acc = vec![(0.0, 0.0, 0u32); nx * ny];
     for k in 0..s.x.len() {
         if !s.kind[k].is_fluid() {
             continue;
         }
-        let (px, py) = view.to_px(s.x[k], s.y[k]);
-        let (i, j) = ((px / cell).floor(), (py / cell).floor());
+        let (i, j) = ((s.x[k] - x0) / cell, (y_top - s.y[k]) / cell);
         if i < 0.0 || j < 0.0 || i >= nx as f64 || j >= ny as f64 {
             continue;
         }
-        let a = &mut acc[(j as u32 * nx + i as u32) as usize];
+        let a = &mut acc[j as usize * nx + i as usize];
         a.0 += s.vx[k];
         a.1 += s.vy[k];
         a.2 += 1;
     }
+    let mut out = Vec::new();
+    for j in 0..ny {
+        for i in 0..nx {
+            let (sx, sy, m) = acc[j * nx + i];
+            if m >= 3 {
+                let centre = (
+                    x0 + (i as f64 + 0.5) * cell,
+                    y_top - (j as f64 + 0.5) * cell,
+                );
+                out.push((centre.0, centre.1, sx / m as f64, sy / m as f64));
+            }
+        }
+    }
+    out
+}
+
+/// The velocity grid as arrows, scaled so that the reference speed spans one cell; colour by
+/// speed.
+fn velocity_arrows(c: &mut Canvas, ctx: &FrameContext, view: &View, settings: &FrameSettings) {
+    let nx = settings.arrows_across.max(1) as usize;
+    let cell_px = view.width as f64 / nx as f64;
+    let ny = (view.height as f64 / cell_px).ceil() as usize;
+    let grid = velocity_grid(
+        ctx.snapshot,
+        (view.origin_x, view.origin_y),
+        cell_px * view.cm_per_pixel,
+        (nx, ny),
+    );
     let vref = if settings.speed_max > 0.0 {
         settings.speed_max
     } else {
         1.2 * ctx.reference_speed.max(1e-30)
     };
     let thick = (view.width as f64 / 600.0).max(1.0).round();
-    for j in 0..ny {
-        for i in 0..nx {
-            let (sx, sy, m) = acc[(j * nx + i) as usize];
-            if m < 3 {
-                continue;
-            }
-            let (vx, vy) = (sx / m as f64, sy / m as f64);
-            let speed = vx.hypot(vy);
-            let centre = ((i as f64 + 0.5) * cell, (j as f64 + 0.5) * cell);
-            let len = cell * 0.9 * (speed / vref).min(1.5);
-            let (ux, uy) = if speed > 0.0 {
-                (vx / speed, -vy / speed)
-            } else {
-                (0.0, 0.0)
-            };
-            let tail = (centre.0 - 0.5 * len * ux, centre.1 - 0.5 * len * uy);
-            let head = (centre.0 + 0.5 * len * ux, centre.1 + 0.5 * len * uy);
-            c.arrow(
-                tail,
-                head,
-                thick,
-                ColourMap::Magma.at(0.35 + 0.65 * (speed / vref).min(1.0)),
-            );
-        }
+    for (x, y, vx, vy) in grid {
+        let speed = vx.hypot(vy);
+        let centre = view.to_px(x, y);
+        let len = cell_px * 0.9 * (speed / vref).min(1.5);
+        let (ux, uy) = if speed > 0.0 {
+            (vx / speed, -vy / speed)
+        } else {
+            (0.0, 0.0)
+        };
+        let tail = (centre.0 - 0.5 * len * ux, centre.1 - 0.5 * len * uy);
+        let head = (centre.0 + 0.5 * len * ux, centre.1 + 0.5 * len * uy);
+        c.arrow(
+            tail,
+            head,
+            thick,
+            ColourMap::Magma.at(0.35 + 0.65 * (speed / vref).min(1.0)),
+        );
     }
 }
 

@@ -45,7 +45,10 @@ pub struct Scene<'a> {
 mod imp {
     use super::*;
     use crate::render::colormap::{self, ColourMap};
-    use crate::render::frame::{cluster_ids, particle_circulation, rotational_acceleration};
+    use crate::render::frame::{
+        cluster_ids, particle_circulation, rotational_acceleration, velocity_grid,
+    };
+    use crate::render::View;
     use crate::sph::state::Kind;
 
     pub struct Sink {
@@ -170,43 +173,19 @@ mod imp {
 
         fn velocity(&self, sc: &Scene) {
             let (s, fc) = (sc.ctx.snapshot, sc.ctx);
-            let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-            for k in 0..s.x.len() {
-                x0 = x0.min(s.x[k]);
-                x1 = x1.max(s.x[k]);
-                y0 = y0.min(s.y[k]);
-                y1 = y1.max(s.y[k]);
-            }
-            let nx = 24usize;
-            let cell = (x1 - x0).max(1e-30) / nx as f64;
-            let ny = ((y1 - y0) / cell).ceil().max(1.0) as usize;
-            let mut acc = vec![(0.0, 0.0, 0u32); nx * ny];
-            for k in 0..s.x.len() {
-                if !s.kind[k].is_fluid() {
-                    continue;
-                }
-                let i = (((s.x[k] - x0) / cell) as usize).min(nx - 1);
-                let j = (((s.y[k] - y0) / cell) as usize).min(ny - 1);
-                let a = &mut acc[j * nx + i];
-                a.0 += s.vx[k];
-                a.1 += s.vy[k];
-                a.2 += 1;
-            }
-            let scale = cell / (1.2 * fc.reference_speed.max(1e-30));
-            let (mut origins, mut vecs) = (vec![], vec![]);
-            for j in 0..ny {
-                for i in 0..nx {
-                    let (vx, vy, m) = acc[j * nx + i];
-                    if m >= 3 {
-                        let (vx, vy) = (vx / m as f64, vy / m as f64);
-                        origins.push((
-                            (x0 + (i as f64 + 0.5) * cell) as f32,
-                            -(y0 + (j as f64 + 0.5) * cell) as f32,
-                        ));
-                        vecs.push(((vx * scale) as f32, (-vy * scale) as f32));
-                    }
-                }
-            }
+            // A 24-cell-wide grid over the particles' box: a 24-"pixel" view.
+            let v = View::fit(s, fc.dp, 24);
+            let grid = velocity_grid(
+                s,
+                (v.origin_x, v.origin_y),
+                v.cm_per_pixel,
+                (24, v.height as usize),
+            );
+            let scale = v.cm_per_pixel / (1.2 * fc.reference_speed.max(1e-30));
+            let origins = grid.iter().map(|g| (g.0 as f32, -g.1 as f32));
+            let vecs = grid
+                .iter()
+                .map(|g| ((g.2 * scale) as f32, (-g.3 * scale) as f32));
             let _ = self.rec.log(
                 "velocity",
                 &rerun::Arrows2D::from_vectors(vecs).with_origins(origins),
