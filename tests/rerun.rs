@@ -82,6 +82,105 @@ fn recording_verifies_and_holds_the_documented_entities() {
     );
 }
 
+/// `--rerun-connect` streams to a running Rerun server: `rerun --port P --save FILE` receives the
+/// particles and scalars. The server is stopped by a signal, so its file has no footer and is
+/// read with `rrd print` (which does not need one) rather than `rrd verify`.
+#[cfg(feature = "rerun")]
+#[test]
+fn connect_streams_to_a_running_server() {
+    use std::os::unix::process::CommandExt;
+    use std::process::{Command, Stdio};
+    use std::time::{Duration, Instant};
+    if Command::new("rerun").arg("--version").output().is_err() {
+        assert!(
+            std::env::var("CI").is_err(),
+            "CI must install the rerun CLI"
+        );
+        eprintln!("SKIPPED: rerun CLI not installed");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("received.rrd");
+    let port = 20000 + (std::process::id() % 20000);
+    let mut server = Command::new("rerun")
+        .args(["--port", &port.to_string(), "--save"])
+        .arg(&rrd)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .process_group(0)
+        .spawn()
+        .unwrap();
+    let group = format!("-{}", server.id());
+    let stop = |server: &mut std::process::Child| {
+        let _ = Command::new("kill")
+            .args(["-s", "TERM", "--", &group])
+            .status();
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while server.try_wait().unwrap().is_none() {
+            if Instant::now() > deadline {
+                let _ = Command::new("kill")
+                    .args(["-s", "KILL", "--", &group])
+                    .status();
+                let _ = server.wait();
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    };
+    std::thread::sleep(Duration::from_secs(3));
+    let log = dir.path().join("he4sph.log");
+    let mut run = common::he4sph()
+        .arg("run")
+        .arg(common::root("configs/cavity_re100.toml"))
+        .arg("-o")
+        .arg(dir.path().join("run"))
+        .args([
+            "--steps",
+            "40",
+            "--quiet",
+            "--set",
+            "cavity.resolution=16",
+            "--rerun-connect",
+        ])
+        .arg(format!("127.0.0.1:{port}"))
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(&log).unwrap())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let status = loop {
+        if let Some(st) = run.try_wait().unwrap() {
+            break Some(st);
+        }
+        if Instant::now() > deadline {
+            let _ = run.kill();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    std::thread::sleep(Duration::from_secs(2));
+    stop(&mut server);
+    let log = std::fs::read_to_string(&log).unwrap_or_default();
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "he4sph --rerun-connect: {status:?}\n{log}"
+    );
+    let p = Command::new("rerun")
+        .args(["rrd", "print", "--continue-on-error", "true"])
+        .arg(&rrd)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&p.stdout);
+    for path in ["/particles/normal", "/velocity", "/scalars/kinetic_energy"] {
+        assert!(
+            text.contains(&format!("{path} ")),
+            "the server did not receive {path}:\n{text}"
+        );
+    }
+}
+
 #[cfg(not(feature = "rerun"))]
 #[test]
 fn rerun_flags_need_the_feature() {
