@@ -532,7 +532,8 @@ impl Driver<'_> {
     /// Renders the scene's fields at the current step; a device failure turns frames off with a
     /// warning, a write failure stops the run.
     fn write_frames(&mut self) -> Result<()> {
-        if self.scene.output.frame_every == 0 {
+        let drawing = matches!(self.frames, Frames::On(_));
+        if self.scene.output.frame_every == 0 || (!drawing && self.rerun.is_none()) {
             return Ok(());
         }
         let s = self.b.snapshot();

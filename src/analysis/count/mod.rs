@@ -106,13 +106,12 @@ impl CirculationFrame {
                     FrameMeta::path_for(path).display()
                 ))
             })?;
-        let (Some(scale), Some(offset)) = (meta.scale, meta.offset) else {
+        if meta.scale.is_none() || meta.offset.is_none() {
             return Err(Error::Refused(format!(
                 "{}: the sidecar has no `scale` and `offset`; it is not a 16-bit field frame",
                 FrameMeta::path_for(path).display()
             )));
-        };
-        let _ = (scale, offset);
+        }
         Ok(CirculationFrame { raw, meta })
     }
 
