@@ -566,8 +566,8 @@ pub fn velocity_grid(
     out
 }
 
-/// The velocity grid as arrows, scaled so that the reference speed spans one cell; colour by
-/// speed.
+/// The velocity grid as arrows, scaled so that the top of the speed scale spans 0.9 of a cell;
+/// colour by speed.
 fn velocity_arrows(c: &mut Canvas, ctx: &FrameContext, view: &View, settings: &FrameSettings) {
     let nx = settings.arrows_across.max(1) as usize;
     let cell_px = view.width as f64 / nx as f64;

@@ -6,7 +6,8 @@
 //! - `clusters`: Points2D at the mass centres of normal clusters, labelled with Γ/κ;
 //! - `forces/rotational`: Arrows2D, the rotational force Σ m a of each cluster (length scaled so
 //!   the largest spans 3 dp), coloured by magnitude;
-//! - `velocity`: Arrows2D of the coarse-grid mean velocity (the reference speed spans one cell);
+//! - `velocity`: Arrows2D of the coarse-grid mean velocity (1.2 × the reference speed spans one
+//!   cell);
 //! - `scalars/COLUMN`: every numeric column of metrics.csv, plus `scalars/clusters`, the number
 //!   of normal clusters of at least `output.cluster_min` particles;
 //! - `frames/FIELD`: the rendered frames (EncodedImage, PNG).
