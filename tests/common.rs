@@ -54,6 +54,16 @@ pub fn assert_success(out: &Output) {
     );
 }
 
+/// Whether an external peer a test needs is there. Where it is missing the test is skipped with a
+/// message, except under `CI`, which installs every peer, where it fails.
+pub fn peer(available: bool, what: &str) -> bool {
+    if !available {
+        assert!(std::env::var("CI").is_err(), "CI must provide {what}");
+        eprintln!("SKIPPED: missing {what}");
+    }
+    available
+}
+
 /// Runs the small rotating scene into `out` for `steps` steps with frames every `every` steps of
 /// `fields` at `width` px, plus `extra` flags. Returns false (the caller skips) when the run found
 /// no wgpu adapter, which CI does not allow.
@@ -83,14 +93,8 @@ pub fn run_with_frames(
     assert_success(&o);
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
-    if m["frames"]["error"].is_string() {
-        assert!(
-            std::env::var("CI").is_err(),
-            "CI must provide a wgpu adapter: {}",
-            m["frames"]
-        );
-        eprintln!("SKIPPED: no wgpu adapter");
-        return false;
-    }
-    true
+    peer(
+        !m["frames"]["error"].is_string(),
+        &format!("a wgpu adapter ({})", m["frames"]["error"]),
+    )
 }

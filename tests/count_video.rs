@@ -189,15 +189,10 @@ fn count_refuses_a_circulation_frame_without_sidecar_or_of_another_size() {
 }
 
 fn has(cmd: &str) -> bool {
-    let ok = Command::new(cmd).arg("-version").output().is_ok();
-    if !ok {
-        assert!(
-            std::env::var("CI").is_err(),
-            "CI must install {cmd} (apt-get install -y ffmpeg)"
-        );
-        eprintln!("SKIPPED: {cmd} not installed");
-    }
-    ok
+    common::peer(
+        Command::new(cmd).arg("-version").output().is_ok(),
+        &format!("{cmd} (apt-get install -y ffmpeg)"),
+    )
 }
 
 #[test]

@@ -19,15 +19,7 @@ fn imagej_jar() -> Option<PathBuf> {
     let ok = p.is_file()
         && Command::new("xvfb-run").arg("--help").output().is_ok()
         && Command::new("java").arg("-version").output().is_ok();
-    if ok {
-        return Some(p);
-    }
-    assert!(
-        std::env::var("CI").is_err(),
-        "CI must install ImageJ: apt-get install -y imagej xvfb"
-    );
-    eprintln!("SKIPPED: ImageJ not installed (apt-get install -y imagej xvfb)");
-    None
+    common::peer(ok, "ImageJ (apt-get install -y imagej xvfb)").then_some(p)
 }
 
 struct IjParticle {

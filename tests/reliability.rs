@@ -332,12 +332,7 @@ fn vtu_files_read_by_meshio() {
         .output()
         .map(|o| o.status.success())
         .unwrap_or(false);
-    if !have {
-        assert!(
-            std::env::var("CI").is_err(),
-            "CI must install meshio (pip install meshio)"
-        );
-        eprintln!("SKIPPED: meshio not installed (pip install meshio)");
+    if !peer(have, "meshio (pip install meshio)") {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();

@@ -18,11 +18,7 @@ fn gpu() -> Option<Gpu> {
     match Gpu::new() {
         Ok(g) => Some(g),
         Err(e) => {
-            assert!(
-                std::env::var("CI").is_err(),
-                "CI must provide a wgpu adapter: {e}"
-            );
-            eprintln!("SKIPPED: {e}");
+            common::peer(false, &format!("a wgpu adapter ({e})"));
             None
         }
     }

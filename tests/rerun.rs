@@ -4,20 +4,21 @@
 
 mod common;
 
+/// The rerun CLI of `pip install rerun-sdk==0.36.3`, needed to read recordings back.
+#[cfg(feature = "rerun")]
+fn rerun_cli() -> bool {
+    let have = std::process::Command::new("rerun")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    common::peer(have, "the rerun CLI (pip install rerun-sdk==0.36.3)")
+}
+
 #[cfg(feature = "rerun")]
 #[test]
 fn recording_verifies_and_holds_the_documented_entities() {
     use std::process::Command;
-    let have = Command::new("rerun")
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !have {
-        assert!(
-            std::env::var("CI").is_err(),
-            "CI must install the rerun CLI (pip install rerun-sdk==0.36.3)"
-        );
-        eprintln!("SKIPPED: rerun CLI not installed (pip install rerun-sdk==0.36.3)");
+    if !rerun_cli() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
@@ -91,12 +92,7 @@ fn connect_streams_to_a_running_server() {
     use std::os::unix::process::CommandExt;
     use std::process::{Command, Stdio};
     use std::time::{Duration, Instant};
-    if Command::new("rerun").arg("--version").output().is_err() {
-        assert!(
-            std::env::var("CI").is_err(),
-            "CI must install the rerun CLI"
-        );
-        eprintln!("SKIPPED: rerun CLI not installed");
+    if !rerun_cli() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
