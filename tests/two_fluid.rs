@@ -37,7 +37,7 @@ fn mutual_friction_conserves_momentum() {
     nb.bin(&grid, &p.x, &p.y);
     nb.build(&grid, &kernel, &p.x, &p.y);
     let tf = params.two_fluid.as_ref().unwrap();
-    mutual_friction(0.0785, tf.rho_s, tf.rho_n, &nb, p);
+    mutual_friction(0.0785, tf, &nb, p);
     let (mut sx, mut sy, mut scale) = (0.0, 0.0, 0.0);
     let mut moved = 0;
     for i in 0..p.len() {

@@ -7,7 +7,7 @@ use sha2::{Digest, Sha256};
 use super::{Backend, BlowUp, StageTimers};
 use crate::sph::grid::{Grid, Neighbours};
 use crate::sph::kernel::CubicSpline;
-use crate::sph::params::{SolverParams, WallMotion};
+use crate::sph::params::{SolverParams, TwoFluid, WallMotion};
 use crate::sph::real::Real;
 use crate::sph::state::{Kind, Particles, Snapshot};
 use crate::sph::terms::collision_shakibaeinia2012::collision_dv;
@@ -22,7 +22,7 @@ use crate::sph::terms::surface_tension_hu_adams2006::{
 use crate::sph::terms::tait::Tait;
 use crate::sph::terms::thermomechanical::temperature_gradient_pair;
 use crate::sph::terms::transport_velocity_adami2013::transport_velocity_pair;
-use crate::sph::terms::viscosity_morris1997::morris_acceleration;
+use crate::sph::terms::viscosity_morris1997::{morris_acceleration, species_density};
 use crate::sph::terms::walls_adami2012::WallSums;
 
 /// The rayon backend, generic over the precision.
@@ -38,6 +38,9 @@ pub struct CpuBackend<T: Real> {
     wall_origin: Vec<(f64, f64)>,
     scratch_a: Vec<T>,
     scratch_b: Vec<T>,
+    /// Ghost velocity of wall particles from the normal fluid only, for the normal fluid's
+    /// viscosity (`two_fluid.ghost_velocity = "normal"`).
+    ghost_n: Vec<(T, T)>,
     time: f64,
     steps: u64,
     dt: f64,
@@ -63,6 +66,7 @@ impl<T: Real> CpuBackend<T> {
             wall_origin,
             scratch_a: vec![],
             scratch_b: vec![],
+            ghost_n: vec![],
             time: 0.0,
             steps: 0,
             dt: 0.0,
@@ -101,6 +105,7 @@ impl<T: Real> CpuBackend<T> {
             wall_origin: origin,
             scratch_a: vec![],
             scratch_b: vec![],
+            ghost_n: vec![],
             time,
             steps,
             dt,
@@ -149,13 +154,20 @@ impl<T: Real> CpuBackend<T> {
             )
         });
         self.timers.time("walls", || {
-            walls(&self.params, &self.eos, &self.nb, &mut self.particles)
+            walls(
+                &self.params,
+                &self.eos,
+                &self.nb,
+                &mut self.particles,
+                &mut self.ghost_n,
+            )
         });
         self.timers.time("forces", || {
             forces(
                 &self.params,
                 &self.nb,
                 &mut self.particles,
+                &self.ghost_n,
                 &mut self.scratch_a,
                 &mut self.scratch_b,
             )
@@ -190,7 +202,7 @@ impl<T: Real> CpuBackend<T> {
                     mf.line_density_at(self.time),
                 );
                 self.timers.time("mutual_friction", || {
-                    mutual_friction(cl, tf.rho_s, tf.rho_n, &self.nb, &mut self.particles)
+                    mutual_friction(cl, tf, &self.nb, &mut self.particles)
                 });
             }
         }
@@ -454,34 +466,60 @@ fn pressure<T: Real>(
     });
 }
 
-/// Adami ghost pressure, density and velocity of every wall particle.
-fn walls<T: Real>(params: &SolverParams, eos: &Tait<T>, nb: &Neighbours<T>, p: &mut Particles<T>) {
+/// Adami ghost pressure, density and velocity of every wall particle; with
+/// `ghost_velocity = "normal"` also the ghost velocity from the normal fluid alone, into `ghost_n`,
+/// for the normal fluid's viscosity.
+fn walls<T: Real>(
+    params: &SolverParams,
+    eos: &Tait<T>,
+    nb: &Neighbours<T>,
+    p: &mut Particles<T>,
+    ghost_n: &mut Vec<(T, T)>,
+) {
     let n = p.len();
     let rest = rest_densities::<T>(params)[Kind::Wall as usize];
-    let out: Vec<Option<(T, T, T, T)>> = (0..n)
+    let normal_ghost = params
+        .two_fluid
+        .as_ref()
+        .is_some_and(|t| t.ghost_normal_only);
+    type Out<T> = Option<(T, T, T, T, (T, T))>;
+    let out: Vec<Out<T>> = (0..n)
         .into_par_iter()
         .map(|w| {
             if p.kind[w] != Kind::Wall {
                 return None;
             }
             let mut s = WallSums::default();
+            let mut sn = WallSums::default();
             for q in nb.of(w) {
                 let f = q.j as usize;
                 if p.kind[f].is_fluid() {
                     s.add(q.w, p.vx[f], p.vy[f], p.p[f], p.rho[f], q.dx, q.dy);
+                    if normal_ghost && p.kind[f] == Kind::Normal {
+                        sn.add(q.w, p.vx[f], p.vy[f], p.p[f], p.rho[f], q.dx, q.dy);
+                    }
                 }
             }
-            let (pw, gx, gy) = s.adami_wall_state(p.vx[w], p.vy[w], p.ax[w], p.ay[w], eos.pb);
-            Some((pw, eos.tait_density_rest(pw, rest), gx, gy))
+            let (vwx, vwy, awx, awy) = (p.vx[w], p.vy[w], p.ax[w], p.ay[w]);
+            let (pw, gx, gy) = s.adami_wall_state(vwx, vwy, awx, awy, eos.pb);
+            let g_n = if normal_ghost {
+                let (_, nx, ny) = sn.adami_wall_state(vwx, vwy, awx, awy, eos.pb);
+                (nx, ny)
+            } else {
+                (gx, gy)
+            };
+            Some((pw, eos.tait_density_rest(pw, rest), gx, gy, g_n))
         })
         .collect();
+    ghost_n.resize(n, (T::zero(), T::zero()));
     for (w, o) in out.into_iter().enumerate() {
-        if let Some((pw, rw, gx, gy)) = o {
+        if let Some((pw, rw, gx, gy, g_n)) = o {
             p.p[w] = pw;
             p.rho[w] = rw;
             p.vol[w] = p.mass[w] / rw;
             p.gx[w] = gx;
             p.gy[w] = gy;
+            ghost_n[w] = g_n;
         }
     }
 }
@@ -492,6 +530,7 @@ fn forces<T: Real>(
     params: &SolverParams,
     nb: &Neighbours<T>,
     p: &mut Particles<T>,
+    ghost_n: &[(T, T)],
     out_x: &mut Vec<T>,
     out_y: &mut Vec<T>,
 ) {
@@ -520,6 +559,12 @@ fn forces<T: Real>(
     let has_interface = interface > T::zero();
     let all_pairs = tf.is_none_or(|t| t.viscosity_all_pairs);
     let two_fluid = tf.is_some();
+    // the normal fluid's own viscosity over its own neighbours (SPEC §3): mⱼ ν (1/ρ̂ᵢ + 1/ρ̂ⱼ)
+    // with the normal fluid's densities ρ̂ = ρ ρn/ρ samples the Laplacian with the normal fluid's
+    // volumes; against a wall particle, 2ν Vw with the wall's own volume
+    let species_viscosity = two_fluid && !all_pairs;
+    let nu = T::c(params.nu);
+    let normal_share = T::c(tf.map_or(1.0, |t| t.rho_n / (t.rho_s + t.rho_n)));
     let eps = T::c(0.01 * params.h * params.h);
     let riemann = params.riemann;
     {
@@ -568,7 +613,40 @@ fn forces<T: Real>(
                     tbx += a;
                     tby += b;
                 }
-                if viscous_i && (all_pairs || kj != Kind::Superfluid) {
+                if viscous_i && species_viscosity && kj != Kind::Superfluid {
+                    let (a, b) = if kj == Kind::Wall {
+                        let (gx, gy) = ghost_n[j];
+                        morris_acceleration(
+                            m_j,
+                            (nu + nu) * rho_j,
+                            rho_j,
+                            rho_j,
+                            q.f,
+                            q.r * q.r,
+                            eps,
+                            vxi - gx,
+                            vyi - gy,
+                        )
+                    } else {
+                        let (ri, rj) = (
+                            species_density(rho_i, normal_share),
+                            species_density(rho_j, normal_share),
+                        );
+                        morris_acceleration(
+                            m_j,
+                            nu * (ri + rj),
+                            ri,
+                            rj,
+                            q.f,
+                            q.r * q.r,
+                            eps,
+                            vxi - vxj,
+                            vyi - vyj,
+                        )
+                    };
+                    avx += a;
+                    avy += b;
+                } else if viscous_i && (all_pairs || kj != Kind::Superfluid) {
                     let (a, b) = morris_acceleration(
                         m_j,
                         eta_sum,
@@ -743,16 +821,12 @@ fn surface_tension<T: Real>(alpha: f64, nb: &Neighbours<T>, p: &mut Particles<T>
     add_accelerations(p, add);
 }
 
-/// Mutual friction: superfluid particles gather Fs from their normal neighbours, then normal
-/// particles gather the reaction (two gathers, so the result does not depend on threads).
-pub fn mutual_friction<T: Real>(
-    cl: f64,
-    rho_s: f64,
-    rho_n: f64,
-    nb: &Neighbours<T>,
-    p: &mut Particles<T>,
-) {
-    let cl = T::c(cl);
+/// Mutual friction: superfluid particles gather Fs from their normal (and, with
+/// `wall_friction`, wall) neighbours, then normal particles gather the reaction (two gathers, so
+/// the result does not depend on threads).
+pub fn mutual_friction<T: Real>(cl: f64, tf: &TwoFluid, nb: &Neighbours<T>, p: &mut Particles<T>) {
+    let cl_s = T::c(cl / tf.rho_s);
+    let walls = tf.wall_friction;
     let n = p.len();
     let pass1: Vec<((T, T), (T, T))> = (0..n)
         .into_par_iter()
@@ -764,16 +838,16 @@ pub fn mutual_friction<T: Real>(
             let (mut sx, mut sy, mut sw) = (T::zero(), T::zero(), T::zero());
             for q in nb.of(i) {
                 let j = q.j as usize;
-                if p.kind[j] == Kind::Normal {
+                let kj = p.kind[j];
+                if kj == Kind::Normal || (walls && kj == Kind::Wall) {
                     sx += q.w * (p.vx[i] - p.vx[j]);
                     sy += q.w * (p.vy[i] - p.vy[j]);
                     sw += q.w;
                 }
             }
-            mutual_friction_superfluid(cl, (sx, sy), sw, p.vol[i])
+            mutual_friction_superfluid(cl_s, (sx, sy), sw, p.mass[i])
         })
         .collect();
-    let (inv_s, inv_n) = (T::c(1.0 / rho_s), T::c(1.0 / rho_n));
     let reaction: Vec<(T, T)> = (0..n)
         .into_par_iter()
         .map(|j| {
@@ -789,14 +863,13 @@ pub fn mutual_friction<T: Real>(
                     gy += g.1 * q.w;
                 }
             }
-            let s = inv_n / p.vol[j];
-            (s * gx, s * gy)
+            (gx / p.mass[j], gy / p.mass[j])
         })
         .collect();
     for i in 0..n {
-        let (f, _) = pass1[i];
-        p.ax[i] += reaction[i].0 - f.0 * inv_s;
-        p.ay[i] += reaction[i].1 - f.1 * inv_s;
+        let (a, _) = pass1[i];
+        p.ax[i] += reaction[i].0 + a.0;
+        p.ay[i] += reaction[i].1 + a.1;
     }
 }
 

@@ -38,6 +38,16 @@ pub enum ViscosityPairs {
     All,
 }
 
+/// Which fluid neighbours the wall's ghost velocity averages, for the normal fluid's viscosity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GhostVelocity {
+    /// The normal fluid only (SPEC §3): the ghost mirrors the fluid whose viscosity uses it.
+    Normal,
+    /// Every fluid neighbour, both species (the first implementation).
+    AllFluid,
+}
+
 /// Where the fluid particles start.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -94,6 +104,13 @@ pub struct CylinderConfig {
     pub interface_tension: f64,
     /// `[two_fluid] viscosity_pairs`: `"normal"` or `"all"`. Default `"normal"`.
     pub viscosity_pairs: ViscosityPairs,
+    /// `[two_fluid] wall_friction`: the superfluid's mutual friction also acts against the wall
+    /// particles (normal fluid, paper §5.1). Default true; false is the first implementation.
+    pub wall_friction: bool,
+    /// `[two_fluid] ghost_velocity`: `"normal"` (the wall's no-slip ghost velocity in the normal
+    /// fluid's viscosity averages the normal fluid only) or `"all_fluid"` (every fluid
+    /// neighbour, the first implementation). Default `"normal"`.
+    pub ghost_velocity: GhostVelocity,
     /// `[two_fluid] beta_v`: Vinen decay coefficient βv (cm²/s). Default 3e-4.
     pub beta_v: f64,
     /// `[two_fluid] line_density`: initial vortex line density L(0) (cm⁻²). Default 2Ω/κ.
@@ -213,6 +230,18 @@ pub fn read(r: &mut Reader, rotating: bool) -> Result<CylinderConfig, ConfigErro
         "all" => ViscosityPairs::All,
         _ => ViscosityPairs::Normal,
     };
+    let wall_friction = r.bool("two_fluid.wall_friction", true)?;
+    let ghost_velocity = match r
+        .choice(
+            "two_fluid.ghost_velocity",
+            "normal",
+            &["normal", "all_fluid"],
+        )?
+        .as_str()
+    {
+        "all_fluid" => GhostVelocity::AllFluid,
+        _ => GhostVelocity::Normal,
+    };
     let beta_v = r.f64("two_fluid.beta_v", 3e-4, Range::closed(0.0, 1.0, "cm²/s"))?;
     let line_density = r
         .opt_f64("two_fluid.line_density", Range::closed(0.0, 1e12, "cm⁻²"))?
@@ -236,6 +265,8 @@ pub fn read(r: &mut Reader, rotating: bool) -> Result<CylinderConfig, ConfigErro
         interface_model,
         interface_tension,
         viscosity_pairs,
+        wall_friction,
+        ghost_velocity,
         beta_v,
         line_density,
         c_omega,

@@ -5,7 +5,7 @@
 
 use super::{base_params, Setup};
 use crate::config::cylinder::{
-    InitialState, InterfaceModel, Layout, SpeciesDensity, ViscosityPairs,
+    GhostVelocity, InitialState, InterfaceModel, Layout, SpeciesDensity, ViscosityPairs,
 };
 use crate::config::Scene;
 use crate::sph::grid::Domain;
@@ -133,6 +133,8 @@ pub fn build<T: Real>(scene: &Scene) -> Setup<T> {
         viscosity_all_pairs: c.viscosity_pairs == ViscosityPairs::All,
         thermomechanical: (c.temperature_gradient != 0.0)
             .then(|| (c.temperature_gradient, c.entropy())),
+        wall_friction: c.wall_friction,
+        ghost_normal_only: c.ghost_velocity == GhostVelocity::Normal,
     });
     if !c.viscosity {
         params.nu = 0.0;

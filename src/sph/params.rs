@@ -58,6 +58,12 @@ pub struct TwoFluid {
     pub viscosity_all_pairs: bool,
     /// Thermomechanical term: (dT/dx (K/cm), σ (erg/(g K))), when the scene sets a gradient.
     pub thermomechanical: Option<(f64, f64)>,
+    /// The superfluid's mutual friction also sums over wall neighbours (the walls are normal
+    /// fluid, paper §5.1), at the wall's velocity.
+    pub wall_friction: bool,
+    /// The wall's ghost velocity in the normal fluid's viscous sum averages the normal fluid only
+    /// (else every fluid neighbour, the first implementation).
+    pub ghost_normal_only: bool,
 }
 
 /// Everything a backend needs besides the particles.

@@ -23,6 +23,21 @@ pub fn morris_acceleration<T: Real>(
     (s * dvx, s * dvy)
 }
 
+/// The density ρ̂ᵢ = ρᵢ · share that a normal particle carries in a viscous sum over the normal
+/// fluid (and walls) only, `share` = ρn/ρ, the probability that a fluid site is normal.
+///
+/// Such a sum samples the normal fluid alone, so its volumes must be the normal fluid's own
+/// (SPEC §3), or the Laplacian comes out at ρn/ρ of its value. Each normal particle carries the
+/// normal-fluid mass of 1/share fluid sites, so its volume in the normal fluid is Vᵢ/share:
+/// in `equal`, mᵢ/ρ̂ᵢ ≈ m/ρn, the coefficient ρn of the normal fluid's equation. (The
+/// species' own kernel number density, 1/Σⱼ∈n∪w Wᵢⱼ, is biased by the self term when the
+/// normal fluid is dispersed, with about three normal neighbours within 2h at ρn/ρ = 0.17:
+/// it gave 0.36 ν in tests/two_fluid_terms.rs's shear wave, this form 1.04 ν.)
+#[inline(always)]
+pub fn species_density<T: Real>(rho: T, share: T) -> T {
+    rho * share
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
