@@ -381,7 +381,15 @@ struct Driver<'a> {
 enum Frames {
     Off,
     On(Box<Renderer>),
-    Failed(String),
+    /// No device could be opened at the start (no adapter): the run goes on without frames.
+    NoAdapter(String),
+    /// The device failed after frames had started: recorded apart from a missing adapter.
+    Failed {
+        adapter: String,
+        step: u64,
+        frames_written: u64,
+        error: String,
+    },
 }
 
 impl Frames {
@@ -396,7 +404,7 @@ impl Frames {
             }
             Err(e) => {
                 eprintln!("warning: {e}; the run goes on without frames");
-                Frames::Failed(e)
+                Frames::NoAdapter(e)
             }
         }
     }
@@ -409,7 +417,18 @@ impl Frames {
                 "frames_written": r.frames,
                 "render_seconds": r.seconds,
             }),
-            Frames::Failed(e) => json!({"error": e}),
+            Frames::NoAdapter(e) => json!({"no_adapter": e}),
+            Frames::Failed {
+                adapter,
+                step,
+                frames_written,
+                error,
+            } => json!({
+                "adapter": adapter,
+                "frames_written": frames_written,
+                "error": error,
+                "failed_at_step": step,
+            }),
         }
     }
 }
@@ -564,7 +583,12 @@ impl Driver<'_> {
                 "warning: rendering stopped at step {}: {e}; the run goes on without frames",
                 self.b.steps()
             );
-            self.frames = Frames::Failed(e);
+            self.frames = Frames::Failed {
+                adapter: r.adapter().to_string(),
+                step: self.b.steps(),
+                frames_written: r.frames,
+                error: e.to_string(),
+            };
         }
         Ok(())
     }
@@ -866,6 +890,8 @@ fn two_fluid_constants(scene: &Scene) -> serde_json::Value {
         "rho_s": c.rho_s(),
         "rho_n": c.rho_n(),
         "eta": c.eta(),
+        "eta_source": "η = ηr = 0.566 κ ρn (paper §5.1); the helium table's ηn (eta_table) is not used",
+        "eta_table": c.helium.eta_n,
         "kinematic_viscosity_normal": scene.viscosity(),
         "spin_omega0": c.spin(),
         "line_density0": c.line_density,

@@ -54,6 +54,15 @@ pub fn assert_success(out: &Output) {
     );
 }
 
+/// Fails when `var` (a switch that rewrites or prints a reference instead of comparing with it) is
+/// set under `CI`: a reference the suite regenerates itself cannot catch anything.
+pub fn refuse_under_ci(var: &str) {
+    assert!(
+        std::env::var("CI").is_err(),
+        "{var} is set under CI: CI compares with the stored references and never rewrites them"
+    );
+}
+
 /// Whether an external peer a test needs is there. Where it is missing the test is skipped with a
 /// message, except under `CI`, which installs every peer, where it fails.
 pub fn peer(available: bool, what: &str) -> bool {
@@ -93,8 +102,14 @@ pub fn run_with_frames(
     assert_success(&o);
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
-    peer(
+    // a device that fails after frames started is a failure, not a missing peer
+    assert!(
         !m["frames"]["error"].is_string(),
-        &format!("a wgpu adapter ({})", m["frames"]["error"]),
+        "rendering failed during the run: {}",
+        m["frames"]
+    );
+    peer(
+        !m["frames"]["no_adapter"].is_string(),
+        &format!("a wgpu adapter ({})", m["frames"]["no_adapter"]),
     )
 }

@@ -169,8 +169,41 @@ fn blow_up_exit_code() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(String::from_utf8_lossy(&out.stderr).contains("blow-up at step"));
-    let m = std::fs::read_to_string(dir.path().join("run/manifest.json")).unwrap();
-    assert!(m.contains("\"blow-up\""));
+    let m: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("run/manifest.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(m["status"], "blow-up", "{m}");
+}
+
+/// A two-fluid run far past the time-step bound (safety 10; 8 still runs) blows up with exit 3, a message naming
+/// the step and the particle, and a manifest whose status is `blow-up`.
+#[test]
+fn two_fluid_blow_up_exit_code() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let out = run_scene(
+        "configs/rotating_cylinder_small.toml",
+        &run,
+        &[
+            "--set",
+            "cylinder.resolution=24",
+            "--set",
+            "run.safety=10",
+            "--set",
+            "output.frame_every=0",
+            "--steps",
+            "3000",
+            "--quiet",
+        ],
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("blow-up at step") && err.contains("particle"), "{err}");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(m["status"], "blow-up", "{m}");
+    assert!(m["message"].as_str().unwrap_or("").contains("particle"), "{m}");
 }
 
 /// Two particles at the same position give finite forces (∇W(0) = 0, no division by r).
@@ -250,19 +283,24 @@ fn precisions_agree() {
 fn walls_stay_fixed() {
     let sc = scene(CAVITY, &["cavity.resolution=12"]);
     let setup = scenes::build::<f64>(&sc);
-    let x0 = setup.particles.x.clone();
+    let s0 = he4sph::sph::state::Snapshot::from_particles(&setup.particles);
     let mut b = CpuBackend::new(setup.params, setup.particles).unwrap();
     for _ in 0..300 {
         b.step().unwrap();
     }
     let s = b.snapshot();
+    let mut walls = 0;
     for k in 0..s.x.len() {
         if s.kind[k] == Kind::Wall {
-            assert_eq!(s.x[k], x0[k]);
+            // position and prescribed velocity (the lid's) unchanged, in both directions
+            assert_eq!((s.x[k], s.y[k]), (s0.x[k], s0.y[k]), "wall {k}");
+            assert_eq!((s.vx[k], s.vy[k]), (s0.vx[k], s0.vy[k]), "wall {k}");
+            walls += 1;
         } else {
             assert!((0.0..=1.0).contains(&s.x[k]) && (0.0..=1.0).contains(&s.y[k]));
         }
     }
+    assert!(walls > 100, "{walls}");
 }
 
 /// A short cavity run matches the stored reference centreline (regression, tolerance 2e-3).
@@ -295,6 +333,7 @@ fn cavity_matches_stored_reference() {
         )
         .velocity;
         if std::env::var("HE4SPH_WRITE_REFERENCE").is_ok() {
+            refuse_under_ci("HE4SPH_WRITE_REFERENCE");
             println!("{},{coord},{got:.6}", f[0]);
         } else {
             assert!(

@@ -294,7 +294,28 @@ fn disk_full_keeps_last_checkpoint_resumable() {
         .output()
         .unwrap();
     assert_success(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    // the newest checkpoint on the full disk was whole: resume used it and skipped none
+    assert!(!err.contains("skipping checkpoint"), "{err}");
     assert_eq!(manifest(&saved)["steps"], 2000);
+    // and the resumed run is the run that never met a full disk
+    let whole = tmp.path().join("whole");
+    assert_success(
+        &he4sph()
+            .arg("run")
+            .arg(root("configs/cavity_re100.toml"))
+            .arg("-o")
+            .arg(&whole)
+            .args(args)
+            .output()
+            .unwrap(),
+    );
+    assert_eq!(
+        manifest(&saved)["final_state_sha256"],
+        manifest(&whole)["final_state_sha256"]
+    );
+    let metrics = |d: &Path| std::fs::read_to_string(d.join("metrics.csv")).unwrap();
+    assert_eq!(metrics(&saved), metrics(&whole));
 }
 
 fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
@@ -383,4 +404,29 @@ print("ok", n)
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
+}
+
+/// Regression: a scene without `scene.name` is named after its file, and `resume` read the copy in
+/// the run directory, `scene.toml`, so a resumed run was renamed "scene" (in the manifest and in
+/// every frame's sidecar). The name is now written into that copy.
+#[test]
+fn resume_keeps_the_scene_name() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    assert_success(&run_scene(
+        "configs/cavity_re100.toml",
+        &run,
+        &["--quiet", "--set", "cavity.resolution=12", "--steps", "40"],
+    ));
+    assert_eq!(manifest(&run)["scene"]["name"], "cavity_re100");
+    assert_success(
+        &he4sph()
+            .arg("resume")
+            .arg(&run)
+            .args(["--steps", "80", "--quiet"])
+            .output()
+            .unwrap(),
+    );
+    assert_eq!(manifest(&run)["scene"]["name"], "cavity_re100");
+    assert_eq!(manifest(&run)["steps"], 80);
 }

@@ -95,11 +95,12 @@ fn read_rgb(path: &Path) -> (u32, u32, Vec<u8>) {
 /// Compares with tests/golden/NAME.png: at most 0.3 % of pixels may differ by more than 24 in
 /// a channel and the mean difference must stay below 1.5. On failure NAME-actual.png and
 /// NAME-difference.png (×4) are written to target/golden-failures. `HE4SPH_BLESS=1` rewrites
-/// the golden frame.
+/// the golden frame, except under `CI`, where it fails: CI compares, it never blesses.
 fn golden(name: &str, img: &Image) {
     let (w, h, actual) = rgb(img);
     let path = common::root(&format!("tests/golden/{name}.png"));
     if std::env::var("HE4SPH_BLESS").is_ok() {
+        common::refuse_under_ci("HE4SPH_BLESS");
         std::fs::create_dir_all(path.parent().unwrap()).unwrap();
         write_rgb(&path, w, h, &actual);
         return;
@@ -175,8 +176,43 @@ fn golden_frames() {
     ] {
         let f = frame::render(&gpu, &ctx, &view, &settings, field).unwrap();
         assert_eq!(f.meta.field, field.name());
+        sidecar_matches_state(&f.meta, &scene, &s);
         golden(field.name(), &f.image);
     }
+}
+
+/// The golden images normalise continuous fields to their own range, so they cannot see a value
+/// off in magnitude: the sidecar's range and scale are checked against what the state implies.
+fn sidecar_matches_state(m: &he4sph::render::meta::FrameMeta, scene: &he4sph::config::Scene, s: &Snapshot) {
+    let fluid: Vec<usize> = (0..s.x.len()).filter(|&k| s.kind[k].is_fluid()).collect();
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs().max(1e-30);
+    match m.field.as_str() {
+        "pressure" => {
+            let lo = fluid.iter().map(|&k| s.p[k]).fold(f64::MAX, f64::min);
+            let hi = fluid.iter().map(|&k| s.p[k]).fold(f64::MIN, f64::max);
+            assert!(close(m.value_min, lo) && close(m.value_max, hi), "{m:?}");
+            assert_eq!(m.units, "dyn/cm^2");
+        }
+        "speed" => {
+            // the default top of the scale: 1.2 ΩR
+            assert!(m.value_min == 0.0 && close(m.value_max, 1.2 * scene.cylinder.wall_speed()), "{m:?}");
+            assert_eq!(m.units, "cm/s");
+        }
+        "circulation" => {
+            // 16 bits span [0, value_max]; a normal particle's circulation 2ω0 m/ρ spread over
+            // about its own area V = m/ρ gives a density near 2ω0
+            let (scale, offset) = (m.scale.unwrap(), m.offset.unwrap());
+            assert!(offset == 0.0 && close(scale * 65535.0, m.value_max), "{m:?}");
+            let two_omega = 2.0 * scene.cylinder.spin();
+            let ratio = m.value_max / two_omega;
+            assert!((0.9..2.5).contains(&ratio), "top of the circulation scale {} against 2ω0 = {two_omega}: {ratio}", m.value_max);
+            assert_eq!(m.units, "1/s");
+            assert_eq!(m.kappa, Some(scene.cylinder.kappa));
+        }
+        _ => {}
+    }
+    assert!(close(m.radius_factor, 1.0), "{m:?}");
+    assert_eq!(m.particles as usize, s.x.len());
 }
 
 fn grey_of(img: &Image) -> GreyImage {
@@ -361,8 +397,9 @@ fn species_frame_count_matches_solver_clusters() {
     let _ = gpu;
 }
 
-/// A run stopped at step 450 (an off-schedule end frame) and resumed to 900 leaves the same
-/// frames, byte for byte, as one run to 900.
+/// A run stopped at step 450 (an off-schedule end frame) and resumed to 900 leaves what one run to
+/// 900 leaves: the same frames byte for byte, the same sidecars, the same metrics.csv and the same
+/// final state hash.
 #[test]
 fn resumed_run_has_the_frames_of_one_run() {
     let dir = tempfile::tempdir().unwrap();
@@ -390,13 +427,24 @@ fn resumed_run_has_the_frames_of_one_run() {
     };
     assert_eq!(list(&a), list(&b));
     assert!(!list(&b).iter().any(|f| f.contains("450")));
-    for f in list(&a).iter().filter(|f| f.ends_with(".png")) {
+    // every frame and every sidecar (.png and .json alike)
+    for f in list(&a) {
         let (x, y) = (
-            std::fs::read(a.join("frames").join(f)).unwrap(),
-            std::fs::read(b.join("frames").join(f)).unwrap(),
+            std::fs::read(a.join("frames").join(f.as_str())).unwrap(),
+            std::fs::read(b.join("frames").join(f.as_str())).unwrap(),
         );
         assert!(x == y, "{f} differs");
     }
+    assert!(list(&a).iter().filter(|f| f.ends_with(".json")).count() >= 8);
+    let read = |d: &Path, f: &str| std::fs::read_to_string(d.join(f)).unwrap();
+    assert_eq!(read(&a, "metrics.csv"), read(&b, "metrics.csv"));
+    let hash = |d: &Path| {
+        serde_json::from_str::<serde_json::Value>(&read(d, "manifest.json")).unwrap()
+            ["final_state_sha256"]
+            .clone()
+    };
+    assert!(hash(&a).is_string());
+    assert_eq!(hash(&a), hash(&b));
 }
 
 /// Without any adapter the run warns how to get one, records why in the manifest, and still
@@ -423,7 +471,8 @@ fn no_adapter_warns_and_the_run_goes_on() {
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(m["status"], "completed");
-    assert!(m["frames"]["error"]
+    assert!(m["frames"]["error"].is_null(), "{}", m["frames"]);
+    assert!(m["frames"]["no_adapter"]
         .as_str()
         .unwrap()
         .contains("output.frame_every = 0"));

@@ -14,6 +14,32 @@ fn rerun_cli() -> bool {
     common::peer(have, "the rerun CLI (pip install rerun-sdk==0.36.3)")
 }
 
+/// The rerun CLI that checks the recordings (`.ci/run` installs it from PyPI) is the version of the
+/// SDK that Cargo.toml pins: a newer CLI may read what an older SDK wrote differently, and then a
+/// passing `rrd verify` would say nothing about what users' viewers see.
+#[test]
+fn rerun_cli_matches_the_pinned_sdk() {
+    let out = std::process::Command::new("rerun").arg("--version").output();
+    let Ok(out) = out.map_err(|_| ()).and_then(|o| if o.status.success() { Ok(o) } else { Err(()) })
+    else {
+        common::peer(false, "the rerun CLI (pip install rerun-sdk==0.36.3)");
+        return;
+    };
+    let cli = String::from_utf8_lossy(&out.stdout).to_string();
+    let manifest = std::fs::read_to_string(common::root("Cargo.toml")).unwrap();
+    let pinned = manifest
+        .lines()
+        .find(|l| l.trim_start().starts_with("rerun = "))
+        .and_then(|l| l.split("version = \"=").nth(1))
+        .and_then(|v| v.split('"').next())
+        .expect("Cargo.toml pins rerun with version = \"=X.Y.Z\"");
+    let version = cli
+        .split_whitespace()
+        .find(|w| w.chars().next().is_some_and(|c| c.is_ascii_digit()))
+        .unwrap_or("");
+    assert_eq!(version, pinned, "rerun --version says {cli:?}; Cargo.toml pins {pinned}");
+}
+
 #[cfg(feature = "rerun")]
 #[test]
 fn recording_verifies_and_holds_the_documented_entities() {

@@ -86,6 +86,33 @@ fn sweep_tabulates_cost_and_error() {
     for l in &lines[1..] {
         assert!(l.contains(",ok,"), "{l}");
         let err: f64 = l.split(',').nth(col).unwrap().parse().unwrap();
-        assert!(err.is_finite());
+        // measured 0.8 % at 10×10 and 2.4 % at 12×12 to t = 0.12; a viscosity off by a factor 2
+        // gives 50 %
+        assert!(err.is_finite() && err < 0.05, "decay-rate error {err}: {l}");
     }
+}
+
+/// A short, coarse cavity (20×20, Re = 100, to t = 6 s) is already near Ghia et al. (1982): RMS
+/// centreline errors below 0.022 (measured 0.0152 for u and 0.0170 for v). Twice the viscosity
+/// gives 0.029 and 0.040, half of it 0.041 and 0.022, so a broken viscosity or wall fails here.
+#[test]
+fn short_cavity_is_near_ghia() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    assert_success(&run_scene(
+        "configs/cavity_re100.toml",
+        &run,
+        &[
+            "--set",
+            "cavity.resolution=20",
+            "--until",
+            "6",
+            "--quiet",
+        ],
+    ));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("validation.json")).unwrap())
+            .unwrap();
+    let (u, w) = (v["u_rms"].as_f64().unwrap(), v["v_rms"].as_f64().unwrap());
+    assert!(u < 0.022 && w < 0.022, "RMS error against Ghia: u {u}, v {w}");
 }

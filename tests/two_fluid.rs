@@ -4,59 +4,13 @@ mod common;
 use common::*;
 
 use he4sph::analysis::rotation::{angular_momentum, omega_fit};
-use he4sph::backend::cpu::{mutual_friction, CpuBackend};
+use he4sph::backend::cpu::CpuBackend;
 use he4sph::backend::Backend;
 use he4sph::run::make_backend;
 use he4sph::scenes;
-use he4sph::sph::grid::{Grid, Neighbours};
-use he4sph::sph::kernel::CubicSpline;
-use he4sph::sph::rng::SplitMix64;
 use he4sph::sph::state::Kind;
 
 const CYL: &str = "[scene]\nkind = \"rotating_cylinder\"\n[cylinder]\nresolution = 24\n[helium]\nrho_s_fraction = 0.834\nkappa = 0.001\n";
-
-/// Mutual friction alone changes the two-fluid momentum Σ ρₖ V v by zero to round-off.
-#[test]
-fn mutual_friction_conserves_momentum() {
-    let sc = scene(CYL, &[]);
-    let mut setup = scenes::build::<f64>(&sc);
-    let p = &mut setup.particles;
-    let mut rng = SplitMix64::new(7);
-    for i in 0..p.len() {
-        if p.kind[i].is_fluid() {
-            p.vx[i] = rng.next_f64() - 0.5;
-            p.vy[i] = rng.next_f64() - 0.5;
-        }
-        p.ax[i] = 0.0;
-        p.ay[i] = 0.0;
-    }
-    let params = &setup.params;
-    let kernel = CubicSpline::<f64>::new(params.h);
-    let grid = Grid::new(params.domain, 2.0 * params.h);
-    let mut nb = Neighbours::default();
-    nb.bin(&grid, &p.x, &p.y);
-    nb.build(&grid, &kernel, &p.x, &p.y);
-    let tf = params.two_fluid.as_ref().unwrap();
-    mutual_friction(0.0785, tf, &nb, p);
-    let (mut sx, mut sy, mut scale) = (0.0, 0.0, 0.0);
-    let mut moved = 0;
-    for i in 0..p.len() {
-        let rho = match p.kind[i] {
-            Kind::Superfluid => tf.rho_s,
-            Kind::Normal => tf.rho_n,
-            Kind::Wall => continue,
-        };
-        sx += rho * p.vol[i] * p.ax[i];
-        sy += rho * p.vol[i] * p.ay[i];
-        scale += rho * p.vol[i] * p.ax[i].hypot(p.ay[i]);
-        moved += usize::from(p.ax[i] != 0.0);
-    }
-    assert!(moved > 100);
-    assert!(
-        sx.abs() < 1e-13 * scale && sy.abs() < 1e-13 * scale,
-        "Σ = ({sx:e}, {sy:e}) of {scale:e}"
-    );
-}
 
 /// With the wall stopped and no viscosity, spin force or the dissipative pair terms that couple the
 /// fluid to the no-slip wall (Riemann dissipation and inelastic collisions), a rigidly rotating
@@ -162,32 +116,41 @@ fn extreme_temperatures_run() {
     }
 }
 
-/// The partial-density reading runs and keeps both species' densities near their rest values.
+/// The partial-density reading: species masses in the ratio ρn/ρs, a time step bounded by the light
+/// species' larger sound speed, and a spin-up that stays weakly compressible in each species: no
+/// particle's density leaves its species' rest density by more than 5 % in 600 steps (measured:
+/// 2.2 % normal, 3.5 % superfluid; density errors scale as 1/c², so a species run at the other's
+/// sound speed would be off by about five times as much). The mean density is not checked: with
+/// summation density it is the rest density by construction.
 #[test]
 fn partial_densities_run() {
     let sc = scene(CYL, &["two_fluid.species_density=\"partial\""]);
     let setup = scenes::build::<f64>(&sc);
-    let rest = setup.params.two_fluid.as_ref().unwrap().rest_density;
+    let tf = setup.params.two_fluid.clone().unwrap();
+    let rest = tf.rest_density;
+    let p = &setup.particles;
+    let mass = |k: Kind| p.mass[p.kind.iter().position(|&q| q == k).unwrap()];
+    let want = sc.cylinder.rho_n() / sc.cylinder.rho_s();
+    assert!((mass(Kind::Normal) / mass(Kind::Superfluid) / want - 1.0).abs() < 1e-12);
+    let c_light = tf.sound_speed[Kind::Normal as usize];
+    assert!(c_light > tf.sound_speed[Kind::Superfluid as usize]);
+    let h = setup.params.h;
     let mut b = CpuBackend::new(setup.params, setup.particles).unwrap();
-    for _ in 0..300 {
+    let mut worst = [0.0f64; 2];
+    for _ in 0..600 {
         b.step().unwrap();
-    }
-    let s = b.snapshot();
-    for k in [Kind::Superfluid, Kind::Normal] {
-        let (mut sum, mut n) = (0.0, 0);
+        assert!(b.dt() <= 0.25 * h / c_light * (1.0 + 1e-12), "dt {}", b.dt());
+        let s = b.snapshot();
         for i in 0..s.x.len() {
-            if s.kind[i] == k {
-                sum += s.rho[i];
-                n += 1;
+            let k = s.kind[i];
+            if k.is_fluid() {
+                let e = (s.rho[i] / rest[k as usize] - 1.0).abs();
+                worst[k as usize] = worst[k as usize].max(e);
             }
         }
-        let mean = sum / n as f64;
-        assert!(
-            (mean / rest[k as usize] - 1.0).abs() < 0.05,
-            "{k:?}: ρ {mean} vs {}",
-            rest[k as usize]
-        );
     }
+    eprintln!("largest density deviation: normal {:.4}, superfluid {:.4}", worst[0], worst[1]);
+    assert!(worst[0] < 0.05 && worst[1] < 0.05, "{worst:?}");
 }
 
 /// Temperatures at the lambda point or outside the table, fractions that do not sum to 1, and an
@@ -203,6 +166,8 @@ fn bad_two_fluid_input_is_refused() {
         ("helium.rho_n_fraction=0.3", "must be 1"),
         ("cylinder.omega=1e6", "time step"),
         ("two_fluid.species_density=\"half\"", "equal, partial"),
+        ("two_fluid.ghost_velocity=\"wall\"", "normal, all_fluid"),
+        ("two_fluid.wall_friction=1", "wall_friction"),
     ] {
         let mut args = vec!["run", "c.toml", "-o", "out", "--set", set];
         if set.starts_with("helium.rho_n") {
@@ -335,4 +300,116 @@ fn thermomechanical_counterflow() {
     let mut uniform = make_backend(&scene(CYL, &["cylinder.omega=0"])).unwrap();
     uniform.step().unwrap();
     assert!(!uniform.timers().seconds().contains_key("thermomechanical"));
+}
+
+/// Same seed, 1 and 2 threads, every two-fluid term on (mutual friction against fluid and wall,
+/// rotational force, the thermomechanical term of a gradient, the Hu–Adams interface stress,
+/// Riemann and collisions): identical state hash.
+#[test]
+fn rotating_cylinder_deterministic_across_thread_counts() {
+    let sc = scene(
+        CYL,
+        &[
+            "two_fluid.interface_model=\"hu_adams_csf\"",
+            "two_fluid.interface_tension=0.03",
+            "cylinder.temperature_gradient=0.001",
+            "spin.c_omega=0.05",
+        ],
+    );
+    let hash = |threads: u64| {
+        he4sph::run::thread_pool(threads).unwrap().install(|| {
+            let mut b = make_backend(&sc).unwrap();
+            for _ in 0..150 {
+                b.step().unwrap();
+            }
+            let stages = b.timers().seconds();
+            for s in [
+                "mutual_friction",
+                "rotational_force",
+                "thermomechanical",
+                "surface_tension",
+                "collision",
+            ] {
+                assert!(stages.contains_key(s), "{s} did not run: {stages:?}");
+            }
+            b.state_hash()
+        })
+    };
+    assert_eq!(hash(1), hash(2));
+}
+
+/// The thermomechanical acceleration has the size the equations give: +σ∇T on the superfluid and
+/// −(ρs/ρn) σ∇T on the normal fluid (Eqs. 1–2 divided by ρs and ρn), measured as the difference
+/// the gradient makes to the first accelerations of the same state, averaged over the particles
+/// at least 3h inside the wall (the difference-form gradient is exact for a linear T on a full
+/// neighbourhood).
+#[test]
+fn thermomechanical_force_has_the_equations_magnitude() {
+    let base = [
+        "cylinder.omega=0",
+        "two_fluid.interface_model=\"none\"",
+        "physics.mutual_friction=false",
+    ];
+    let grad = 0.001;
+    let g = format!("cylinder.temperature_gradient={grad}");
+    let mut with = base.to_vec();
+    with.push(&g);
+    let sc = scene(CYL, &with);
+    let accel = |sc: &he4sph::config::Scene| {
+        let setup = scenes::build::<f64>(sc);
+        let b = CpuBackend::new(setup.params, setup.particles).unwrap();
+        let p = &b.particles;
+        let mut a = vec![(0.0, 0.0); p.len()];
+        for i in 0..p.len() {
+            a[p.id[i] as usize] = (p.ax[i], p.ay[i]);
+        }
+        a
+    };
+    let (a1, a0) = (accel(&sc), accel(&scene(CYL, &base)));
+    let setup = scenes::build::<f64>(&sc);
+    let p = &setup.particles;
+    let sigma = sc.cylinder.entropy();
+    let ratio = sc.cylinder.rho_s() / sc.cylinder.rho_n();
+    let inner = 0.5 * sc.cylinder.diameter - 3.0 * sc.sph.h_over_dp * sc.cylinder.dp();
+    for (kind, want) in [
+        (Kind::Superfluid, sigma * grad),
+        (Kind::Normal, -ratio * sigma * grad),
+    ] {
+        let d: Vec<(f64, f64)> = (0..p.len())
+            .filter(|&k| p.kind[k] == kind && p.x[k].hypot(p.y[k]) < inner)
+            .map(|k| (a1[k].0 - a0[k].0, a1[k].1 - a0[k].1))
+            .collect();
+        let mx = d.iter().map(|v| v.0).sum::<f64>() / d.len() as f64;
+        let my = d.iter().map(|v| v.1).sum::<f64>() / d.len() as f64;
+        assert!(d.len() > 20, "{kind:?}: {}", d.len());
+        assert!(
+            (mx / want - 1.0).abs() < 0.02 && my.abs() < 0.02 * want.abs(),
+            "{kind:?}: mean ({mx:e}, {my:e}), want ({want:e}, 0)"
+        );
+    }
+}
+
+/// The paper's square lattice (`cylinder.layout = "lattice"`) and `viscosity_pairs = "all"` run
+/// from rigid rotation for 0.3 s without NaN, both species staying within 5 % of Ω; the lattice
+/// fills the disc (π R²/dp² sites within 1 %).
+#[test]
+fn lattice_layout_and_all_pair_viscosity_run() {
+    for sets in [
+        vec!["cylinder.layout=\"lattice\"", "cylinder.initial_state=\"rigid\""],
+        vec!["two_fluid.viscosity_pairs=\"all\"", "cylinder.initial_state=\"rigid\""],
+    ] {
+        let sc = scene(CYL, &sets);
+        let mut b = make_backend(&sc).unwrap();
+        let fluid = b.fluid_len() as f64;
+        let disc = std::f64::consts::PI * 0.25 * 24.0 * 24.0;
+        assert!((fluid / disc - 1.0).abs() < 0.01, "{sets:?}: {fluid} sites against {disc}");
+        while b.time() < 0.3 {
+            b.step().unwrap_or_else(|e| panic!("{sets:?}: {e}"));
+        }
+        let s = b.snapshot();
+        for k in [Kind::Superfluid, Kind::Normal] {
+            let w = omega_fit(&s, k);
+            assert!((w / 5.0 - 1.0).abs() < 0.05, "{sets:?} {k:?}: ω = {w}");
+        }
+    }
 }

@@ -326,3 +326,120 @@ fn friction_moves_angular_momentum_between_species_and_keeps_the_sum() {
     assert!(n > 0.05 * l0, "friction moved too little: {n:e} of {l0:e}");
     assert!(((l - l0) / l0).abs() < 0.01, "L {l0:e} → {l:e}");
 }
+
+/// Vinen's decay of the line density, 1/L(t) = 1/L(0) + βv t, is what the step applies: the
+/// friction part of the superfluid's acceleration in a counterflow, evaluated on the same
+/// positions at t = 0 and at t = 10 s (βv = 3e-4 cm²/s, L(0) = 1e4 cm⁻²), scales by
+/// L(10)/L(0) = 1/(1 + βv L(0) · 10) ≈ 0.032 for every particle.
+#[test]
+fn friction_follows_vinens_line_density_in_time() {
+    let sets = [
+        "cylinder.wall_omega=0",
+        "two_fluid.line_density=1e4",
+        "two_fluid.beta_v=3e-4",
+    ];
+    let accel = |extra: &[&str], time: f64| {
+        let mut all = sets.to_vec();
+        all.extend_from_slice(extra);
+        let sc = scene(CYL, &all);
+        let initial = scenes::build::<f64>(&sc);
+        let mut saved = initial.particles.clone();
+        for i in 0..saved.len() {
+            if saved.kind[i] == Kind::Superfluid {
+                saved.vx[i] = 0.2;
+            }
+            saved.ax[i] = 0.0;
+            saved.ay[i] = 0.0;
+        }
+        let mut b = CpuBackend::restore(
+            initial.params.clone(),
+            &initial.particles,
+            saved,
+            time,
+            0,
+            1e-12,
+        );
+        b.step().unwrap();
+        let p = &b.particles;
+        let mut a = vec![(0.0, Kind::Wall); p.len()];
+        for i in 0..p.len() {
+            a[p.id[i] as usize] = (p.ax[i], p.kind[i]);
+        }
+        a
+    };
+    let part = |t: f64| {
+        let (on, off) = (accel(&[], t), accel(&["physics.mutual_friction=false"], t));
+        on.iter()
+            .zip(&off)
+            .map(|(a, b)| (a.0 - b.0, a.1))
+            .collect::<Vec<_>>()
+    };
+    let (f0, f10) = (part(0.0), part(10.0));
+    let want = 1.0 / (1.0 + 3e-4 * 1e4 * 10.0);
+    let mut checked = 0;
+    for (a, b) in f0.iter().zip(&f10) {
+        if a.1 == Kind::Superfluid && a.0.abs() > 1e-6 {
+            assert!((b.0 / a.0 / want - 1.0).abs() < 1e-6, "{} / {} against {want}", b.0, a.0);
+            checked += 1;
+        }
+    }
+    assert!(checked > 300, "{checked}");
+}
+
+/// `viscosity_pairs = "all"` sums a normal particle's viscosity over every fluid neighbour with
+/// the all-species volumes: in the same shear wave that gives ν as well (the sum then samples the
+/// whole lattice, superfluid neighbours included), while the default needs the normal fluid's own
+/// volumes to get there.
+#[test]
+fn viscosity_over_all_pairs_has_the_same_coefficient() {
+    let sc = scene(
+        "[scene]\nkind = \"taylor_green\"\n[sph]\ncollision = false\nriemann = false\ntransport_velocity = 0.0\nsound_speed_factor = 1.0\n",
+        &["taylor_green.resolution=40"],
+    );
+    let base = scenes::build::<f64>(&sc);
+    let mut params = base.params;
+    let n = 40usize;
+    let (rho0, dp, nu, fs) = (params.rho0, 1.0 / n as f64, 0.01, 0.834);
+    params.nu = nu;
+    params.two_fluid = Some(TwoFluid {
+        rest_density: [rho0; 3],
+        sound_speed: [params.c0; 3],
+        rho_s: fs * rho0,
+        rho_n: (1.0 - fs) * rho0,
+        mutual_friction: None,
+        rotational: None,
+        spin: 0.0,
+        interface_pressure: 0.0,
+        surface_tension: 0.0,
+        viscosity_all_pairs: true,
+        thermomechanical: None,
+        wall_friction: true,
+        ghost_normal_only: true,
+    });
+    let k = 2.0 * std::f64::consts::PI;
+    let mut rng = SplitMix64::new(5);
+    let mut p = Particles::<f64>::default();
+    for j in 0..n {
+        for i in 0..n {
+            let (x, y) = ((i as f64 + 0.5) * dp, (j as f64 + 0.5) * dp);
+            let kind = if rng.next_f64() < fs {
+                Kind::Superfluid
+            } else {
+                Kind::Normal
+            };
+            p.push(kind, x, y, 1e-3 * (k * y).sin(), 0.0, rho0 * dp * dp, rho0);
+        }
+    }
+    let b = CpuBackend::new(params, p).unwrap();
+    let p = &b.particles;
+    let (mut num, mut den) = (0.0, 0.0);
+    for i in 0..p.len() {
+        if p.kind[i] == Kind::Normal {
+            let s = (k * p.y[i]).sin();
+            num += p.ax[i] * s;
+            den += s * s;
+        }
+    }
+    let nu_fit = -num / den / (k * k * 1e-3);
+    assert!((nu_fit / nu - 1.0).abs() < 0.05, "ν {nu_fit:e} against {nu:e}");
+}

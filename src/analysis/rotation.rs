@@ -1,6 +1,6 @@
 //! Rotating-flow diagnostics: kinetic energy per species, angular momentum, the rigid-rotation fit
-//! ω = Σ r|v| / Σ r² (least-squares slope of speed against radius through the origin, as the
-//! paper's Fig. 6b), and the radial speed profile.
+//! ω = Σ r v_θ / Σ r² (least-squares slope of the signed azimuthal velocity against radius through
+//! the origin, the paper's Fig. 6b with the sense of rotation kept), and the radial speed profile.
 
 use crate::sph::state::{Kind, Snapshot};
 
@@ -20,14 +20,15 @@ pub fn angular_momentum(s: &Snapshot) -> f64 {
         .sum()
 }
 
-/// Least-squares ω of |v| = ω r through the origin over particles of one kind (rad/s).
+/// Least-squares ω of v_θ = ω r through the origin over particles of one kind (rad/s), v_θ the
+/// signed azimuthal velocity (positive counter-clockwise), so r v_θ = x v_y − y v_x: a fluid
+/// turning the wrong way fits a negative ω and a radial flow none (a fit of |v| would pass both).
 pub fn omega_fit(s: &Snapshot, kind: Kind) -> f64 {
     let (mut num, mut den) = (0.0, 0.0);
     for k in 0..s.x.len() {
         if s.kind[k] == kind {
-            let r = s.x[k].hypot(s.y[k]);
-            num += r * s.vx[k].hypot(s.vy[k]);
-            den += r * r;
+            num += s.x[k] * s.vy[k] - s.y[k] * s.vx[k];
+            den += s.x[k] * s.x[k] + s.y[k] * s.y[k];
         }
     }
     if den > 0.0 {
@@ -110,5 +111,15 @@ mod tests {
             .map(|k| 5.0 * (s.x[k].powi(2) + s.y[k].powi(2)))
             .sum();
         assert!((angular_momentum(&s) - l).abs() < 1e-15);
+        // turning the wrong way fits −Ω; a purely radial flow of the same speed fits nothing
+        for k in 0..4 {
+            s.vx[k] = -s.vx[k];
+            s.vy[k] = -s.vy[k];
+        }
+        assert!((omega_fit(&s, Kind::Normal) + 5.0).abs() < 1e-12);
+        for k in 0..4 {
+            (s.vx[k], s.vy[k]) = (5.0 * s.x[k], 5.0 * s.y[k]);
+        }
+        assert!(omega_fit(&s, Kind::Normal).abs() < 1e-12);
     }
 }

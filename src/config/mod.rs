@@ -322,6 +322,7 @@ impl Scene {
             _ => SceneKind::TaylorGreen,
         };
         let name = r.string("scene.name", &stem)?;
+        let name_for_toml = name.clone();
         if name.is_empty() || name.contains(['/', '\\']) {
             return Err(ConfigError::new(
                 file,
@@ -512,7 +513,7 @@ impl Scene {
             cavity,
             taylor_green,
             cylinder,
-            resolved_toml: toml::to_string(&root).unwrap_or_default(),
+            resolved_toml: resolved_toml(&root, &name_for_toml),
         };
         scene.check_consistency()?;
         Ok(scene)
@@ -599,6 +600,20 @@ impl Scene {
             SceneKind::RotatingCylinder => 2.0 * self.cylinder.eta() / self.cylinder.rho_n(),
         }
     }
+}
+
+
+/// The scene as run, as TOML, with the resolved `scene.name` written in: a scene without a
+/// `name` takes its file's stem, and `resume` reads the copy in the run directory (`scene.toml`),
+/// whose stem would otherwise rename it "scene".
+fn resolved_toml(root: &toml::Table, name: &str) -> String {
+    let mut root = root.clone();
+    if let Some(toml::Value::Table(scene)) = root.get_mut("scene") {
+        scene
+            .entry("name")
+            .or_insert_with(|| toml::Value::String(name.to_string()));
+    }
+    toml::to_string(&root).unwrap_or_default()
 }
 
 #[cfg(test)]

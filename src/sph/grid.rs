@@ -407,6 +407,77 @@ mod tests {
         assert_eq!(morton(4, 0), 16);
     }
 
+    fn brute_force(x: &[f64], y: &[f64], i: usize, h: f64) -> Vec<u32> {
+        let mut want = vec![];
+        for j in 0..x.len() {
+            let mut dx = (x[i] - x[j]).abs();
+            let mut dy = (y[i] - y[j]).abs();
+            dx = dx.min(1.0 - dx);
+            dy = dy.min(1.0 - dy);
+            if i != j && dx * dx + dy * dy < 4.0 * h * h {
+                want.push(j as u32);
+            }
+        }
+        want
+    }
+
+    /// The Verlet-skin lists the backend uses in production (skin 0.3h, refreshed from the
+    /// candidates while no particle has moved half the skin, rebuilt otherwise) hold exactly the
+    /// brute-force neighbours, with their kernel sums, after each of 200 drift steps of random
+    /// velocities, periodic images included; most steps are refreshes, so the reuse is what is
+    /// tested.
+    #[test]
+    fn skin_lists_match_brute_force_over_many_drifts() {
+        let domain = Domain {
+            x0: 0.0,
+            y0: 0.0,
+            x1: 1.0,
+            y1: 1.0,
+            periodic_x: true,
+            periodic_y: true,
+        };
+        let h = 0.05;
+        let skin = 0.3 * h;
+        let kernel = CubicSpline::<f64>::new(h);
+        let grid = Grid::new(domain, 2.0 * h + skin);
+        let mut s = 987u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let n = 500;
+        let (mut x, mut y): (Vec<f64>, Vec<f64>) = (0..n).map(|_| (rnd(), rnd())).unzip();
+        let v: Vec<(f64, f64)> = (0..n).map(|_| (rnd() - 0.5, rnd() - 0.5)).collect();
+        let mut nb = Neighbours::default();
+        nb.bin(&grid, &x, &y);
+        nb.build_with_skin(&grid, &kernel, &x, &y, skin);
+        let (mut refreshed, mut rebuilt) = (0, 0);
+        let step = 0.02 * h;
+        for _ in 0..200 {
+            for i in 0..n {
+                x[i] = (x[i] + v[i].0 * step).rem_euclid(1.0);
+                y[i] = (y[i] + v[i].1 * step).rem_euclid(1.0);
+            }
+            if nb.refresh(&grid, &kernel, &x, &y) {
+                refreshed += 1;
+            } else {
+                nb.bin(&grid, &x, &y);
+                nb.build_with_skin(&grid, &kernel, &x, &y, skin);
+                rebuilt += 1;
+            }
+            for i in 0..n {
+                let mut got: Vec<u32> = nb.of(i).iter().map(|p| p.j).collect();
+                got.sort();
+                assert_eq!(got, brute_force(&x, &y, i, h), "particle {i}");
+                let sum: f64 = nb.of(i).iter().map(|p| kernel.w(p.r)).sum();
+                assert!((sum - nb.wsum[i]).abs() < 1e-12 * sum.max(1.0));
+            }
+        }
+        assert!(refreshed > 3 * rebuilt && rebuilt > 5, "{refreshed} refreshes, {rebuilt} builds");
+    }
+
     /// Grid neighbours equal brute-force neighbours, periodic images included.
     #[test]
     fn matches_brute_force_periodic() {

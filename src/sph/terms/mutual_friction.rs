@@ -48,9 +48,9 @@ mod tests {
     /// One superfluid particle between two normal ones: its loss m a equals what the two gain.
     #[test]
     fn reaction_balances_the_action() {
-        let (m_i, m_j) = (2.0, 0.5);
-        let (w1, w2) = (3.0, 1.0);
-        let (vs, v1, v2) = (1.0, 0.2, -0.4);
+        let (m_i, m_j) = (2.0f64, 0.5f64);
+        let (w1, w2) = (3.0f64, 1.0f64);
+        let (vs, v1, v2) = (1.0f64, 0.2f64, -0.4f64);
         let sum = (w1 * (vs - v1) + w2 * (vs - v2), 0.0);
         let (a, g) = super::mutual_friction_superfluid(0.7, sum, w1 + w2, m_i);
         let gained = m_j * (g.0 * w1 / m_j) + m_j * (g.0 * w2 / m_j);

@@ -37,10 +37,43 @@ mod tests {
         }
         assert!(cx.abs() < 1e-9, "{cx}");
         assert!(cy > 0.0, "{cy}");
-        // magnitude of order ω0/(2h)
-        assert!(
-            cy > 0.1 * w0 / (2.4 * dp) && cy < 10.0 * w0 / (2.4 * dp),
-            "{cy}"
-        );
+    }
+
+    /// For a known smooth spin field ω = a x + b y the sum gives ∇×(ω ẑ) = (∂yω, −∂xω) = (b, −a)
+    /// within 2 %, at a particle anywhere in the field (the Gᵢ term cancels on the lattice).
+    #[test]
+    fn curl_of_a_linear_spin_field() {
+        let dp = 0.01;
+        let (a, b) = (300.0, -120.0);
+        for h_over_dp in [1.2, 1.5] {
+            let k = CubicSpline::<f64>::new(h_over_dp * dp);
+            let (xi, yi) = (0.03, -0.02);
+            let omega = |x: f64, y: f64| 7.0 + a * x + b * y;
+            let (mut cx, mut cy) = (0.0, 0.0);
+            for j in -4i32..=4 {
+                for i in -4i32..=4 {
+                    let (dx, dy) = (-(i as f64) * dp, -(j as f64) * dp);
+                    let r = dx.hypot(dy);
+                    if r == 0.0 {
+                        continue;
+                    }
+                    let (xj, yj) = (xi - dx, yi - dy);
+                    let (p, q) = super::curl_pair(
+                        dp * dp,
+                        k.grad_factor(r),
+                        dx,
+                        dy,
+                        omega(xi, yi) + omega(xj, yj),
+                    );
+                    cx += p;
+                    cy += q;
+                }
+            }
+            assert!(
+                (cx / b - 1.0).abs() < 0.02 && (cy / -a - 1.0).abs() < 0.02,
+                "h = {h_over_dp} dp: ({cx}, {cy}) against ({b}, {})",
+                -a
+            );
+        }
     }
 }

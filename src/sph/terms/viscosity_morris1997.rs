@@ -41,6 +41,49 @@ pub fn species_density<T: Real>(rho: T, share: T) -> T {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sph::kernel::CubicSpline;
+
+    /// On a lattice, the sum over neighbours reproduces ν∇²v of a quadratic field: v_x = y²
+    /// gives 2ν, v_x = x² + y² gives 4ν (within 3 %, the lattice and the 0.01h² regulariser).
+    #[test]
+    fn laplacian_of_a_quadratic_field() {
+        let (dp, rho, nu) = (0.01, 0.145, 1.1e-3);
+        for h_over_dp in [1.2, 1.5] {
+            let h = h_over_dp * dp;
+            let k = CubicSpline::<f64>::new(h);
+            for (field, want) in [
+                (&(|_x: f64, y: f64| y * y) as &dyn Fn(f64, f64) -> f64, 2.0 * nu),
+                (&|x: f64, y: f64| x * x + y * y, 4.0 * nu),
+            ] {
+                let mut ax = 0.0;
+                for j in -4i32..=4 {
+                    for i in -4i32..=4 {
+                        let (x, y) = (i as f64 * dp, j as f64 * dp);
+                        let r2 = x * x + y * y;
+                        if r2 == 0.0 || r2.sqrt() >= 2.0 * h {
+                            continue;
+                        }
+                        let (a, _) = morris_acceleration(
+                            rho * dp * dp,
+                            2.0 * rho * nu,
+                            rho,
+                            rho,
+                            k.grad_factor(r2.sqrt()),
+                            r2,
+                            0.01 * h * h,
+                            field(0.0, 0.0) - field(x, y),
+                            0.0,
+                        );
+                        ax += a;
+                    }
+                }
+                assert!(
+                    (ax / want - 1.0).abs() < 0.03,
+                    "h = {h_over_dp} dp: {ax:e} against {want:e}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn opposes_relative_velocity() {
