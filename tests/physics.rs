@@ -199,11 +199,17 @@ fn two_fluid_blow_up_exit_code() {
     );
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{err}");
-    assert!(err.contains("blow-up at step") && err.contains("particle"), "{err}");
+    assert!(
+        err.contains("blow-up at step") && err.contains("particle"),
+        "{err}"
+    );
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(m["status"], "blow-up", "{m}");
-    assert!(m["message"].as_str().unwrap_or("").contains("particle"), "{m}");
+    assert!(
+        m["message"].as_str().unwrap_or("").contains("particle"),
+        "{m}"
+    );
 }
 
 /// Two particles at the same position give finite forces (∇W(0) = 0, no division by r).

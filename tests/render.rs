@@ -183,7 +183,11 @@ fn golden_frames() {
 
 /// The golden images normalise continuous fields to their own range, so they cannot see a value
 /// off in magnitude: the sidecar's range and scale are checked against what the state implies.
-fn sidecar_matches_state(m: &he4sph::render::meta::FrameMeta, scene: &he4sph::config::Scene, s: &Snapshot) {
+fn sidecar_matches_state(
+    m: &he4sph::render::meta::FrameMeta,
+    scene: &he4sph::config::Scene,
+    s: &Snapshot,
+) {
     let fluid: Vec<usize> = (0..s.x.len()).filter(|&k| s.kind[k].is_fluid()).collect();
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs().max(1e-30);
     match m.field.as_str() {
@@ -195,17 +199,27 @@ fn sidecar_matches_state(m: &he4sph::render::meta::FrameMeta, scene: &he4sph::co
         }
         "speed" => {
             // the default top of the scale: 1.2 ΩR
-            assert!(m.value_min == 0.0 && close(m.value_max, 1.2 * scene.cylinder.wall_speed()), "{m:?}");
+            assert!(
+                m.value_min == 0.0 && close(m.value_max, 1.2 * scene.cylinder.wall_speed()),
+                "{m:?}"
+            );
             assert_eq!(m.units, "cm/s");
         }
         "circulation" => {
             // 16 bits span [0, value_max]; a normal particle's circulation 2ω0 m/ρ spread over
             // about its own area V = m/ρ gives a density near 2ω0
             let (scale, offset) = (m.scale.unwrap(), m.offset.unwrap());
-            assert!(offset == 0.0 && close(scale * 65535.0, m.value_max), "{m:?}");
+            assert!(
+                offset == 0.0 && close(scale * 65535.0, m.value_max),
+                "{m:?}"
+            );
             let two_omega = 2.0 * scene.cylinder.spin();
             let ratio = m.value_max / two_omega;
-            assert!((0.9..2.5).contains(&ratio), "top of the circulation scale {} against 2ω0 = {two_omega}: {ratio}", m.value_max);
+            assert!(
+                (0.9..2.5).contains(&ratio),
+                "top of the circulation scale {} against 2ω0 = {two_omega}: {ratio}",
+                m.value_max
+            );
             assert_eq!(m.units, "1/s");
             assert_eq!(m.kappa, Some(scene.cylinder.kappa));
         }

@@ -19,8 +19,12 @@ fn rerun_cli() -> bool {
 /// passing `rrd verify` would say nothing about what users' viewers see.
 #[test]
 fn rerun_cli_matches_the_pinned_sdk() {
-    let out = std::process::Command::new("rerun").arg("--version").output();
-    let Ok(out) = out.map_err(|_| ()).and_then(|o| if o.status.success() { Ok(o) } else { Err(()) })
+    let out = std::process::Command::new("rerun")
+        .arg("--version")
+        .output();
+    let Ok(out) = out
+        .map_err(|_| ())
+        .and_then(|o| if o.status.success() { Ok(o) } else { Err(()) })
     else {
         common::peer(false, "the rerun CLI (pip install rerun-sdk==0.36.3)");
         return;
@@ -37,7 +41,10 @@ fn rerun_cli_matches_the_pinned_sdk() {
         .split_whitespace()
         .find(|w| w.chars().next().is_some_and(|c| c.is_ascii_digit()))
         .unwrap_or("");
-    assert_eq!(version, pinned, "rerun --version says {cli:?}; Cargo.toml pins {pinned}");
+    assert_eq!(
+        version, pinned,
+        "rerun --version says {cli:?}; Cargo.toml pins {pinned}"
+    );
 }
 
 #[cfg(feature = "rerun")]

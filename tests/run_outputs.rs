@@ -102,17 +102,14 @@ fn short_cavity_is_near_ghia() {
     assert_success(&run_scene(
         "configs/cavity_re100.toml",
         &run,
-        &[
-            "--set",
-            "cavity.resolution=20",
-            "--until",
-            "6",
-            "--quiet",
-        ],
+        &["--set", "cavity.resolution=20", "--until", "6", "--quiet"],
     ));
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("validation.json")).unwrap())
             .unwrap();
     let (u, w) = (v["u_rms"].as_f64().unwrap(), v["v_rms"].as_f64().unwrap());
-    assert!(u < 0.022 && w < 0.022, "RMS error against Ghia: u {u}, v {w}");
+    assert!(
+        u < 0.022 && w < 0.022,
+        "RMS error against Ghia: u {u}, v {w}"
+    );
 }

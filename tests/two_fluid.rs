@@ -139,7 +139,11 @@ fn partial_densities_run() {
     let mut worst = [0.0f64; 2];
     for _ in 0..600 {
         b.step().unwrap();
-        assert!(b.dt() <= 0.25 * h / c_light * (1.0 + 1e-12), "dt {}", b.dt());
+        assert!(
+            b.dt() <= 0.25 * h / c_light * (1.0 + 1e-12),
+            "dt {}",
+            b.dt()
+        );
         let s = b.snapshot();
         for i in 0..s.x.len() {
             let k = s.kind[i];
@@ -149,7 +153,10 @@ fn partial_densities_run() {
             }
         }
     }
-    eprintln!("largest density deviation: normal {:.4}, superfluid {:.4}", worst[0], worst[1]);
+    eprintln!(
+        "largest density deviation: normal {:.4}, superfluid {:.4}",
+        worst[0], worst[1]
+    );
     assert!(worst[0] < 0.05 && worst[1] < 0.05, "{worst:?}");
 }
 
@@ -395,14 +402,23 @@ fn thermomechanical_force_has_the_equations_magnitude() {
 #[test]
 fn lattice_layout_and_all_pair_viscosity_run() {
     for sets in [
-        vec!["cylinder.layout=\"lattice\"", "cylinder.initial_state=\"rigid\""],
-        vec!["two_fluid.viscosity_pairs=\"all\"", "cylinder.initial_state=\"rigid\""],
+        vec![
+            "cylinder.layout=\"lattice\"",
+            "cylinder.initial_state=\"rigid\"",
+        ],
+        vec![
+            "two_fluid.viscosity_pairs=\"all\"",
+            "cylinder.initial_state=\"rigid\"",
+        ],
     ] {
         let sc = scene(CYL, &sets);
         let mut b = make_backend(&sc).unwrap();
         let fluid = b.fluid_len() as f64;
         let disc = std::f64::consts::PI * 0.25 * 24.0 * 24.0;
-        assert!((fluid / disc - 1.0).abs() < 0.01, "{sets:?}: {fluid} sites against {disc}");
+        assert!(
+            (fluid / disc - 1.0).abs() < 0.01,
+            "{sets:?}: {fluid} sites against {disc}"
+        );
         while b.time() < 0.3 {
             b.step().unwrap_or_else(|e| panic!("{sets:?}: {e}"));
         }

@@ -149,30 +149,18 @@ fn uniform_counterflow_gives_fsn_over_rho_n() {
     );
 }
 
-/// A periodic lattice of two-fluid particles (ρs/ρ = 0.834 drawn at random, `equal` masses) in
-/// one shear wave v_x = U sin(ky), friction off: the normal fluid's viscous acceleration,
-/// projected on the wave, is −ν k² U with its own ν = (η + ηr)/ρn (within 5 %; the single-fluid
-/// lattice gives 0.98 ν at this resolution), and nothing accelerates the inviscid superfluid.
-/// Summing over the normal neighbours with all-species volumes gave about ρn/ρ of ν; the
-/// species' kernel number density 0.36 ν (see `viscosity_morris1997::species_density`).
-///
-/// The acceleration is what is compared, not a decay in time: in `equal` the species share one
-/// pressure field, which locks the normal particles to their superfluid neighbours long before
-/// the wave decays, so the wave decays as a mixture.
-#[test]
-fn shear_wave_accelerates_the_normal_fluid_at_its_own_viscosity() {
-    let n = 60usize;
+/// A periodic n×n lattice of two-fluid particles (ρs/ρ = 0.834 drawn at random with `seed`,
+/// `equal` masses, friction and every other two-fluid term off) in one shear wave
+/// v_x = U sin(ky) in both species, with the normal fluid's ν = 0.01 cm²/s, its accelerations
+/// evaluated. Returns the backend, k and U.
+fn shear_wave_box(n: usize, all_pairs: bool, seed: u64) -> (CpuBackend<f64>, f64, f64) {
     let sc = scene(
         "[scene]\nkind = \"taylor_green\"\n[sph]\ncollision = false\nriemann = false\ntransport_velocity = 0.0\nsound_speed_factor = 1.0\n",
         &[&format!("taylor_green.resolution={n}")],
     );
-    let base = scenes::build::<f64>(&sc);
-    let mut params = base.params;
-    let (size, rho0) = (1.0, params.rho0);
-    let dp = size / n as f64;
-    let nu = 0.01;
-    params.nu = nu;
-    let fs = 0.834;
+    let mut params = scenes::build::<f64>(&sc).params;
+    let (rho0, dp, fs) = (params.rho0, 1.0 / n as f64, 0.834);
+    params.nu = SHEAR_NU;
     params.two_fluid = Some(TwoFluid {
         rest_density: [rho0; 3],
         sound_speed: [params.c0; 3],
@@ -183,14 +171,13 @@ fn shear_wave_accelerates_the_normal_fluid_at_its_own_viscosity() {
         spin: 0.0,
         interface_pressure: 0.0,
         surface_tension: 0.0,
-        viscosity_all_pairs: false,
+        viscosity_all_pairs: all_pairs,
         thermomechanical: None,
         wall_friction: true,
         ghost_normal_only: true,
     });
-    let u = 1e-3;
-    let k = 2.0 * std::f64::consts::PI / size;
-    let mut rng = SplitMix64::new(11);
+    let (u, k) = (1e-3, 2.0 * std::f64::consts::PI);
+    let mut rng = SplitMix64::new(seed);
     let mut p = Particles::<f64>::default();
     for j in 0..n {
         for i in 0..n {
@@ -203,32 +190,50 @@ fn shear_wave_accelerates_the_normal_fluid_at_its_own_viscosity() {
             p.push(kind, x, y, u * (k * y).sin(), 0.0, rho0 * dp * dp, rho0);
         }
     }
-    let b = CpuBackend::new(params, p).unwrap();
-    // the viscous acceleration projected on the wave, per species: −ν k² U for the normal fluid
-    let projected = |kind: Kind| {
-        let p = &b.particles;
-        let (mut num, mut den, mut worst) = (0.0, 0.0, 0.0f64);
-        for i in 0..p.len() {
-            if p.kind[i] == kind {
-                let s = (k * p.y[i]).sin();
-                num += p.ax[i] * s;
-                den += s * s;
-                worst = worst.max(p.ax[i].abs());
-            }
+    (CpuBackend::new(params, p).unwrap(), k, u)
+}
+
+const SHEAR_NU: f64 = 0.01;
+
+/// The acceleration of one species projected on sin(ky), and the largest |a| of that species.
+fn projected(b: &CpuBackend<f64>, k: f64, kind: Kind) -> (f64, f64) {
+    let p = &b.particles;
+    let (mut num, mut den, mut worst) = (0.0, 0.0, 0.0f64);
+    for i in 0..p.len() {
+        if p.kind[i] == kind {
+            let s = (k * p.y[i]).sin();
+            num += p.ax[i] * s;
+            den += s * s;
+            worst = worst.max(p.ax[i].abs());
         }
-        (num / den, worst)
-    };
-    let (an, _) = projected(Kind::Normal);
-    let (_, worst_s) = projected(Kind::Superfluid);
+    }
+    (num / den, worst)
+}
+
+/// A periodic lattice of two-fluid particles (ρs/ρ = 0.834 drawn at random, `equal` masses) in
+/// one shear wave v_x = U sin(ky), friction off: the normal fluid's viscous acceleration,
+/// projected on the wave, is −ν k² U with its own ν = (η + ηr)/ρn (within 5 %; the single-fluid
+/// lattice gives 0.98 ν at this resolution), and nothing accelerates the inviscid superfluid.
+/// Summing over the normal neighbours with all-species volumes gave about ρn/ρ of ν; the
+/// species' kernel number density 0.36 ν (see `viscosity_morris1997::species_density`).
+///
+/// The acceleration is what is compared, not a decay in time: in `equal` the species share one
+/// pressure field, which locks the normal particles to their superfluid neighbours long before
+/// the wave decays, so the wave decays as a mixture.
+#[test]
+fn shear_wave_accelerates_the_normal_fluid_at_its_own_viscosity() {
+    let (b, k, u) = shear_wave_box(60, false, 11);
+    let (an, _) = projected(&b, k, Kind::Normal);
+    let (_, worst_s) = projected(&b, k, Kind::Superfluid);
     let nu_fit = -an / (k * k * u);
-    eprintln!("normal-fluid ν from its acceleration {nu_fit:.5e} against {nu:.5e}; largest superfluid acceleration {worst_s:e}");
+    eprintln!("normal-fluid ν from its acceleration {nu_fit:.5e} against {SHEAR_NU:.5e}; largest superfluid acceleration {worst_s:e}");
     assert!(
-        (nu_fit / nu - 1.0).abs() < 0.05,
-        "normal-fluid ν {nu_fit:e}, want {nu:e}"
+        (nu_fit / SHEAR_NU - 1.0).abs() < 0.05,
+        "normal-fluid ν {nu_fit:e}, want {SHEAR_NU:e}"
     );
     // the superfluid is inviscid: on the uniform lattice nothing accelerates it
     assert!(
-        worst_s < 1e-6 * nu * k * k * u,
+        worst_s < 1e-6 * SHEAR_NU * k * k * u,
         "superfluid acceleration {worst_s:e}"
     );
 }
@@ -379,7 +384,12 @@ fn friction_follows_vinens_line_density_in_time() {
     let mut checked = 0;
     for (a, b) in f0.iter().zip(&f10) {
         if a.1 == Kind::Superfluid && a.0.abs() > 1e-6 {
-            assert!((b.0 / a.0 / want - 1.0).abs() < 1e-6, "{} / {} against {want}", b.0, a.0);
+            assert!(
+                (b.0 / a.0 / want - 1.0).abs() < 1e-6,
+                "{} / {} against {want}",
+                b.0,
+                a.0
+            );
             checked += 1;
         }
     }
@@ -392,54 +402,10 @@ fn friction_follows_vinens_line_density_in_time() {
 /// volumes to get there.
 #[test]
 fn viscosity_over_all_pairs_has_the_same_coefficient() {
-    let sc = scene(
-        "[scene]\nkind = \"taylor_green\"\n[sph]\ncollision = false\nriemann = false\ntransport_velocity = 0.0\nsound_speed_factor = 1.0\n",
-        &["taylor_green.resolution=40"],
+    let (b, k, u) = shear_wave_box(40, true, 5);
+    let nu_fit = -projected(&b, k, Kind::Normal).0 / (k * k * u);
+    assert!(
+        (nu_fit / SHEAR_NU - 1.0).abs() < 0.05,
+        "ν {nu_fit:e} against {SHEAR_NU:e}"
     );
-    let base = scenes::build::<f64>(&sc);
-    let mut params = base.params;
-    let n = 40usize;
-    let (rho0, dp, nu, fs) = (params.rho0, 1.0 / n as f64, 0.01, 0.834);
-    params.nu = nu;
-    params.two_fluid = Some(TwoFluid {
-        rest_density: [rho0; 3],
-        sound_speed: [params.c0; 3],
-        rho_s: fs * rho0,
-        rho_n: (1.0 - fs) * rho0,
-        mutual_friction: None,
-        rotational: None,
-        spin: 0.0,
-        interface_pressure: 0.0,
-        surface_tension: 0.0,
-        viscosity_all_pairs: true,
-        thermomechanical: None,
-        wall_friction: true,
-        ghost_normal_only: true,
-    });
-    let k = 2.0 * std::f64::consts::PI;
-    let mut rng = SplitMix64::new(5);
-    let mut p = Particles::<f64>::default();
-    for j in 0..n {
-        for i in 0..n {
-            let (x, y) = ((i as f64 + 0.5) * dp, (j as f64 + 0.5) * dp);
-            let kind = if rng.next_f64() < fs {
-                Kind::Superfluid
-            } else {
-                Kind::Normal
-            };
-            p.push(kind, x, y, 1e-3 * (k * y).sin(), 0.0, rho0 * dp * dp, rho0);
-        }
-    }
-    let b = CpuBackend::new(params, p).unwrap();
-    let p = &b.particles;
-    let (mut num, mut den) = (0.0, 0.0);
-    for i in 0..p.len() {
-        if p.kind[i] == Kind::Normal {
-            let s = (k * p.y[i]).sin();
-            num += p.ax[i] * s;
-            den += s * s;
-        }
-    }
-    let nu_fit = -num / den / (k * k * 1e-3);
-    assert!((nu_fit / nu - 1.0).abs() < 0.05, "ν {nu_fit:e} against {nu:e}");
 }

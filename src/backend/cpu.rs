@@ -613,50 +613,38 @@ fn forces<T: Real>(
                     tbx += a;
                     tby += b;
                 }
-                if viscous_i && species_viscosity && kj != Kind::Superfluid {
-                    let (a, b) = if kj == Kind::Wall {
-                        let (gx, gy) = ghost_n[j];
-                        morris_acceleration(
-                            m_j,
-                            (nu + nu) * rho_j,
-                            rho_j,
-                            rho_j,
-                            q.f,
-                            q.r * q.r,
-                            eps,
-                            vxi - gx,
-                            vyi - gy,
-                        )
-                    } else {
-                        let (ri, rj) = (
-                            species_density(rho_i, normal_share),
-                            species_density(rho_j, normal_share),
-                        );
-                        morris_acceleration(
-                            m_j,
-                            nu * (ri + rj),
-                            ri,
-                            rj,
-                            q.f,
-                            q.r * q.r,
-                            eps,
-                            vxi - vxj,
-                            vyi - vyj,
-                        )
-                    };
-                    avx += a;
-                    avy += b;
-                } else if viscous_i && (all_pairs || kj != Kind::Superfluid) {
+                // (η sum, ρi, ρj, velocity of j) of a viscous pair, as SPEC §3 picks them
+                let viscous_pair = if !viscous_i {
+                    None
+                } else if species_viscosity {
+                    match kj {
+                        Kind::Superfluid => None,
+                        Kind::Wall => {
+                            let (gx, gy) = ghost_n[j];
+                            Some(((nu + nu) * rho_j, rho_j, rho_j, gx, gy))
+                        }
+                        Kind::Normal => {
+                            let ri = species_density(rho_i, normal_share);
+                            let rj = species_density(rho_j, normal_share);
+                            Some((nu * (ri + rj), ri, rj, vxj, vyj))
+                        }
+                    }
+                } else if all_pairs || kj != Kind::Superfluid {
+                    Some((eta_sum, rho_i, rho_j, vxj, vyj))
+                } else {
+                    None
+                };
+                if let Some((es, ri, rj, ux, uy)) = viscous_pair {
                     let (a, b) = morris_acceleration(
                         m_j,
-                        eta_sum,
-                        rho_i,
-                        rho_j,
+                        es,
+                        ri,
+                        rj,
                         q.f,
                         q.r * q.r,
                         eps,
-                        vxi - vxj,
-                        vyi - vyj,
+                        vxi - ux,
+                        vyi - uy,
                     );
                     avx += a;
                     avy += b;

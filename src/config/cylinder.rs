@@ -100,7 +100,9 @@ pub struct CylinderConfig {
     /// `"pair_pressure"`.
     pub interface_model: InterfaceModel,
     /// `[two_fluid] interface_tension`: k; the pair pressure is k·p0, the Hu–Adams surface-stress
-    /// coefficient α = k·p0·dp (dyn/cm). Default 0.01.
+    /// coefficient α = k·p0·dp (dyn/cm). Default 0.02: with the corrected two-fluid terms it gives
+    /// compact round groups of up to about 70 particles that stay (BENCHMARKS.md, "Clustering");
+    /// 0.01 now coarsens into large irregular patches, 0.03 and above give smaller groups.
     pub interface_tension: f64,
     /// `[two_fluid] viscosity_pairs`: `"normal"` or `"all"`. Default `"normal"`.
     pub viscosity_pairs: ViscosityPairs,
@@ -220,7 +222,7 @@ pub fn read(r: &mut Reader, rotating: bool) -> Result<CylinderConfig, ConfigErro
     };
     let interface_tension = r.f64(
         "two_fluid.interface_tension",
-        0.01,
+        0.02,
         Range::closed(0.0, 1.0, "× p0"),
     )?;
     let viscosity_pairs = match r

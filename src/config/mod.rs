@@ -602,7 +602,6 @@ impl Scene {
     }
 }
 
-
 /// The scene as run, as TOML, with the resolved `scene.name` written in: a scene without a
 /// `name` takes its file's stem, and `resume` reads the copy in the run directory (`scene.toml`),
 /// whose stem would otherwise rename it "scene".

@@ -475,7 +475,10 @@ mod tests {
                 assert!((sum - nb.wsum[i]).abs() < 1e-12 * sum.max(1.0));
             }
         }
-        assert!(refreshed > 3 * rebuilt && rebuilt > 5, "{refreshed} refreshes, {rebuilt} builds");
+        assert!(
+            refreshed > 3 * rebuilt && rebuilt > 5,
+            "{refreshed} refreshes, {rebuilt} builds"
+        );
     }
 
     /// Grid neighbours equal brute-force neighbours, periodic images included.
@@ -506,17 +509,7 @@ mod tests {
         for i in 0..x.len() {
             let mut got: Vec<u32> = nb.of(i).iter().map(|p| p.j).collect();
             got.sort();
-            let mut want = vec![];
-            for j in 0..x.len() {
-                let mut dx = (x[i] - x[j]).abs();
-                let mut dy = (y[i] - y[j]).abs();
-                dx = dx.min(1.0 - dx);
-                dy = dy.min(1.0 - dy);
-                if i != j && dx * dx + dy * dy < 4.0 * h * h {
-                    want.push(j as u32);
-                }
-            }
-            assert_eq!(got, want, "particle {i}");
+            assert_eq!(got, brute_force(&x, &y, i, h), "particle {i}");
         }
     }
 }

@@ -32,7 +32,8 @@ pub fn morris_acceleration<T: Real>(
 /// in `equal`, mᵢ/ρ̂ᵢ ≈ m/ρn, the coefficient ρn of the normal fluid's equation. (The
 /// species' own kernel number density, 1/Σⱼ∈n∪w Wᵢⱼ, is biased by the self term when the
 /// normal fluid is dispersed, with about three normal neighbours within 2h at ρn/ρ = 0.17:
-/// it gave 0.36 ν in tests/two_fluid_terms.rs's shear wave, this form 1.04 ν.)
+/// a variant of tests/two_fluid_terms.rs's shear-wave check gave 0.36 ν with it, 1.04 ν with this
+/// form.)
 #[inline(always)]
 pub fn species_density<T: Real>(rho: T, share: T) -> T {
     rho * share
@@ -52,7 +53,10 @@ mod tests {
             let h = h_over_dp * dp;
             let k = CubicSpline::<f64>::new(h);
             for (field, want) in [
-                (&(|_x: f64, y: f64| y * y) as &dyn Fn(f64, f64) -> f64, 2.0 * nu),
+                (
+                    &(|_x: f64, y: f64| y * y) as &dyn Fn(f64, f64) -> f64,
+                    2.0 * nu,
+                ),
                 (&|x: f64, y: f64| x * x + y * y, 4.0 * nu),
             ] {
                 let mut ax = 0.0;
