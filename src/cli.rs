@@ -48,8 +48,8 @@ pub struct Overrides {
     /// Stop at this simulated time (s); sets run.end_time.
     #[arg(long, value_name = "SECONDS")]
     pub until: Option<f64>,
-    /// Stop after N steps; sets run.max_steps.
-    #[arg(long, value_name = "N")]
+    /// Stop after N steps (N ≥ 1); sets run.max_steps.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     pub steps: Option<u64>,
     /// Worker threads (0 = one per core); sets run.threads.
     #[arg(long, value_name = "N")]
@@ -126,8 +126,8 @@ pub struct ResumeArgs {
     /// New end time (s); default: the run's run.end_time.
     #[arg(long, value_name = "SECONDS")]
     pub until: Option<f64>,
-    /// New step limit; sets run.max_steps.
-    #[arg(long, value_name = "N")]
+    /// New step limit (N ≥ 1); sets run.max_steps.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     pub steps: Option<u64>,
     /// Worker threads (0 = one per core).
     #[arg(long, value_name = "N")]

@@ -3,12 +3,38 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    private_runtime_dir();
     let cli = he4sph::cli::Cli::parse();
     match he4sph::app::dispatch(cli) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(e.exit_code())
+        }
+    }
+}
+
+/// Mesa's Vulkan and GL drivers print "XDG_RUNTIME_DIR is invalid or not set" on headless
+/// machines, which reads as a failure. Where the variable is unset, point it at a private
+/// directory of this user (mode 0700, as the XDG specification asks) before any thread or adapter
+/// exists; where that cannot be made, leave the environment as it is (the message is harmless).
+fn private_runtime_dir() {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::{DirBuilderExt, MetadataExt, PermissionsExt};
+        if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
+            return;
+        }
+        let Ok(uid) = std::fs::metadata("/proc/self").map(|m| m.uid()) else {
+            return;
+        };
+        let dir = std::env::temp_dir().join(format!("he4sph-runtime-{uid}"));
+        let _ = std::fs::DirBuilder::new().mode(0o700).create(&dir);
+        let ours = std::fs::symlink_metadata(&dir)
+            .is_ok_and(|m| m.is_dir() && m.uid() == uid && m.permissions().mode() & 0o777 == 0o700);
+        if ours {
+            // single-threaded here: nothing else reads the environment yet
+            std::env::set_var("XDG_RUNTIME_DIR", &dir);
         }
     }
 }

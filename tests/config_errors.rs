@@ -405,3 +405,16 @@ fn frame_keys() {
         &["output.colormap", "viridis"],
     );
 }
+
+/// `--steps 0` used to set `run.max_steps = 0`, which means "no limit", and so ran to the scene's
+/// end time; it is refused (clap's exit 2), for `run` and `resume`.
+#[test]
+fn zero_steps_is_refused() {
+    check("steps 0", OK, &["--steps", "0"], &["--steps", "0"]);
+    let out = he4sph()
+        .args(["resume", "nowhere", "--steps", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--steps"));
+}

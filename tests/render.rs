@@ -492,3 +492,23 @@ fn no_adapter_warns_and_the_run_goes_on() {
         .contains("output.frame_every = 0"));
     assert!(!run.join("frames").exists());
 }
+
+/// On a headless machine without `XDG_RUNTIME_DIR`, Mesa's "XDG_RUNTIME_DIR is invalid or not
+/// set" does not reach the user: he4sph points the variable at a private directory first.
+#[test]
+fn no_runtime_dir_warning_on_a_headless_machine() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let out = common::he4sph()
+        .env_remove("XDG_RUNTIME_DIR")
+        .arg("run")
+        .arg(common::root("configs/rotating_cylinder_small.toml"))
+        .arg("-o")
+        .arg(&run)
+        .args(["--steps", "5", "--quiet"])
+        .output()
+        .unwrap();
+    common::assert_success(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("XDG_RUNTIME_DIR"), "{err}");
+}
