@@ -23,6 +23,13 @@ pub fn run_in(dir: &std::path::Path, args: &[&str]) -> Output {
         .expect("start he4sph")
 }
 
+/// A JSON file (manifest, validation, sidecar) parsed; panics naming the file.
+pub fn json(path: impl AsRef<std::path::Path>) -> serde_json::Value {
+    let path = path.as_ref();
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
 /// A scene parsed from text with overrides.
 pub fn scene(text: &str, sets: &[&str]) -> he4sph::config::Scene {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
@@ -100,8 +107,7 @@ pub fn run_with_frames(
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let o = run_scene("configs/rotating_cylinder_small.toml", out, &args);
     assert_success(&o);
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    let m = json(out.join("manifest.json"));
     // a device that fails after frames started is a failure, not a missing peer
     assert!(
         !m["frames"]["error"].is_string(),

@@ -14,8 +14,7 @@ fn rendered_run(dir: &std::path::Path) -> Option<std::path::PathBuf> {
     if !common::run_with_frames(&run, 600, 300, 400, &["species", "circulation"], &[]) {
         return None;
     }
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("manifest.json")).unwrap()).unwrap();
+    let m = common::json(run.join("manifest.json"));
     assert_eq!(m["frames"]["frames_written"], 6);
     Some(run)
 }
@@ -51,10 +50,7 @@ fn count_writes_imagej_columns_with_area_and_circulation() {
         .map(|l| l.split(',').map(String::from).collect())
         .collect();
     assert!(rows.len() > 100, "{} particles", rows.len());
-    let meta: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(frames.join("species_00000600.json")).unwrap(),
-    )
-    .unwrap();
+    let meta = common::json(frames.join("species_00000600.json"));
     let cmpp = meta["cm_per_pixel"].as_f64().unwrap();
     let kappa = meta["kappa"].as_f64().unwrap();
     let mut total_gamma = 0.0;
@@ -69,8 +65,7 @@ fn count_writes_imagej_columns_with_area_and_circulation() {
         assert_eq!(r[9], "species_00000600.png");
     }
     // Every normal particle is in some blob: the blob circulations add up to 2ω0 Σ V over them.
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("manifest.json")).unwrap()).unwrap();
+    let m = common::json(run.join("manifest.json"));
     let omega0 = m["two_fluid"]["spin_omega0"].as_f64().unwrap();
     let s = he4sph::run::load_snapshot(&run).unwrap();
     let want: f64 = (0..s.x.len())

@@ -169,10 +169,7 @@ fn blow_up_exit_code() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(String::from_utf8_lossy(&out.stderr).contains("blow-up at step"));
-    let m: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.path().join("run/manifest.json")).unwrap(),
-    )
-    .unwrap();
+    let m = json(dir.path().join("run/manifest.json"));
     assert_eq!(m["status"], "blow-up", "{m}");
 }
 
@@ -203,8 +200,7 @@ fn two_fluid_blow_up_exit_code() {
         err.contains("blow-up at step") && err.contains("particle"),
         "{err}"
     );
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("manifest.json")).unwrap()).unwrap();
+    let m = json(run.join("manifest.json"));
     assert_eq!(m["status"], "blow-up", "{m}");
     assert!(
         m["message"].as_str().unwrap_or("").contains("particle"),

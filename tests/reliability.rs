@@ -27,7 +27,7 @@ const ARGS: &[&str] = &[
 ];
 
 fn manifest(dir: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap()
+    json(dir.join("manifest.json"))
 }
 
 fn random_fraction() -> f64 {

@@ -452,11 +452,7 @@ fn resumed_run_has_the_frames_of_one_run() {
     assert!(list(&a).iter().filter(|f| f.ends_with(".json")).count() >= 8);
     let read = |d: &Path, f: &str| std::fs::read_to_string(d.join(f)).unwrap();
     assert_eq!(read(&a, "metrics.csv"), read(&b, "metrics.csv"));
-    let hash = |d: &Path| {
-        serde_json::from_str::<serde_json::Value>(&read(d, "manifest.json")).unwrap()
-            ["final_state_sha256"]
-            .clone()
-    };
+    let hash = |d: &Path| common::json(d.join("manifest.json"))["final_state_sha256"].clone();
     assert!(hash(&a).is_string());
     assert_eq!(hash(&a), hash(&b));
 }
@@ -482,8 +478,7 @@ fn no_adapter_warns_and_the_run_goes_on() {
         err.contains("no GPU adapter") && err.contains("mesa-vulkan-drivers"),
         "{err}"
     );
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("manifest.json")).unwrap()).unwrap();
+    let m = common::json(run.join("manifest.json"));
     assert_eq!(m["status"], "completed");
     assert!(m["frames"]["error"].is_null(), "{}", m["frames"]);
     assert!(m["frames"]["no_adapter"]

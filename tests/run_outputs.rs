@@ -19,8 +19,7 @@ fn cavity_run_writes_manifest_metrics_centrelines_validation() {
     );
     assert_success(&out);
     let run = dir.path().join("run");
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("manifest.json")).unwrap()).unwrap();
+    let m = json(run.join("manifest.json"));
     assert_eq!(m["status"], "completed");
     assert_eq!(m["scene"]["cavity"]["resolution"], 16);
     assert!(m["particle_steps_per_second"].as_f64().unwrap() > 0.0);
@@ -32,9 +31,7 @@ fn cavity_run_writes_manifest_metrics_centrelines_validation() {
     let cl = std::fs::read_to_string(run.join("centrelines.csv")).unwrap();
     assert!(cl.starts_with("line,coord,velocity"));
     assert_eq!(cl.lines().filter(|l| l.ends_with(",ghia")).count(), 34);
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("validation.json")).unwrap())
-            .unwrap();
+    let v = json(run.join("validation.json"));
     assert!(v["u_rms"].as_f64().unwrap() > 0.0);
 }
 
@@ -104,9 +101,7 @@ fn short_cavity_is_near_ghia() {
         &run,
         &["--set", "cavity.resolution=20", "--until", "6", "--quiet"],
     ));
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("validation.json")).unwrap())
-            .unwrap();
+    let v = json(run.join("validation.json"));
     let (u, w) = (v["u_rms"].as_f64().unwrap(), v["v_rms"].as_f64().unwrap());
     assert!(
         u < 0.022 && w < 0.022,

@@ -216,8 +216,7 @@ fn rotating_run_outputs() {
     }
     let p = std::fs::read_to_string(run.join("profile.csv")).unwrap();
     assert_eq!(p.lines().count(), 21);
-    let man: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("manifest.json")).unwrap()).unwrap();
+    let man = json(run.join("manifest.json"));
     let sigma = man["two_fluid"]["entropy_sigma"].as_f64().unwrap();
     assert!(
         (sigma / (1.428e-3 * 1.2276e6) - 1.0).abs() < 1e-3,
@@ -265,11 +264,7 @@ fn rotating_run_resumes_bit_for_bit() {
             .unwrap(),
     );
     let read = |d: &std::path::Path, f: &str| std::fs::read_to_string(d.join(f)).unwrap();
-    let hash = |d: &std::path::Path| {
-        serde_json::from_str::<serde_json::Value>(&read(d, "manifest.json")).unwrap()
-            ["final_state_sha256"]
-            .clone()
-    };
+    let hash = |d: &std::path::Path| json(d.join("manifest.json"))["final_state_sha256"].clone();
     assert_eq!(hash(&a), hash(&b));
     assert_eq!(read(&a, "metrics.csv"), read(&b, "metrics.csv"));
 }

@@ -1,43 +1,19 @@
 #!/usr/bin/env python3
 """Shapes of the normal-fluid groups in he4sph checkpoints: how many groups, how large, how round.
 
-Reads the newest checkpoint of each run directory (format of src/output/checkpoint.rs, version 1,
-f64), links normal particles closer than LINK·dp (default 1.5, the clustering measure's link) and
-prints, for the groups of at least MIN particles (default 10): their number, mean size, the three
-largest, the median aspect ratio √(λmax/λmin) of their position covariance (1 for a round group)
-and the share of groups with aspect below 1.5, and the share of normal particles they hold.
-Needs numpy.
+Reads the newest checkpoint of each run directory (tools/he4sph_checkpoint.py), links normal
+particles closer than LINK·dp (default 1.5, the clustering measure's link) and prints, for the
+groups of at least MIN particles (default 10): their number, mean size, the three largest, the
+median aspect ratio √(λmax/λmin) of their position covariance (1 for a round group), the share of
+groups with aspect below 1.5, and the share of normal particles they hold. Needs numpy.
 
     python3 tools/cluster_shapes.py RUN... [--dp DP] [--link 1.5] [--min 10]
 """
 import argparse
-import glob
-import json
-import os
-import struct
-import sys
 
 import numpy as np
 
-
-def newest_checkpoint(run):
-    files = sorted(glob.glob(os.path.join(run, "checkpoints", "checkpoint_*.bin")))
-    if not files:
-        sys.exit(f"{run}: no checkpoint")
-    b = open(files[-1], "rb").read()
-    if b[:8] != b"HE4SPHCK":
-        sys.exit(f"{files[-1]}: not a he4sph checkpoint")
-    hlen = struct.unpack("<Q", b[12:20])[0]
-    h = json.loads(b[20:20 + hlen])
-    if h["precision"] != "f64":
-        sys.exit(f"{files[-1]}: only f64 checkpoints are supported")
-    n = h["particles"]
-    off = 20 + hlen + 4 * n
-    kind = np.frombuffer(b, np.uint8, n, off)
-    off += n
-    x = np.frombuffer(b, "<f8", n, off)
-    y = np.frombuffer(b, "<f8", n, off + 8 * n)
-    return h, kind, x, y
+import he4sph_checkpoint
 
 
 def groups(px, py, link):
@@ -68,7 +44,7 @@ def main():
     ap.add_argument("--min", type=int, default=10)
     a = ap.parse_args()
     for run in a.runs:
-        h, kind, x, y = newest_checkpoint(run)
+        h, kind, x, y = he4sph_checkpoint.read(he4sph_checkpoint.newest(run))
         sel = kind == 0
         px, py = x[sel], y[sel]
         label, g = groups(px, py, a.link * a.dp)

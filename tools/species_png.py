@@ -1,34 +1,24 @@
 #!/usr/bin/env python3
 """Species picture of a he4sph checkpoint: superfluid blue, normal orange, wall grey.
 
-A stop-gap until the wgpu renderer lands: reads the checkpoint format of src/output/checkpoint.rs
-(version 1, f64) and writes a PNG. Needs numpy and pillow.
+A stop-gap from before the wgpu renderer (`he4sph render` now draws frames of checkpoints): reads
+a checkpoint (tools/he4sph_checkpoint.py) and writes a PNG. Needs numpy and pillow.
 
     python3 tools/species_png.py RUN/checkpoints/checkpoint_STEP.bin OUT.png [SIZE]
 """
-import json
-import struct
 import sys
 
 import numpy as np
 from PIL import Image
 
+import he4sph_checkpoint
+
 
 def main():
     path, out = sys.argv[1], sys.argv[2]
     size = int(sys.argv[3]) if len(sys.argv) > 3 else 700
-    b = open(path, "rb").read()
-    if b[:8] != b"HE4SPHCK":
-        sys.exit(f"{path}: not a he4sph checkpoint")
-    hlen = struct.unpack("<Q", b[12:20])[0]
-    h = json.loads(b[20:20 + hlen])
-    if h["precision"] != "f64":
-        sys.exit(f"{path}: only f64 checkpoints are supported")
-    n, off = h["particles"], 20 + hlen + 4 * h["particles"]
-    kind = np.frombuffer(b, np.uint8, n, off)
-    off += n
-    x = np.frombuffer(b, "<f8", n, off)
-    y = np.frombuffer(b, "<f8", n, off + 8 * n)
+    h, kind, x, y = he4sph_checkpoint.read(path)
+    n = len(x)
     lo = min(x.min(), y.min())
     span = max(x.max(), y.max()) - lo
     img = np.zeros((size, size, 3), np.uint8)

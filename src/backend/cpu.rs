@@ -496,15 +496,14 @@ fn walls<T: Real>(
                 if p.kind[f].is_fluid() {
                     s.add(q.w, p.vx[f], p.vy[f], p.p[f], p.rho[f], q.dx, q.dy);
                     if normal_ghost && p.kind[f] == Kind::Normal {
-                        sn.add(q.w, p.vx[f], p.vy[f], p.p[f], p.rho[f], q.dx, q.dy);
+                        sn.add_velocity(q.w, p.vx[f], p.vy[f]);
                     }
                 }
             }
             let (vwx, vwy, awx, awy) = (p.vx[w], p.vy[w], p.ax[w], p.ay[w]);
             let (pw, gx, gy) = s.adami_wall_state(vwx, vwy, awx, awy, eos.pb);
             let g_n = if normal_ghost {
-                let (_, nx, ny) = sn.adami_wall_state(vwx, vwy, awx, awy, eos.pb);
-                (nx, ny)
+                sn.ghost_velocity(vwx, vwy)
             } else {
                 (gx, gy)
             };
@@ -580,6 +579,7 @@ fn forces<T: Real>(
             // superfluid particles are inviscid; a normal particle's viscosity sums over normal
             // and wall neighbours (or all, `viscosity_pairs = "all"`)
             let viscous_i = viscous && (!two_fluid || ki == Kind::Normal);
+            let rho_hat_i = species_density(rho_i, normal_share);
             let (vxi, vyi) = (p.vx[i], p.vy[i]);
             let (mut fx, mut fy) = (T::zero(), T::zero());
             let (mut avx, mut avy) = (T::zero(), T::zero());
@@ -624,9 +624,8 @@ fn forces<T: Real>(
                             Some(((nu + nu) * rho_j, rho_j, rho_j, gx, gy))
                         }
                         Kind::Normal => {
-                            let ri = species_density(rho_i, normal_share);
                             let rj = species_density(rho_j, normal_share);
-                            Some((nu * (ri + rj), ri, rj, vxj, vyj))
+                            Some((nu * (rho_hat_i + rj), rho_hat_i, rj, vxj, vyj))
                         }
                     }
                 } else if all_pairs || kj != Kind::Superfluid {

@@ -322,7 +322,6 @@ impl Scene {
             _ => SceneKind::TaylorGreen,
         };
         let name = r.string("scene.name", &stem)?;
-        let name_for_toml = name.clone();
         if name.is_empty() || name.contains(['/', '\\']) {
             return Err(ConfigError::new(
                 file,
@@ -332,6 +331,7 @@ impl Scene {
                 ),
             ));
         }
+        let resolved = resolved_toml(&root, &name);
         let description = r.string("scene.description", "")?;
         let seed = r.u64("scene.seed", 1, 0, u64::MAX >> 1)?;
 
@@ -513,7 +513,7 @@ impl Scene {
             cavity,
             taylor_green,
             cylinder,
-            resolved_toml: resolved_toml(&root, &name_for_toml),
+            resolved_toml: resolved,
         };
         scene.check_consistency()?;
         Ok(scene)

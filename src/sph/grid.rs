@@ -407,6 +407,19 @@ mod tests {
         assert_eq!(morton(4, 0), 16);
     }
 
+    /// The periodic unit square.
+    fn unit_box() -> Domain {
+        Domain {
+            x0: 0.0,
+            y0: 0.0,
+            x1: 1.0,
+            y1: 1.0,
+            periodic_x: true,
+            periodic_y: true,
+        }
+    }
+
+    /// Neighbours of i within 2h in the periodic unit square, by checking every particle.
     fn brute_force(x: &[f64], y: &[f64], i: usize, h: f64) -> Vec<u32> {
         let mut want = vec![];
         for j in 0..x.len() {
@@ -428,25 +441,13 @@ mod tests {
     /// tested.
     #[test]
     fn skin_lists_match_brute_force_over_many_drifts() {
-        let domain = Domain {
-            x0: 0.0,
-            y0: 0.0,
-            x1: 1.0,
-            y1: 1.0,
-            periodic_x: true,
-            periodic_y: true,
-        };
+        let domain = unit_box();
         let h = 0.05;
         let skin = 0.3 * h;
         let kernel = CubicSpline::<f64>::new(h);
         let grid = Grid::new(domain, 2.0 * h + skin);
-        let mut s = 987u64;
-        let mut rnd = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = crate::sph::rng::SplitMix64::new(987);
+        let mut rnd = || rng.next_f64();
         let n = 500;
         let (mut x, mut y): (Vec<f64>, Vec<f64>) = (0..n).map(|_| (rnd(), rnd())).unzip();
         let v: Vec<(f64, f64)> = (0..n).map(|_| (rnd() - 0.5, rnd() - 0.5)).collect();
@@ -484,24 +485,12 @@ mod tests {
     /// Grid neighbours equal brute-force neighbours, periodic images included.
     #[test]
     fn matches_brute_force_periodic() {
-        let domain = Domain {
-            x0: 0.0,
-            y0: 0.0,
-            x1: 1.0,
-            y1: 1.0,
-            periodic_x: true,
-            periodic_y: true,
-        };
+        let domain = unit_box();
         let h = 0.06;
         let kernel = CubicSpline::<f64>::new(h);
         let grid = Grid::new(domain, 2.0 * h);
-        let mut s = 12345u64;
-        let mut rnd = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = crate::sph::rng::SplitMix64::new(12345);
+        let mut rnd = || rng.next_f64();
         let (x, y): (Vec<f64>, Vec<f64>) = (0..600).map(|_| (rnd(), rnd())).unzip();
         let mut nb = Neighbours::default();
         nb.bin(&grid, &x, &y);

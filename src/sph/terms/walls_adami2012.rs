@@ -29,6 +29,26 @@ impl<T: Real> WallSums<T> {
         self.ry += rho * dy * w;
     }
 
+    /// Adds neighbour f to the velocity sums only (for a ghost velocity of one species).
+    #[inline(always)]
+    pub fn add_velocity(&mut self, w: T, vx: T, vy: T) {
+        self.w += w;
+        self.vx += vx * w;
+        self.vy += vy * w;
+    }
+
+    /// No-slip ghost velocity 2v_w − ṽ of a wall moving at (vwx, vwy); v_w where no fluid is
+    /// within reach.
+    pub fn ghost_velocity(&self, vwx: T, vwy: T) -> (T, T) {
+        if self.w <= T::zero() {
+            return (vwx, vwy);
+        }
+        (
+            T::c(2.0) * vwx - self.vx / self.w,
+            T::c(2.0) * vwy - self.vy / self.w,
+        )
+    }
+
     /// Ghost (pressure, velocity) of a wall with prescribed velocity (vwx, vwy) and acceleration
     /// (awx, awy), no body force; `p_rest` where no fluid is within reach.
     #[allow(clippy::too_many_arguments)]
@@ -37,8 +57,7 @@ impl<T: Real> WallSums<T> {
             return (p_rest, vwx, vwy);
         }
         let p = (self.p - (awx * self.rx + awy * self.ry)) / self.w;
-        let gx = T::c(2.0) * vwx - self.vx / self.w;
-        let gy = T::c(2.0) * vwy - self.vy / self.w;
+        let (gx, gy) = self.ghost_velocity(vwx, vwy);
         (p, gx, gy)
     }
 }
