@@ -895,7 +895,7 @@ fn two_fluid_constants(scene: &Scene) -> serde_json::Value {
         "kinematic_viscosity_normal": scene.viscosity(),
         "spin_omega0": c.spin(),
         "line_density0": c.line_density,
-        "friction_coefficient0": crate::sph::terms::mutual_friction::friction_coefficient(
+        "friction_coefficient0": crate::sph::terms::mutual_friction_tsuzuki2021::friction_coefficient(
             c.rho_s(), c.helium.alpha, c.kappa, c.line_density),
         "entropy_sigma0": helium::entropy_sigma0(c.temperature, c.helium.density),
         "entropy_sigma": c.entropy(),

@@ -53,8 +53,7 @@ fn mutual_friction_conserves_momentum_in_both_readings() {
             p.ay[i] = 0.0;
         }
         let nb = neighbours(p, &setup.params);
-        let tf = setup.params.two_fluid.as_ref().unwrap();
-        mutual_friction(0.0785, tf, &nb, p);
+        mutual_friction(0.0785, &setup.params, &nb, p);
         let (mut sx, mut sy, mut scale) = (0.0, 0.0, 0.0);
         let mut moved = [0usize; 2];
         for i in 0..p.len() {
@@ -103,7 +102,7 @@ fn uniform_counterflow_gives_fsn_over_rho_n() {
     let nb = neighbours(p, &setup.params);
     let tf = setup.params.two_fluid.as_ref().unwrap();
     let cl = 0.0785;
-    mutual_friction(cl, tf, &nb, p);
+    mutual_friction(cl, &setup.params, &nb, p);
     let (mut sum_n, mut count_n, mut coupled_s) = (0.0, 0usize, 0usize);
     for i in 0..p.len() {
         match p.kind[i] {
@@ -256,7 +255,7 @@ fn superfluid_rubs_against_a_still_wall_at_the_rate_cl_over_rho_s() {
     let setup = scenes::build::<f64>(&sc);
     let tf = setup.params.two_fluid.clone().unwrap();
     let mf = tf.mutual_friction.unwrap();
-    let rate = he4sph::sph::terms::mutual_friction::friction_coefficient(
+    let rate = he4sph::sph::terms::mutual_friction_tsuzuki2021::friction_coefficient(
         tf.rho_s,
         mf.alpha,
         mf.kappa,
@@ -269,7 +268,7 @@ fn superfluid_rubs_against_a_still_wall_at_the_rate_cl_over_rho_s() {
     let mut in_reach = 0.0;
     for i in 0..p.len() {
         if p.kind[i] == Kind::Superfluid
-            && nb.of(i).iter().any(|q| p.kind[q.j as usize] == Kind::Wall)
+            && nb.of(i, &p.x, &p.y).iter().any(|q| p.kind[q.j] == Kind::Wall)
         {
             in_reach += p.mass[i] * (p.x[i] * p.vy[i] - p.y[i] * p.vx[i]);
         }

@@ -4,7 +4,7 @@
 use crate::analysis::clustering::{components, sizes};
 use crate::sph::kernel::CubicSpline;
 use crate::sph::state::{Kind, Snapshot};
-use crate::sph::terms::rotational_viscosity::curl_pair;
+use crate::sph::terms::rotational_viscosity_tsuzuki2021::curl_pair;
 
 use super::colormap::{self, ColourMap};
 use super::draw::{self, Canvas};

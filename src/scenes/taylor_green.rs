@@ -69,7 +69,8 @@ pub fn build<T: Real>(scene: &Scene) -> Setup<T> {
     nb.build(&grid, &kernel, &p.x, &p.y);
     let w0 = kernel.w(T::zero());
     for i in 0..p.len() {
-        let s: T = nb.of(i).iter().map(|q| q.w).sum();
+        let mut s = T::zero();
+        nb.for_each(i, &p.x, &p.y, |q| s += kernel.w(q.r2.sqrt()));
         p.mass[i] = p.rho[i] / (w0 + s);
     }
     Setup {

@@ -165,39 +165,38 @@ fn decode(key: u32) -> (u32, u32) {
     (compact(key), compact(key >> 1))
 }
 
-/// One neighbour j of a particle i, with the pair geometry cached for every pass of a step.
+/// One neighbour j of a particle i within the kernel support, as a pass sees it: the geometry is
+/// recomputed from the positions in every pass (a stored pair list costs more memory traffic
+/// than the arithmetic it saves).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Pair<T> {
-    pub j: u32,
+    pub j: usize,
     /// rᵢ − rⱼ (minimum image in periodic directions).
     pub dx: T,
     pub dy: T,
-    /// |rᵢ − rⱼ|.
-    pub r: T,
-    /// W(r).
-    pub w: T,
-    /// (dW/dr)/r: ∇ᵢWᵢⱼ = f·(dx, dy).
-    pub f: T,
+    /// |rᵢ − rⱼ|².
+    pub r2: T,
 }
 
-/// Neighbour lists in two levels: Verlet candidate lists (every j within 2h + skin, rebuilt from the
-/// cell grid only when some particle has moved half the skin) and, every step, the active pairs
-/// within 2h with their geometry cached. Both have a fixed stride per particle, self excluded.
+/// Verlet candidate lists: for each particle, every j within 2h + skin, in ascending j, rebuilt
+/// from the cell grid only when some particle has moved half the skin. Passes visit the active
+/// pairs (within 2h) of a list with [`Neighbours::for_each`]. Fixed stride per particle, self
+/// excluded.
 #[derive(Clone, Debug, Default)]
 pub struct Neighbours<T> {
-    /// Stride of `pairs` and `cand` (the largest candidate count of the last build).
+    /// Stride of `cand` (the largest candidate count of the last build, with headroom).
     pub stride: usize,
-    /// Active pairs of each particle.
-    pub count: Vec<u32>,
-    /// Σⱼ Wᵢⱼ over the active pairs (self excluded), for the summation density.
-    pub wsum: Vec<T>,
-    pub pairs: Vec<Pair<T>>,
     cand_count: Vec<u32>,
     cand: Vec<u32>,
     keys: Vec<u32>,
     cell_start: Vec<u32>,
     fill: Vec<u32>,
     skin: T,
+    support2: T,
+    lx: T,
+    ly: T,
+    periodic_x: bool,
+    periodic_y: bool,
     x_ref: Vec<T>,
     y_ref: Vec<T>,
     /// Particle indices sorted by cell key.
@@ -205,11 +204,31 @@ pub struct Neighbours<T> {
 }
 
 impl<T: Real> Neighbours<T> {
-    /// The neighbours of particle i.
+    /// Calls `f` for every neighbour j of particle i within the kernel support, in ascending j:
+    /// the order of every sum depends on the positions only, not on when the lists were built
+    /// (a resumed run matches bit for bit).
     #[inline(always)]
-    pub fn of(&self, i: usize) -> &[Pair<T>] {
+    pub fn for_each(&self, i: usize, x: &[T], y: &[T], mut f: impl FnMut(Pair<T>)) {
         let s = i * self.stride;
-        &self.pairs[s..s + self.count[i] as usize]
+        let (xi, yi) = (x[i], y[i]);
+        let (px, py) = (self.periodic_x, self.periodic_y);
+        for &j in &self.cand[s..s + self.cand_count[i] as usize] {
+            let j = j as usize;
+            let dx = min_image(xi - x[j], self.lx, px);
+            let dy = min_image(yi - y[j], self.ly, py);
+            let r2 = dx * dx + dy * dy;
+            if r2 < self.support2 {
+                f(Pair { j, dx, dy, r2 });
+            }
+        }
+    }
+
+    /// The neighbours of particle i within the kernel support, collected (for tests and analysis;
+    /// passes use [`Neighbours::for_each`]).
+    pub fn of(&self, i: usize, x: &[T], y: &[T]) -> Vec<Pair<T>> {
+        let mut v = vec![];
+        self.for_each(i, x, y, |q| v.push(q));
+        v
     }
 
     /// Sorts particles into cells (counting sort by Morton key; stable, so deterministic).
@@ -238,7 +257,8 @@ impl<T: Real> Neighbours<T> {
         }
     }
 
-    /// Builds the neighbour lists of all particles from positions, after [`Neighbours::bin`].
+    /// Builds the candidate lists of all particles from positions, after [`Neighbours::bin`],
+    /// reaching exactly the kernel support (no skin).
     pub fn build(&mut self, grid: &Grid, kernel: &CubicSpline<T>, x: &[T], y: &[T]) {
         self.build_with_skin(grid, kernel, x, y, T::zero());
     }
@@ -258,6 +278,11 @@ impl<T: Real> Neighbours<T> {
         let reach = kernel.support() + skin;
         let reach2 = reach * reach;
         self.skin = skin;
+        self.support2 = kernel.support2;
+        self.lx = T::c(grid.domain.width());
+        self.ly = T::c(grid.domain.height());
+        self.periodic_x = grid.domain.periodic_x;
+        self.periodic_y = grid.domain.periodic_y;
         self.x_ref.clear();
         self.x_ref.extend_from_slice(x);
         self.y_ref.clear();
@@ -293,8 +318,6 @@ impl<T: Real> Neighbours<T> {
                             k += 1;
                         },
                     );
-                    // ascending j: the pair order, and so every sum, depends on the positions
-                    // only, not on when the lists were built (a resumed run matches bit for bit)
                     out[..k.min(stride)].sort_unstable();
                     *count = k.min(stride) as u32;
                     k
@@ -306,84 +329,36 @@ impl<T: Real> Neighbours<T> {
             }
             self.stride = max + max / 4 + 1;
         }
-        self.evaluate_pairs(grid, kernel, x, y);
     }
 
     /// Largest displacement since the last build, in the minimum image.
-    fn max_displacement(&self, grid: &Grid, x: &[T], y: &[T]) -> T {
-        let (lx, ly) = (T::c(grid.domain.width()), T::c(grid.domain.height()));
-        let (px, py) = (grid.domain.periodic_x, grid.domain.periodic_y);
+    fn max_displacement(&self, x: &[T], y: &[T]) -> T {
+        let (px, py) = (self.periodic_x, self.periodic_y);
         (0..x.len())
             .into_par_iter()
+            .with_min_len(4096)
             .map(|i| {
-                let dx = min_image(x[i] - self.x_ref[i], lx, px);
-                let dy = min_image(y[i] - self.y_ref[i], ly, py);
+                let dx = min_image(x[i] - self.x_ref[i], self.lx, px);
+                let dy = min_image(y[i] - self.y_ref[i], self.ly, py);
                 dx * dx + dy * dy
             })
             .reduce(|| T::zero(), |a, b| a.max(b))
             .sqrt()
     }
 
-    /// Active pairs (within 2h) of every particle from its candidates, with cached geometry.
-    fn evaluate_pairs(&mut self, grid: &Grid, kernel: &CubicSpline<T>, x: &[T], y: &[T]) {
-        let n = x.len();
-        let (lx, ly) = (T::c(grid.domain.width()), T::c(grid.domain.height()));
-        let (px, py) = (grid.domain.periodic_x, grid.domain.periodic_y);
-        let stride = self.stride;
-        let support2 = kernel.support2;
-        self.pairs.resize(n * stride, Pair::default());
-        self.count.resize(n, 0);
-        self.wsum.resize(n, T::zero());
-        let (cand, cand_count) = (&self.cand, &self.cand_count);
-        self.pairs
-            .par_chunks_mut(stride)
-            .zip(self.count.par_iter_mut().zip(self.wsum.par_iter_mut()))
-            .enumerate()
-            .for_each(|(i, (out, (count, wsum)))| {
-                let (xi, yi) = (x[i], y[i]);
-                let mut k = 0;
-                let mut sw = T::zero();
-                for &j in &cand[i * stride..i * stride + cand_count[i] as usize] {
-                    let dx = min_image(xi - x[j as usize], lx, px);
-                    let dy = min_image(yi - y[j as usize], ly, py);
-                    let r2 = dx * dx + dy * dy;
-                    if r2 < support2 {
-                        let r = r2.sqrt();
-                        let w = kernel.w(r);
-                        sw += w;
-                        out[k] = Pair {
-                            j,
-                            dx,
-                            dy,
-                            r,
-                            w,
-                            f: kernel.grad_factor(r),
-                        };
-                        k += 1;
-                    }
-                }
-                *count = k as u32;
-                *wsum = sw;
-            });
+    /// True when the candidate lists still hold every neighbour at the new positions; false when
+    /// some particle moved more than half the skin since the last build (the lists must then be
+    /// rebuilt).
+    pub fn refresh(&mut self, x: &[T], y: &[T]) -> bool {
+        self.x_ref.len() == x.len()
+            && self.skin > T::zero()
+            && self.max_displacement(x, y) * T::c(2.0) < self.skin
     }
 
-    /// Recomputes the active pairs from the candidate lists at new positions, or returns false
-    /// when some particle moved more than half the skin since the last build (the candidates may
-    /// then miss a neighbour and must be rebuilt).
-    pub fn refresh(&mut self, grid: &Grid, kernel: &CubicSpline<T>, x: &[T], y: &[T]) -> bool {
-        if self.x_ref.len() != x.len()
-            || self.skin <= T::zero()
-            || self.max_displacement(grid, x, y) * T::c(2.0) >= self.skin
-        {
-            return false;
-        }
-        self.evaluate_pairs(grid, kernel, x, y);
-        true
-    }
-
-    /// Estimated bytes for `n` particles with about `per` neighbours each.
+    /// Bytes held for `n` particles with about `per` candidates each (lists, counts, reference
+    /// positions, keys).
     pub fn bytes_estimate(n: usize, per: usize) -> usize {
-        n * (per * std::mem::size_of::<Pair<T>>() + 16)
+        n * (per * 4 + 16 + 2 * std::mem::size_of::<T>())
     }
 }
 
@@ -436,7 +411,7 @@ mod tests {
 
     /// The Verlet-skin lists the backend uses in production (skin 0.3h, refreshed from the
     /// candidates while no particle has moved half the skin, rebuilt otherwise) hold exactly the
-    /// brute-force neighbours, with their kernel sums, after each of 200 drift steps of random
+    /// brute-force neighbours, in ascending j, after each of 200 drift steps of random
     /// velocities, periodic images included; most steps are refreshes, so the reuse is what is
     /// tested.
     #[test]
@@ -461,7 +436,7 @@ mod tests {
                 x[i] = (x[i] + v[i].0 * step).rem_euclid(1.0);
                 y[i] = (y[i] + v[i].1 * step).rem_euclid(1.0);
             }
-            if nb.refresh(&grid, &kernel, &x, &y) {
+            if nb.refresh(&x, &y) {
                 refreshed += 1;
             } else {
                 nb.bin(&grid, &x, &y);
@@ -469,11 +444,9 @@ mod tests {
                 rebuilt += 1;
             }
             for i in 0..n {
-                let mut got: Vec<u32> = nb.of(i).iter().map(|p| p.j).collect();
-                got.sort();
+                let got: Vec<u32> = nb.of(i, &x, &y).iter().map(|p| p.j as u32).collect();
+                assert!(got.windows(2).all(|w| w[0] < w[1]), "ascending j");
                 assert_eq!(got, brute_force(&x, &y, i, h), "particle {i}");
-                let sum: f64 = nb.of(i).iter().map(|p| kernel.w(p.r)).sum();
-                assert!((sum - nb.wsum[i]).abs() < 1e-12 * sum.max(1.0));
             }
         }
         assert!(
@@ -496,8 +469,7 @@ mod tests {
         nb.bin(&grid, &x, &y);
         nb.build(&grid, &kernel, &x, &y);
         for i in 0..x.len() {
-            let mut got: Vec<u32> = nb.of(i).iter().map(|p| p.j).collect();
-            got.sort();
+            let got: Vec<u32> = nb.of(i, &x, &y).iter().map(|p| p.j as u32).collect();
             assert_eq!(got, brute_force(&x, &y, i, h), "particle {i}");
         }
     }

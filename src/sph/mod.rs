@@ -4,6 +4,7 @@
 pub mod grid;
 pub mod kernel;
 pub mod params;
+pub mod passes;
 pub mod real;
 pub mod rng;
 pub mod state;

@@ -3,14 +3,14 @@
 //! names).
 
 pub mod collision_shakibaeinia2012;
-pub mod mutual_friction;
+pub mod mutual_friction_tsuzuki2021;
 pub mod pressure_hu_adams2006;
 pub mod pressure_interpolant_imoto2019;
 pub mod riemann_zhang2017;
-pub mod rotational_viscosity;
+pub mod rotational_viscosity_tsuzuki2021;
 pub mod surface_tension_hu_adams2006;
 pub mod tait;
-pub mod thermomechanical;
+pub mod thermomechanical_tsuzuki2021;
 pub mod transport_velocity_adami2013;
 pub mod viscosity_morris1997;
 pub mod walls_adami2012;

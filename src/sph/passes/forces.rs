@@ -1,0 +1,301 @@
+//! Pass 5: every acceleration of a fluid particle in one sum over its neighbours, in this order of
+//! accumulation (each term keeps its own sum; they are added in the order listed):
+//!
+//! 1. pressure, Hu & Adams 2006 with p̃ᵢⱼ, or the Riemann solver of Zhang, Hu & Adams 2017 for
+//!    pairs closer than dp; plus the interface pressure k·p0 between unlike fluid particles;
+//! 2. viscosity, Morris 1997, on normal particles (the pairs SPEC §3 picks: see [`Viscosity`]);
+//! 3. the transport-velocity acceleration b (Adami 2013), when on;
+//! 4. the rotational force 2ηr/ρn ∇×ω on normal particles (Tsuzuki 2021 Eq. 8), when on;
+//! 5. the thermomechanical force ±σ∇T (Tsuzuki 2021 Eq. 6, difference form), when on;
+//! 6. the Hu–Adams surface force from the stresses of pass 4, when on;
+//! 7. the superfluid's mutual friction −Fs/ρs against its normal (and wall) neighbours
+//!    (Tsuzuki 2021 Eqs. 9–10), with the reaction share gᵢ that pass 6 hands to the normal fluid.
+
+use super::{Gather, View};
+use crate::sph::params::SolverParams;
+use crate::sph::real::Real;
+use crate::sph::state::Kind;
+use crate::sph::terms::mutual_friction_tsuzuki2021::mutual_friction_superfluid;
+use crate::sph::terms::pressure_hu_adams2006::{inter_particle_pressure, pressure_force_pair};
+use crate::sph::terms::riemann_zhang2017::riemann_pressure;
+use crate::sph::terms::rotational_viscosity_tsuzuki2021::curl_pair;
+use crate::sph::terms::surface_tension_hu_adams2006::{surface_force_pair, Stress};
+use crate::sph::terms::thermomechanical_tsuzuki2021::temperature_gradient_pair;
+use crate::sph::terms::transport_velocity_adami2013::transport_velocity_pair;
+use crate::sph::terms::viscosity_morris1997::{morris_acceleration, species_density};
+
+/// Which pairs of a normal particle are viscous, with which densities.
+#[derive(Clone, Copy, Debug)]
+pub enum Viscosity<T> {
+    /// Inviscid.
+    Off,
+    /// Every neighbour, μ = ρ ν with ρ the normal fluid's rest density: `eta_sum` = 2μ. The
+    /// single fluid, and `two_fluid.viscosity_pairs = "all"`.
+    AllPairs { eta_sum: T },
+    /// The normal fluid's own viscosity over its own neighbours (SPEC §3):
+    /// mⱼ ν (1/ρ̂ᵢ + 1/ρ̂ⱼ) with ρ̂ = ρ · `share` (ρn/ρ) against normal neighbours; against a wall
+    /// particle 2ν Vw with the wall's own volume and the normal-only ghost velocity.
+    Species { nu: T, share: T },
+}
+
+/// The force pass's constants and the inputs of earlier passes it reads.
+pub struct Forces<'a, T> {
+    /// Sum the pressure and viscous terms (off only to evaluate other terms alone, in tests).
+    pub base: bool,
+    /// Sound speed by kind (for the Riemann solver).
+    pub speed: [T; 3],
+    /// Pairs closer than dp (and farther than `tiny`) use the Riemann pressure, when `riemann`.
+    pub riemann: bool,
+    pub dp: T,
+    pub tiny: T,
+    /// Extra pressure k·p0 of unlike fluid pairs; zero = none.
+    pub interface: T,
+    pub viscosity: Viscosity<T>,
+    /// 0.01 h² of the Morris denominator.
+    pub eps: T,
+    /// The wall's ghost velocity for the normal fluid's viscosity (pass 3).
+    pub ghost_n: &'a [(T, T)],
+    /// Transport-velocity background pressure p_t, when on.
+    pub transport: Option<T>,
+    /// (2ηr/ρn, spin ω0 of normal and wall particles), when the rotational force is on.
+    pub rotational: Option<(T, T)>,
+    /// (dT/dx, σ on the superfluid, −σ ρs/ρn on the normal fluid), when a gradient is set.
+    pub thermomechanical: Option<(T, T, T)>,
+    /// Surface stresses of pass 4, when surface tension is on.
+    pub surface: Option<&'a [Stress<T>]>,
+    /// (CL/ρs, include wall neighbours), when mutual friction is on.
+    pub friction: Option<(T, bool)>,
+}
+
+impl<'a, T: Real> Forces<'a, T> {
+    /// The pass for a scene: every term the parameters turn on. `cl` is the mutual-friction
+    /// coefficient CL at the current time, `ghost_n` and `surface` the outputs of passes 3 and 4.
+    pub fn new(
+        params: &SolverParams,
+        cl: Option<f64>,
+        ghost_n: &'a [(T, T)],
+        surface: Option<&'a [Stress<T>]>,
+    ) -> Self {
+        let tf = params.two_fluid.as_ref();
+        let eta = T::c(super::rest_densities::<f64>(params)[Kind::Normal as usize] * params.nu);
+        let viscosity = if params.nu <= 0.0 {
+            Viscosity::Off
+        } else if tf.is_none_or(|t| t.viscosity_all_pairs) {
+            Viscosity::AllPairs { eta_sum: eta + eta }
+        } else {
+            let t = tf.expect("two-fluid");
+            Viscosity::Species {
+                nu: T::c(params.nu),
+                share: T::c(t.rho_n / (t.rho_s + t.rho_n)),
+            }
+        };
+        Forces {
+            base: true,
+            speed: match tf {
+                Some(t) => t.sound_speed.map(T::c),
+                None => [T::c(params.c0); 3],
+            },
+            riemann: params.riemann,
+            dp: T::c(params.dp),
+            tiny: T::c(1e-9 * params.dp),
+            interface: T::c(tf.map_or(0.0, |t| t.interface_pressure)),
+            viscosity,
+            eps: T::c(0.01 * params.h * params.h),
+            ghost_n,
+            transport: (params.transport_pressure > 0.0).then(|| T::c(params.transport_pressure)),
+            rotational: tf.and_then(|t| t.rotational.map(|c| (T::c(c), T::c(t.spin)))),
+            thermomechanical: tf.and_then(|t| {
+                t.thermomechanical.map(|(g, sigma)| {
+                    (
+                        T::c(g),
+                        T::c(sigma),
+                        -T::c(sigma * (t.rho_s / t.rho_n)),
+                    )
+                })
+            }),
+            surface,
+            friction: tf.and_then(|t| cl.map(|cl| (T::c(cl / t.rho_s), t.wall_friction))),
+        }
+    }
+}
+
+/// One fluid particle's accelerations.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Accel<T> {
+    /// Every term but mutual friction (cm/s²).
+    pub ax: T,
+    pub ay: T,
+    /// Transport-velocity acceleration b.
+    pub bx: T,
+    pub by: T,
+    /// The superfluid's mutual-friction acceleration −Fs/ρs.
+    pub fax: T,
+    pub fay: T,
+    /// Its reaction share gᵢ = mᵢ Fs(i)/(ρs Σₖ Wᵢₖ), for pass 6.
+    pub share_x: T,
+    pub share_y: T,
+}
+
+impl<T: Real> Gather<T> for Forces<'_, T> {
+    type Out = Accel<T>;
+
+    fn gathers(&self, kind: Kind) -> bool {
+        kind.is_fluid()
+    }
+
+    #[inline]
+    fn gather(&self, v: &View<'_, T>, i: usize) -> Accel<T> {
+        let (p, k) = (v.p, v.kernel);
+        let zero = T::zero();
+        let (rho_i, p_i, m_i, vol_i) = (p.rho[i], p.p[i], p.mass[i], p.vol[i]);
+        let ki = p.kind[i];
+        let (vxi, vyi) = (p.vx[i], p.vy[i]);
+        let normal = ki == Kind::Normal;
+        // superfluid particles are inviscid
+        let viscosity = if normal && self.base {
+            self.viscosity
+        } else {
+            Viscosity::Off
+        };
+        let rho_hat_i = match viscosity {
+            Viscosity::Species { share, .. } => species_density(rho_i, share),
+            _ => rho_i,
+        };
+        let has_interface = self.interface > zero;
+        let rotational = self.rotational.filter(|_| normal);
+        let spin_of = |kj: Kind, spin: T| if kj == Kind::Superfluid { zero } else { spin };
+        let friction = self.friction.filter(|_| ki == Kind::Superfluid);
+        let stress_i = self.surface.map(|s| s[i]);
+        let (mut fx, mut fy) = (zero, zero);
+        let (mut avx, mut avy) = (zero, zero);
+        let (mut tbx, mut tby) = (zero, zero);
+        let (mut cx, mut cy) = (zero, zero);
+        let (mut tx, mut ty) = (zero, zero);
+        let (mut sfx, mut sfy) = (zero, zero);
+        let (mut mfx, mut mfy, mut mfw) = (zero, zero, zero);
+        v.pairs(i, |q| {
+            let j = q.j;
+            let (dx, dy) = (q.dx, q.dy);
+            let r = q.r2.sqrt();
+            let f = k.grad_factor(r);
+            let kj = p.kind[j];
+            let vol_j = p.vol[j];
+            if self.base {
+                let (rho_j, p_j, m_j) = (p.rho[j], p.p[j], p.mass[j]);
+                let (vxj, vyj) = if kj == Kind::Wall {
+                    (p.gx[j], p.gy[j])
+                } else {
+                    (p.vx[j], p.vy[j])
+                };
+                let mut pt = if self.riemann && r < self.dp && r > self.tiny {
+                    let c = T::c(0.5) * (self.speed[ki as usize] + self.speed[kj as usize]);
+                    riemann_pressure(rho_i, p_i, vxi, vyi, rho_j, p_j, vxj, vyj, dx, dy, r, c)
+                } else {
+                    inter_particle_pressure(rho_i, p_i, rho_j, p_j)
+                };
+                if has_interface && kj != ki && kj != Kind::Wall {
+                    pt += self.interface;
+                }
+                let (a, b) = pressure_force_pair(vol_i, vol_j, pt, f, dx, dy);
+                fx += a;
+                fy += b;
+                if let Some(p_t) = self.transport {
+                    let (a, b) = transport_velocity_pair(vol_i, vol_j, p_t, f, dx, dy);
+                    tbx += a;
+                    tby += b;
+                }
+                // (η sum, ρi, ρj, velocity of j) of a viscous pair
+                let pair = match viscosity {
+                    Viscosity::Off => None,
+                    Viscosity::AllPairs { eta_sum } => Some((eta_sum, rho_i, rho_j, vxj, vyj)),
+                    Viscosity::Species { nu, share } => match kj {
+                        Kind::Superfluid => None,
+                        Kind::Wall => {
+                            let (gx, gy) = self.ghost_n[j];
+                            Some(((nu + nu) * rho_j, rho_j, rho_j, gx, gy))
+                        }
+                        Kind::Normal => {
+                            let rj = species_density(rho_j, share);
+                            Some((nu * (rho_hat_i + rj), rho_hat_i, rj, vxj, vyj))
+                        }
+                    },
+                };
+                if let Some((es, ri, rj, ux, uy)) = pair {
+                    let (a, b) = morris_acceleration(
+                        m_j,
+                        es,
+                        ri,
+                        rj,
+                        f,
+                        r * r,
+                        self.eps,
+                        vxi - ux,
+                        vyi - uy,
+                    );
+                    avx += a;
+                    avy += b;
+                }
+            }
+            if let Some((_, spin)) = rotational {
+                let (a, b) = curl_pair(vol_j, f, dx, dy, spin + spin_of(kj, spin));
+                cx += a;
+                cy += b;
+            }
+            if let Some((g, _, _)) = self.thermomechanical {
+                // Tⱼ − Tᵢ = g (xⱼ − xᵢ) = −g dx
+                let (a, b) = temperature_gradient_pair(vol_j, -g * dx, f, dx, dy);
+                tx += a;
+                ty += b;
+            }
+            if let (Some(s), Some(si)) = (self.surface, stress_i) {
+                if kj.is_fluid() {
+                    let (a, b) = surface_force_pair(vol_i, si, vol_j, s[j], f, dx, dy);
+                    sfx += a;
+                    sfy += b;
+                }
+            }
+            if let Some((_, walls)) = friction {
+                if kj == Kind::Normal || (walls && kj == Kind::Wall) {
+                    let w = k.w(r);
+                    mfx += w * (vxi - p.vx[j]);
+                    mfy += w * (vyi - p.vy[j]);
+                    mfw += w;
+                }
+            }
+        });
+        let (mut ax, mut ay) = (fx / m_i + avx, fy / m_i + avy);
+        if let Some((coef, _)) = self.rotational {
+            // zero on superfluid particles (added all the same, as a sum of separate passes did)
+            ax += coef * cx;
+            ay += coef * cy;
+        }
+        if let Some((_, s_s, s_n)) = self.thermomechanical {
+            let s = if ki == Kind::Superfluid { s_s } else { s_n };
+            ax += s * tx;
+            ay += s * ty;
+        }
+        if self.surface.is_some() {
+            ax += sfx / m_i;
+            ay += sfy / m_i;
+        }
+        let ((fax, fay), (share_x, share_y)) = match friction {
+            Some((cl_s, _)) => mutual_friction_superfluid(cl_s, (mfx, mfy), mfw, m_i),
+            None => ((zero, zero), (zero, zero)),
+        };
+        let (bx, by) = if self.transport.is_some() {
+            (tbx / m_i, tby / m_i)
+        } else {
+            (zero, zero)
+        };
+        Accel {
+            ax,
+            ay,
+            bx,
+            by,
+            fax,
+            fay,
+            share_x,
+            share_y,
+        }
+    }
+}

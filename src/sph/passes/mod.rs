@@ -1,0 +1,68 @@
+//! The passes of one step, written once for every backend. Each pass says, for one particle, which
+//! neighbours it gathers over, which terms (from `sph::terms`) it sums and in which order, and what
+//! it returns; a backend only maps [`Gather::gather`] over the particles (rayon on the CPU; a WGSL
+//! file of the same stem will mirror each pass on the GPU) and stores the outputs.
+//!
+//! The step runs them in this order, each reading only what the earlier ones wrote:
+//!
+//! 1. [`density`]: kernel sum → density, volume, Tait pressure; the pair-collision velocity
+//!    correction from the same pairs (both read positions and pre-collision velocities only).
+//! 2. [`pressure`]: the Shepard-like interpolant of the Tait pressure over fluid neighbours.
+//! 3. [`walls`]: the Adami ghost state of every wall particle from its fluid neighbours.
+//! 4. [`colour`]: the Hu–Adams surface stress, only when the scene has surface tension.
+//! 5. [`forces`]: every acceleration of a fluid particle in one sum over its neighbours:
+//!    pressure (Hu–Adams, Riemann for close pairs), viscosity (Morris), transport velocity,
+//!    rotational force, thermomechanical force, surface force, and the superfluid's mutual
+//!    friction with the share of its reaction that each normal neighbour will receive.
+//! 6. [`reaction`]: each normal particle gathers the mutual-friction reaction of its superfluid
+//!    neighbours (a second gather, so the sum does not depend on threads).
+//!
+//! Every pass is a gather (no particle writes into another's output), so results are the same
+//! on any number of threads and need no atomics on a GPU. Pair geometry is recomputed from the
+//! positions in each pass rather than stored: memory traffic, not arithmetic, limits the step.
+
+pub mod colour;
+pub mod density;
+pub mod forces;
+pub mod pressure;
+pub mod reaction;
+pub mod walls;
+
+use super::grid::{Neighbours, Pair};
+use super::kernel::CubicSpline;
+use super::real::Real;
+use super::state::{Kind, Particles};
+
+/// What every gather reads: the state as the previous passes left it, the neighbour lists and
+/// the kernel.
+pub struct View<'a, T> {
+    pub p: &'a Particles<T>,
+    pub nb: &'a Neighbours<T>,
+    pub kernel: &'a CubicSpline<T>,
+}
+
+impl<T: Real> View<'_, T> {
+    /// Calls `f` for each neighbour of i within the kernel support, in ascending index.
+    #[inline(always)]
+    pub fn pairs(&self, i: usize, f: impl FnMut(Pair<T>)) {
+        self.nb.for_each(i, &self.p.x, &self.p.y, f)
+    }
+}
+
+/// One pass: a sum over the neighbours of each particle that takes part.
+pub trait Gather<T: Real>: Sync {
+    /// What one particle's sum gives.
+    type Out: Copy + Default + Send + Sync;
+    /// Whether a particle of this kind takes part; the others get `Out::default()`.
+    fn gathers(&self, kind: Kind) -> bool;
+    /// The sum of particle i.
+    fn gather(&self, v: &View<'_, T>, i: usize) -> Self::Out;
+}
+
+/// Rest density by particle kind (all ρ0 for a single fluid).
+pub fn rest_densities<T: Real>(params: &super::params::SolverParams) -> [T; 3] {
+    match &params.two_fluid {
+        Some(tf) => tf.rest_density.map(T::c),
+        None => [T::c(params.rho0); 3],
+    }
+}
