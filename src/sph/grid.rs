@@ -223,6 +223,27 @@ impl<T: Real> Neighbours<T> {
         }
     }
 
+    /// Calls `f` for every candidate j of particle i (within 2h + skin), in ascending j, without
+    /// the support test: for sums weighted by W or ∇W, which vanish beyond 2h, so the far
+    /// candidates add exact zeros and the loop has no unpredictable branch.
+    #[inline(always)]
+    pub fn for_each_candidate(&self, i: usize, x: &[T], y: &[T], mut f: impl FnMut(Pair<T>)) {
+        let s = i * self.stride;
+        let (xi, yi) = (x[i], y[i]);
+        let (px, py) = (self.periodic_x, self.periodic_y);
+        for &j in &self.cand[s..s + self.cand_count[i] as usize] {
+            let j = j as usize;
+            let dx = min_image(xi - x[j], self.lx, px);
+            let dy = min_image(yi - y[j], self.ly, py);
+            f(Pair {
+                j,
+                dx,
+                dy,
+                r2: dx * dx + dy * dy,
+            });
+        }
+    }
+
     /// The neighbours of particle i within the kernel support, collected (for tests and analysis;
     /// passes use [`Neighbours::for_each`]).
     pub fn of(&self, i: usize, x: &[T], y: &[T]) -> Vec<Pair<T>> {

@@ -42,10 +42,14 @@ pub struct View<'a, T> {
 }
 
 impl<T: Real> View<'_, T> {
-    /// Calls `f` for each neighbour of i within the kernel support, in ascending index.
+    /// Calls `f` for each candidate neighbour of i (within 2h + skin), in ascending index. Every
+    /// pass weights its pair terms by W or ∇W, which are exactly zero beyond the support 2h, so
+    /// candidates beyond it add zeros: the sums equal those over the neighbours within 2h, and
+    /// the loop has no unpredictable branch. A term that is not weighted by the kernel must test
+    /// `r2` itself (the pair collision does).
     #[inline(always)]
     pub fn pairs(&self, i: usize, f: impl FnMut(Pair<T>)) {
-        self.nb.for_each(i, &self.p.x, &self.p.y, f)
+        self.nb.for_each_candidate(i, &self.p.x, &self.p.y, f)
     }
 }
 
