@@ -16,13 +16,13 @@ use crate::sph::params::SolverParams;
 use crate::sph::real::Real;
 use crate::sph::state::Kind;
 use crate::sph::terms::mutual_friction_tsuzuki2021::mutual_friction_superfluid;
-use crate::sph::terms::pressure_hu_adams2006::{inter_particle_pressure, pressure_force_pair};
-use crate::sph::terms::riemann_zhang2017::riemann_pressure;
+use crate::sph::terms::pressure_hu_adams2006::{inter_particle_pressure_inv, pressure_force_pair};
+use crate::sph::terms::riemann_zhang2017::riemann_pressure_inv;
 use crate::sph::terms::rotational_viscosity_tsuzuki2021::curl_pair;
 use crate::sph::terms::surface_tension_hu_adams2006::{surface_force_pair, Stress};
 use crate::sph::terms::thermomechanical_tsuzuki2021::temperature_gradient_pair;
 use crate::sph::terms::transport_velocity_adami2013::transport_velocity_pair;
-use crate::sph::terms::viscosity_morris1997::{morris_acceleration, species_density};
+use crate::sph::terms::viscosity_morris1997::morris_acceleration_coef;
 
 /// Which pairs of a normal particle are viscous, with which densities.
 #[derive(Clone, Copy, Debug)]
@@ -33,17 +33,19 @@ pub enum Viscosity<T> {
     /// single fluid, and `two_fluid.viscosity_pairs = "all"`.
     AllPairs { eta_sum: T },
     /// The normal fluid's own viscosity over its own neighbours (SPEC §3):
-    /// mⱼ ν (1/ρ̂ᵢ + 1/ρ̂ⱼ) with ρ̂ = ρ · `share` (ρn/ρ) against normal neighbours; against a wall
+    /// mⱼ ν (1/ρ̂ᵢ + 1/ρ̂ⱼ) with ρ̂ = ρ · share (ρn/ρ) against normal neighbours; against a wall
     /// particle 2ν Vw with the wall's own volume and the normal-only ghost velocity.
-    Species { nu: T, share: T },
+    /// `inv_share` = ρ/ρn.
+    Species { nu: T, inv_share: T },
 }
 
 /// The force pass's constants and the inputs of earlier passes it reads.
 pub struct Forces<'a, T> {
     /// Sum the pressure and viscous terms (off only to evaluate other terms alone, in tests).
     pub base: bool,
-    /// Sound speed by kind (for the Riemann solver).
-    pub speed: [T; 3],
+    /// The pair's sound speed c̄ = (cᵢ + cⱼ)/2 by kinds, and 1/c̄ (for the Riemann solver).
+    pub speed: [[T; 3]; 3],
+    pub inv_speed: [[T; 3]; 3],
     /// Pairs closer than dp (and farther than `tiny`) use the Riemann pressure, when `riemann`.
     pub riemann: bool,
     pub dp: T,
@@ -86,15 +88,20 @@ impl<'a, T: Real> Forces<'a, T> {
             let t = tf.expect("two-fluid");
             Viscosity::Species {
                 nu: T::c(params.nu),
-                share: T::c(t.rho_n / (t.rho_s + t.rho_n)),
+                inv_share: T::c((t.rho_s + t.rho_n) / t.rho_n),
             }
         };
+        let c: [f64; 3] = match tf {
+            Some(t) => t.sound_speed,
+            None => [params.c0; 3],
+        };
+        let pair_speed = |a: usize, b: usize| 0.5 * (c[a] + c[b]);
         Forces {
             base: true,
-            speed: match tf {
-                Some(t) => t.sound_speed.map(T::c),
-                None => [T::c(params.c0); 3],
-            },
+            speed: std::array::from_fn(|a| std::array::from_fn(|b| T::c(pair_speed(a, b)))),
+            inv_speed: std::array::from_fn(|a| {
+                std::array::from_fn(|b| T::c(1.0 / pair_speed(a, b)))
+            }),
             riemann: params.riemann,
             dp: T::c(params.dp),
             tiny: T::c(1e-9 * params.dp),
@@ -116,6 +123,16 @@ impl<'a, T: Real> Forces<'a, T> {
             surface,
             friction: tf.and_then(|t| cl.map(|cl| (T::c(cl / t.rho_s), t.wall_friction))),
         }
+    }
+}
+
+/// `a` where `c`, else `b`, written so that the compiler can blend instead of branch.
+#[inline(always)]
+fn select<T: Real>(c: bool, a: T, b: T) -> T {
+    if c {
+        a
+    } else {
+        b
     }
 }
 
@@ -143,28 +160,66 @@ impl<T: Real> Gather<T> for Forces<'_, T> {
         kind.is_fluid()
     }
 
+    /// Dispatches to the sum compiled for this particle's terms: a normal particle has viscosity
+    /// and the rotational force, a superfluid one mutual friction. Terms a sum does not have
+    /// cost it nothing (their accumulators would otherwise fill the registers and spill).
     #[inline]
     fn gather(&self, v: &View<'_, T>, i: usize) -> Accel<T> {
+        let ki = v.p.kind[i];
+        let normal = ki == Kind::Normal;
+        let visc = normal && self.base && !matches!(self.viscosity, Viscosity::Off);
+        let rot = normal && self.rotational.is_some();
+        let fric = ki == Kind::Superfluid && self.friction.is_some();
+        let extra =
+            self.transport.is_some() || self.thermomechanical.is_some() || self.surface.is_some();
+        macro_rules! sum {
+            ($($v:literal, $r:literal, $f:literal, $e:literal);*) => {
+                match (visc, rot, fric, extra) {
+                    $(($v, $r, $f, $e) => self.sum::<$v, $r, $f, $e>(v, i),)*
+                }
+            };
+        }
+        sum!(
+            false, false, false, false; false, false, false, true;
+            false, false, true, false; false, false, true, true;
+            false, true, false, false; false, true, false, true;
+            false, true, true, false; false, true, true, true;
+            true, false, false, false; true, false, false, true;
+            true, false, true, false; true, false, true, true;
+            true, true, false, false; true, true, false, true;
+            true, true, true, false; true, true, true, true
+        )
+    }
+}
+
+impl<T: Real> Forces<'_, T> {
+    /// The sum of particle i with viscosity (`VISC`), the rotational force (`ROT`), mutual
+    /// friction (`FRIC`) and the rarer terms (`EXTRA`: transport velocity, thermomechanical,
+    /// surface force) compiled in or out.
+    #[inline(always)]
+    fn sum<const VISC: bool, const ROT: bool, const FRIC: bool, const EXTRA: bool>(
+        &self,
+        v: &View<'_, T>,
+        i: usize,
+    ) -> Accel<T> {
         let (p, k) = (v.p, v.kernel);
         let zero = T::zero();
         let (rho_i, p_i, m_i, vol_i) = (p.rho[i], p.p[i], p.mass[i], p.vol[i]);
         let ki = p.kind[i];
         let (vxi, vyi) = (p.vx[i], p.vy[i]);
-        let normal = ki == Kind::Normal;
         // superfluid particles are inviscid
-        let viscosity = if normal && self.base {
-            self.viscosity
-        } else {
-            Viscosity::Off
-        };
-        let rho_hat_i = match viscosity {
-            Viscosity::Species { share, .. } => species_density(rho_i, share),
-            _ => rho_i,
+        let viscosity = if VISC { self.viscosity } else { Viscosity::Off };
+        // reciprocals once per particle; per pair the pass divides three times (1/r, 1/(ρᵢ + ρⱼ)
+        // and the Morris denominator): the divider limits this loop
+        let inv_rho_i = T::one() / rho_i;
+        let inv_rho_hat_i = match viscosity {
+            Viscosity::Species { inv_share, .. } => inv_rho_i * inv_share,
+            _ => inv_rho_i,
         };
         let has_interface = self.interface > zero;
-        let rotational = self.rotational.filter(|_| normal);
+        let rotational = self.rotational.filter(|_| ROT);
         let spin_of = |kj: Kind, spin: T| if kj == Kind::Superfluid { zero } else { spin };
-        let friction = self.friction.filter(|_| ki == Kind::Superfluid);
+        let friction = self.friction.filter(|_| FRIC);
         let stress_i = self.surface.map(|s| s[i]);
         let (mut fx, mut fy) = (zero, zero);
         let (mut avx, mut avy) = (zero, zero);
@@ -177,7 +232,8 @@ impl<T: Real> Gather<T> for Forces<'_, T> {
             let j = q.j;
             let (dx, dy) = (q.dx, q.dy);
             let r = q.r2.sqrt();
-            let f = k.grad_factor(r);
+            let inv_r = T::one() / r.max(self.tiny);
+            let f = k.grad_factor_inv_r(r, inv_r);
             let kj = p.kind[j];
             let vol_j = p.vol[j];
             if self.base {
@@ -187,51 +243,61 @@ impl<T: Real> Gather<T> for Forces<'_, T> {
                 } else {
                     (p.vx[j], p.vy[j])
                 };
+                let inv_rho_sum = T::one() / (rho_i + rho_j);
                 let mut pt = if self.riemann && r < self.dp && r > self.tiny {
-                    let c = T::c(0.5) * (self.speed[ki as usize] + self.speed[kj as usize]);
-                    riemann_pressure(rho_i, p_i, vxi, vyi, rho_j, p_j, vxj, vyj, dx, dy, r, c)
+                    let (a, b) = (ki as usize, kj as usize);
+                    riemann_pressure_inv(
+                        rho_i,
+                        p_i,
+                        vxi,
+                        vyi,
+                        rho_j,
+                        p_j,
+                        vxj,
+                        vyj,
+                        dx * inv_r,
+                        dy * inv_r,
+                        self.speed[a][b],
+                        self.inv_speed[a][b],
+                        inv_rho_sum,
+                    )
                 } else {
-                    inter_particle_pressure(rho_i, p_i, rho_j, p_j)
+                    inter_particle_pressure_inv(rho_i, p_i, rho_j, p_j, inv_rho_sum)
                 };
-                if has_interface && kj != ki && kj != Kind::Wall {
-                    pt += self.interface;
+                if has_interface {
+                    pt += select(kj != ki && kj != Kind::Wall, self.interface, zero);
                 }
                 let (a, b) = pressure_force_pair(vol_i, vol_j, pt, f, dx, dy);
                 fx += a;
                 fy += b;
-                if let Some(p_t) = self.transport {
+                if let Some(p_t) = self.transport.filter(|_| EXTRA) {
                     let (a, b) = transport_velocity_pair(vol_i, vol_j, p_t, f, dx, dy);
                     tbx += a;
                     tby += b;
                 }
-                // (η sum, ρi, ρj, velocity of j) of a viscous pair
+                // (mⱼ (ηᵢ + ηⱼ)/(ρᵢ ρⱼ), velocity of j) of a viscous pair, by selects on the
+                // neighbour's kind (the species are drawn at random): a superfluid neighbour gets
+                // a zero coefficient, so it adds exact zeros
                 let pair = match viscosity {
                     Viscosity::Off => None,
-                    Viscosity::AllPairs { eta_sum } => Some((eta_sum, rho_i, rho_j, vxj, vyj)),
-                    Viscosity::Species { nu, share } => match kj {
-                        Kind::Superfluid => None,
-                        Kind::Wall => {
-                            let (gx, gy) = self.ghost_n[j];
-                            Some(((nu + nu) * rho_j, rho_j, rho_j, gx, gy))
-                        }
-                        Kind::Normal => {
-                            let rj = species_density(rho_j, share);
-                            Some((nu * (rho_hat_i + rj), rho_hat_i, rj, vxj, vyj))
-                        }
-                    },
+                    Viscosity::AllPairs { eta_sum } => {
+                        Some((eta_sum * vol_j * inv_rho_i, vxj, vyj))
+                    }
+                    Viscosity::Species { nu, inv_share } => {
+                        let wall = kj == Kind::Wall;
+                        let (gx, gy) = self.ghost_n[j];
+                        let normal_j = nu * (vol_j * inv_share + m_j * inv_rho_hat_i);
+                        let coef = select(
+                            kj == Kind::Superfluid,
+                            zero,
+                            select(wall, (nu + nu) * vol_j, normal_j),
+                        );
+                        Some((coef, select(wall, gx, vxj), select(wall, gy, vyj)))
+                    }
                 };
-                if let Some((es, ri, rj, ux, uy)) = pair {
-                    let (a, b) = morris_acceleration(
-                        m_j,
-                        es,
-                        ri,
-                        rj,
-                        f,
-                        r * r,
-                        self.eps,
-                        vxi - ux,
-                        vyi - uy,
-                    );
+                if let Some((coef, ux, uy)) = pair {
+                    let (a, b) =
+                        morris_acceleration_coef(coef, f, r * r, self.eps, vxi - ux, vyi - uy);
                     avx += a;
                     avy += b;
                 }
@@ -241,13 +307,13 @@ impl<T: Real> Gather<T> for Forces<'_, T> {
                 cx += a;
                 cy += b;
             }
-            if let Some((g, _, _)) = self.thermomechanical {
+            if let Some((g, _, _)) = self.thermomechanical.filter(|_| EXTRA) {
                 // Tⱼ − Tᵢ = g (xⱼ − xᵢ) = −g dx
                 let (a, b) = temperature_gradient_pair(vol_j, -g * dx, f, dx, dy);
                 tx += a;
                 ty += b;
             }
-            if let (Some(s), Some(si)) = (self.surface, stress_i) {
+            if let (Some(s), Some(si), true) = (self.surface, stress_i, EXTRA) {
                 if kj.is_fluid() {
                     let (a, b) = surface_force_pair(vol_i, si, vol_j, s[j], f, dx, dy);
                     sfx += a;
@@ -255,12 +321,11 @@ impl<T: Real> Gather<T> for Forces<'_, T> {
                 }
             }
             if let Some((_, walls)) = friction {
-                if kj == Kind::Normal || (walls && kj == Kind::Wall) {
-                    let w = k.w(r);
-                    mfx += w * (vxi - p.vx[j]);
-                    mfy += w * (vyi - p.vy[j]);
-                    mfw += w;
-                }
+                let coupled = kj == Kind::Normal || (walls && kj == Kind::Wall);
+                let w = select(coupled, k.w(r), zero);
+                mfx += w * (vxi - p.vx[j]);
+                mfy += w * (vyi - p.vy[j]);
+                mfw += w;
             }
         });
         let (mut ax, mut ay) = (fx / m_i + avx, fy / m_i + avy);
