@@ -96,8 +96,9 @@ impl<T: Real> CpuBackend<T> {
         };
         b.resort();
         b.evaluate();
-        b.check()?;
-        b.dt = b.next_dt();
+        let (dt, bad) = b.scan();
+        b.check(bad)?;
+        b.dt = dt;
         Ok(b)
     }
 
@@ -217,31 +218,14 @@ impl<T: Real> CpuBackend<T> {
         }
     }
 
-    fn next_dt(&self) -> f64 {
-        let p = &self.particles;
-        let (vmax2, amax2) = (0..p.len())
-            .into_par_iter()
-            .filter(|&i| p.kind[i].is_fluid())
-            .map(|i| {
-                let v2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i];
-                let a2 = p.ax[i] * p.ax[i] + p.ay[i] * p.ay[i];
-                (v2.f64(), a2.f64())
-            })
-            .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
-        self.params.time_step(vmax2.sqrt(), amax2.sqrt())
-    }
-
-    /// Stops the run on non-finite values, a fluid particle outside the domain, or a fluid speed above
-    /// the sound speed (the weakly compressible model no longer holds).
-    fn check(&self) -> Result<(), BlowUp> {
+    /// The time step from the fluid's largest speed and acceleration, and the first fluid
+    /// particle (lowest index) whose state is unphysical, in one pass over the particles.
+    fn scan(&self) -> (f64, Option<usize>) {
         let p = &self.particles;
         let d = self.params.domain;
         let margin = 2.0 * self.params.h;
         let c0 = self.params.c_max;
-        let bad = (0..p.len()).into_par_iter().find_first(|&i| {
-            if !p.kind[i].is_fluid() {
-                return false;
-            }
+        let bad = |i: usize| {
             let vals = [
                 p.x[i], p.y[i], p.vx[i], p.vy[i], p.rho[i], p.p[i], p.ax[i], p.ay[i],
             ];
@@ -255,7 +239,30 @@ impl<T: Real> CpuBackend<T> {
                 return true;
             }
             (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]).f64() > c0 * c0
-        });
+        };
+        let (vmax2, amax2, first_bad) = (0..p.len())
+            .into_par_iter()
+            .with_min_len(1024)
+            .filter(|&i| p.kind[i].is_fluid())
+            .map(|i| {
+                let v2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i];
+                let a2 = p.ax[i] * p.ax[i] + p.ay[i] * p.ay[i];
+                (v2.f64(), a2.f64(), if bad(i) { i } else { usize::MAX })
+            })
+            .reduce(
+                || (0.0, 0.0, usize::MAX),
+                |a, b| (a.0.max(b.0), a.1.max(b.1), a.2.min(b.2)),
+            );
+        let dt = self.params.time_step(vmax2.sqrt(), amax2.sqrt());
+        (dt, (first_bad != usize::MAX).then_some(first_bad))
+    }
+
+    /// Stops the run on non-finite values, a fluid particle outside the domain, or a fluid speed
+    /// above the sound speed (the weakly compressible model no longer holds); `bad` from
+    /// [`CpuBackend::scan`].
+    fn check(&self, bad: Option<usize>) -> Result<(), BlowUp> {
+        let p = &self.particles;
+        let c0 = self.params.c_max;
         let Some(i) = bad else { return Ok(()) };
         let names = ["x", "y", "vx", "vy", "density", "pressure", "ax", "ay"];
         let vals = [
@@ -290,20 +297,33 @@ impl<T: Real> CpuBackend<T> {
         if let WallMotion::Rotating { omega, cx, cy } = self.params.wall_motion {
             let (s, c) = (omega * self.time).sin_cos();
             let p = &mut self.particles;
-            for i in 0..p.len() {
-                if p.kind[i] != Kind::Wall {
-                    continue;
-                }
-                let (x0, y0) = self.wall_origin[p.id[i] as usize];
-                let (rx, ry) = (x0 - cx, y0 - cy);
-                let (x, y) = (c * rx - s * ry, s * rx + c * ry);
-                p.x[i] = T::c(cx + x);
-                p.y[i] = T::c(cy + y);
-                p.vx[i] = T::c(-omega * y);
-                p.vy[i] = T::c(omega * x);
-                p.ax[i] = T::c(-omega * omega * x);
-                p.ay[i] = T::c(-omega * omega * y);
-            }
+            let (kind, id, origin) = (&p.kind, &p.id, &self.wall_origin);
+            (
+                p.x.par_iter_mut(),
+                p.y.par_iter_mut(),
+                p.vx.par_iter_mut(),
+                p.vy.par_iter_mut(),
+                p.ax.par_iter_mut(),
+                p.ay.par_iter_mut(),
+                kind.par_iter(),
+                id.par_iter(),
+            )
+                .into_par_iter()
+                .with_min_len(1024)
+                .for_each(|(px, py, vx, vy, ax, ay, k, id)| {
+                    if *k != Kind::Wall {
+                        return;
+                    }
+                    let (x0, y0) = origin[*id as usize];
+                    let (rx, ry) = (x0 - cx, y0 - cy);
+                    let (x, y) = (c * rx - s * ry, s * rx + c * ry);
+                    *px = T::c(cx + x);
+                    *py = T::c(cy + y);
+                    *vx = T::c(-omega * y);
+                    *vy = T::c(omega * x);
+                    *ax = T::c(-omega * omega * x);
+                    *ay = T::c(-omega * omega * y);
+                });
         }
     }
 }
@@ -323,13 +343,10 @@ fn kick<T: Real>(p: &mut Particles<T>, half_dt: T) {
         });
 }
 
-/// Drift x += (v + b dt/2) dt on fluid particles (b the transport-velocity term, zero when off),
-/// wrapped into periodic directions.
-fn drift<T: Real>(p: &mut Particles<T>, dt: T, params: &SolverParams) {
+/// Half kick v += a dt/2, then drift x += (v + b dt/2) dt, on fluid particles (b the
+/// transport-velocity term, zero when off), wrapped into periodic directions.
+fn kick_drift<T: Real>(p: &mut Particles<T>, dt: T, params: &SolverParams) {
     let d = params.domain;
-    let kind = &p.kind;
-    let (vx, vy) = (&p.vx, &p.vy);
-    let (bx, by) = (&p.bx, &p.by);
     let half_dt = T::c(0.5) * dt;
     let wrap = |v: T, lo: f64, len: f64| {
         let (lo, len) = (T::c(lo), T::c(len));
@@ -341,13 +358,25 @@ fn drift<T: Real>(p: &mut Particles<T>, dt: T, params: &SolverParams) {
             v
         }
     };
-    p.x.par_iter_mut()
-        .zip(p.y.par_iter_mut())
-        .enumerate()
-        .for_each(|(i, (x, y))| {
-            if kind[i].is_fluid() {
-                *x += (vx[i] + bx[i] * half_dt) * dt;
-                *y += (vy[i] + by[i] * half_dt) * dt;
+    (
+        p.x.par_iter_mut(),
+        p.y.par_iter_mut(),
+        p.vx.par_iter_mut(),
+        p.vy.par_iter_mut(),
+        p.ax.par_iter(),
+        p.ay.par_iter(),
+        p.bx.par_iter(),
+        p.by.par_iter(),
+        p.kind.par_iter(),
+    )
+        .into_par_iter()
+        .with_min_len(1024)
+        .for_each(|(x, y, vx, vy, ax, ay, bx, by, k)| {
+            if k.is_fluid() {
+                *vx += *ax * half_dt;
+                *vy += *ay * half_dt;
+                *x += (*vx + *bx * half_dt) * dt;
+                *y += (*vy + *by * half_dt) * dt;
                 if d.periodic_x {
                     *x = wrap(*x, d.x0, d.width());
                 }
@@ -531,8 +560,7 @@ impl<T: Real> Backend for CpuBackend<T> {
         let dt = self.dt;
         let half = T::c(0.5 * dt);
         self.timers.time("integrate", || {
-            kick(&mut self.particles, half);
-            drift(&mut self.particles, T::c(dt), &self.params);
+            kick_drift(&mut self.particles, T::c(dt), &self.params);
         });
         self.time += dt;
         self.steps += 1;
@@ -546,10 +574,9 @@ impl<T: Real> Backend for CpuBackend<T> {
         self.timers
             .time("integrate", || kick(&mut self.particles, half));
         let t0 = std::time::Instant::now();
-        let checked = self.check();
-        let dt = self.next_dt();
+        let (dt, bad) = self.scan();
         *self.timers.stages.entry("check").or_default() += t0.elapsed();
-        checked?;
+        self.check(bad)?;
         self.dt = dt;
         Ok(())
     }
