@@ -60,6 +60,9 @@ pub struct Overrides {
     /// RNG seed; sets scene.seed.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Solver backend: cpu (the only one built so far); sets run.backend.
+    #[arg(long, value_name = "NAME")]
+    pub backend: Option<String>,
     /// Overwrite an existing output directory.
     #[arg(long)]
     pub force: bool,
@@ -90,6 +93,9 @@ impl Overrides {
         }
         if let Some(s) = self.seed {
             v.push(format!("scene.seed={s}"));
+        }
+        if let Some(b) = &self.backend {
+            v.push(format!("run.backend={b:?}"));
         }
         v
     }

@@ -8,6 +8,7 @@ pub mod analysis;
 pub mod app;
 pub mod backend;
 pub mod cli;
+pub mod colour;
 pub mod config;
 pub mod error;
 pub mod output;
@@ -17,5 +18,6 @@ pub mod run;
 pub mod scenes;
 pub mod sph;
 pub mod telemetry;
+pub mod validation;
 
 pub use error::{Error, Result};

@@ -8,9 +8,8 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use he4sph::analysis::count::{analyze, image::GreyImage, CountOptions, Method};
-use he4sph::render::frame::{
-    self, cluster_ids, particle_circulation, Field, FrameContext, FrameSettings, Image, View,
-};
+use he4sph::analysis::diagnostics::{cluster_ids, particle_circulation};
+use he4sph::render::frame::{self, Field, FrameContext, FrameSettings, Image, View};
 use he4sph::render::Gpu;
 use he4sph::sph::state::{Kind, Snapshot};
 

@@ -1,4 +1,4 @@
-"""Writes src/render/colormap_tables.rs: 256-entry RGB tables of matplotlib's perceptual colour
+"""Writes src/colour/tables.rs: 256-entry RGB tables of matplotlib's perceptual colour
 maps (viridis, magma, cividis: CC0, van der Walt & Smith; coolwarm: Moreland 2009).
 Run: python3 tools/colormaps.py  (needs matplotlib)."""
 import matplotlib
@@ -16,4 +16,4 @@ for name in NAMES:
         out.append("    " + ", ".join(rows[k:k + 8]) + ",")
     out.append("];")
     out.append("")
-open("src/render/colormap_tables.rs", "w").write("\n".join(out))
+open("src/colour/tables.rs", "w").write("\n".join(out))

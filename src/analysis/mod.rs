@@ -1,7 +1,9 @@
-//! Analysis of run results: SPH interpolation, validation against reference data, fits.
+//! Analysis of run results: SPH interpolation, validation against reference data, fits, and the
+//! diagnostics of a snapshot that frames, Rerun and metrics read.
 
 pub mod clustering;
 pub mod count;
+pub mod diagnostics;
 pub mod fit;
 pub mod ghia;
 pub mod interpolate;

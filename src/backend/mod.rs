@@ -75,3 +75,34 @@ pub trait Backend: Send {
     /// The solver parameters the backend runs with.
     fn params(&self) -> &crate::sph::params::SolverParams;
 }
+
+/// Builds the backend `kind` (a scene's `[run] backend`) over an initial state: with
+/// [`restore`], the one place that names a backend's type.
+pub fn open<T: crate::sph::real::Real>(
+    kind: crate::config::BackendKind,
+    params: crate::sph::params::SolverParams,
+    particles: crate::sph::state::Particles<T>,
+) -> Result<Box<dyn Backend>, BlowUp> {
+    match kind {
+        crate::config::BackendKind::Cpu => Ok(Box::new(cpu::CpuBackend::new(params, particles)?)),
+    }
+}
+
+/// Rebuilds the backend `kind` from a checkpoint: `saved` is the particle state as written (in
+/// the backend's internal order), `initial` the scene's initial state, and time, step and dt
+/// those of the checkpoint, so that the next step is the one the original run would have taken.
+pub fn restore<T: crate::sph::real::Real>(
+    kind: crate::config::BackendKind,
+    params: crate::sph::params::SolverParams,
+    initial: &crate::sph::state::Particles<T>,
+    saved: crate::sph::state::Particles<T>,
+    time: f64,
+    step: u64,
+    dt: f64,
+) -> Box<dyn Backend> {
+    match kind {
+        crate::config::BackendKind::Cpu => Box::new(cpu::CpuBackend::restore(
+            params, initial, saved, time, step, dt,
+        )),
+    }
+}

@@ -3,12 +3,15 @@
 //! allowed range.
 
 pub mod cylinder;
+pub mod frames;
 pub mod reader;
 
 use std::path::Path;
 
 use serde::Serialize;
 
+use crate::colour::ColourMap;
+pub use frames::Field;
 use reader::{set_dotted, Reader};
 pub use reader::{ConfigError, Range};
 
@@ -32,6 +35,26 @@ pub enum Precision {
     F64,
 }
 
+/// Which solver advances the particles (`[run] backend`). Only the CPU backend is built; the
+/// GPU solver will join as a second variant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BackendKind {
+    /// `backend::cpu`, rayon over the particles.
+    Cpu,
+}
+
+impl BackendKind {
+    /// The values `[run] backend` and `--backend` accept.
+    pub const NAMES: &'static [&'static str] = &["cpu"];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            BackendKind::Cpu => "cpu",
+        }
+    }
+}
+
 /// `[run]`: how long and how the solver runs.
 #[derive(Clone, Debug, Serialize)]
 pub struct RunSection {
@@ -45,6 +68,11 @@ pub struct RunSection {
     pub precision: Precision,
     /// Worker threads; 0 = one per core. Default 0.
     pub threads: u64,
+    /// `"cpu"`, the only backend so far (`--backend` sets it). Default `"cpu"`. The manifest
+    /// records the backend that ran as its `backend` entry, so the scene's copy is not repeated
+    /// there.
+    #[serde(skip)]
+    pub backend: BackendKind,
 }
 
 impl Default for RunSection {
@@ -55,6 +83,7 @@ impl Default for RunSection {
             safety: 1.0,
             precision: Precision::F64,
             threads: 0,
+            backend: BackendKind::Cpu,
         }
     }
 }
@@ -78,10 +107,12 @@ pub struct OutputSection {
     pub frame_width: u64,
     /// Fields drawn: species, speed, spin, pressure, cluster, circulation, velocity, forces.
     /// Default ["species"].
-    pub fields: Vec<String>,
-    /// Colour map of the continuous fields ("auto": speed viridis, spin cividis, pressure
-    /// coolwarm; or viridis, magma, cividis, coolwarm). Default "auto".
-    pub colormap: String,
+    pub fields: Vec<Field>,
+    /// Colour map of all continuous fields; `None` is "auto" (speed viridis, spin cividis,
+    /// pressure coolwarm). The scene names viridis, magma, cividis, coolwarm or auto. Default
+    /// "auto".
+    #[serde(serialize_with = "auto_or_name")]
+    pub colormap: Option<ColourMap>,
     /// Top of the speed scale (cm/s); 0 = 1.2 × the scene's reference speed. Default 0.
     pub speed_max: f64,
     /// Disc radius over the true radius √(V/π). Default 1.
@@ -103,8 +134,8 @@ impl Default for OutputSection {
             vtk_every: 0,
             frame_every: 0,
             frame_width: 1024,
-            fields: vec!["species".into()],
-            colormap: "auto".into(),
+            fields: vec![Field::Species],
+            colormap: None,
             speed_max: 0.0,
             frame_radius_factor: 1.0,
             arrows_across: 24,
@@ -345,6 +376,19 @@ impl Scene {
                 _ => Precision::F64,
             },
             threads: r.u64("run.threads", d.threads, 0, 1024)?,
+            backend: match r.opt_string("run.backend")?.as_deref() {
+                None | Some("cpu") => BackendKind::Cpu,
+                Some(other) => {
+                    return Err(ConfigError::new(
+                        file,
+                        "run.backend",
+                        format!(
+                            "`run.backend` = \"{other}\" is not available; choose one of {} (the GPU solver is not built yet)",
+                            BackendKind::NAMES.join(", ")
+                        ),
+                    ))
+                }
+            },
         };
         let d = OutputSection::default();
         let output = OutputSection {
@@ -363,11 +407,15 @@ impl Scene {
             vtk_every: r.u64("output.vtk_every", d.vtk_every, 0, u64::MAX >> 1)?,
             frame_every: r.u64("output.frame_every", d.frame_every, 0, u64::MAX >> 1)?,
             frame_width: r.u64("output.frame_width", d.frame_width, 16, 8192)?,
-            fields: r.string_list("output.fields", &["species"], crate::render::Field::NAMES)?,
+            fields: r
+                .string_list("output.fields", &["species"], Field::NAMES)?
+                .iter()
+                .filter_map(|f| Field::parse(f))
+                .collect(),
             colormap: {
                 let mut allowed = vec!["auto"];
-                allowed.extend_from_slice(crate::render::colormap::ColourMap::NAMES);
-                r.choice("output.colormap", &d.colormap, &allowed)?
+                allowed.extend_from_slice(ColourMap::NAMES);
+                ColourMap::parse(&r.choice("output.colormap", "auto", &allowed)?)
             },
             speed_max: r.f64(
                 "output.speed_max",
@@ -522,12 +570,7 @@ impl Scene {
     /// Checks between fields.
     fn check_consistency(&self) -> Result<(), ConfigError> {
         if self.kind != SceneKind::RotatingCylinder {
-            if let Some(f) = self
-                .output
-                .fields
-                .iter()
-                .find(|f| crate::render::Field::parse(f).is_some_and(|f| f.needs_two_fluid()))
-            {
+            if let Some(f) = self.output.fields.iter().find(|f| f.needs_two_fluid()) {
                 return Err(ConfigError::new(
                     &self.file,
                     "output.fields",
@@ -600,6 +643,11 @@ impl Scene {
             SceneKind::RotatingCylinder => 2.0 * self.cylinder.eta() / self.cylinder.rho_n(),
         }
     }
+}
+
+/// `output.colormap` as the scene names it: "auto" or the map's name.
+fn auto_or_name<S: serde::Serializer>(map: &Option<ColourMap>, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(map.map_or("auto", ColourMap::name))
 }
 
 /// The scene as run, as TOML, with the resolved `scene.name` written in: a scene without a

@@ -163,14 +163,13 @@ pub fn write(run: &Path, step: u64, time: f64, s: &Snapshot) -> Result<()> {
     write_collection(run, &entries)
 }
 
-/// On resume from a checkpoint at `step`: keeps the scheduled snapshots (every `every` steps) up to
-/// `step` and drops the rest, including the off-schedule one a finished run writes at its end.
-pub fn truncate_after(run: &Path, step: u64, every: u64) -> Result<()> {
+/// Drops the snapshots whose step `keep` refuses, files and collection entries both; the
+/// caller's schedule says which a resumed run keeps.
+pub fn retain(run: &Path, keep: impl Fn(u64) -> bool) -> Result<()> {
     let entries = read_collection(run);
     if entries.is_empty() {
         return Ok(());
     }
-    let keep = |s: u64| s <= step && every > 0 && s % every == 0;
     for (s, _) in entries.iter().filter(|(s, _)| !keep(*s)) {
         let _ = std::fs::remove_file(dir(run).join(file_name(*s)));
     }

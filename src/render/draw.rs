@@ -1,7 +1,7 @@
 //! Host-side drawing on a read-back frame: arrows, the colour bar and its labels (a 3×5 pixel
 //! font, scaled). Only a few hundred primitives per frame, so the CPU draws them.
 
-use super::colormap::ColourMap;
+use crate::colour::ColourMap;
 
 /// An RGB image, row-major from the top-left.
 #[derive(Clone, Debug)]

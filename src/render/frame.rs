@@ -1,75 +1,16 @@
 //! One frame of one field: the particles of a snapshot turned into splat inputs, drawn on the
 //! device, then finished on the host (colour bar, arrows) and encoded as PNG with its sidecar.
 
-use crate::analysis::clustering::{components, sizes};
-use crate::sph::kernel::CubicSpline;
+use crate::analysis::diagnostics::{self, CellGrid, Diagnostics};
+use crate::colour::{self, ColourMap};
+pub use crate::config::Field;
+use crate::config::OutputSection;
 use crate::sph::state::{Kind, Snapshot};
-use crate::sph::terms::rotational_viscosity::curl_pair;
 
-use super::colormap::{self, ColourMap};
+use super::colormap;
 use super::draw::{self, Canvas};
 use super::meta::{FrameMeta, FORMAT, VERSION};
 use super::splat::{Gpu, GpuParticle, Shade};
-
-/// The fields a scene can list in `output.fields`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Field {
-    /// Normal, superfluid and wall particles in three colours.
-    Species,
-    /// |v| (cm/s).
-    Speed,
-    /// Particle spin ω (rad/s).
-    Spin,
-    /// Pressure (dyn/cm²).
-    Pressure,
-    /// Groups of linked normal particles, one colour each.
-    Cluster,
-    /// Circulation density 2ωm/ρ per particle area, 16-bit grey with its scale (1/s).
-    Circulation,
-    /// Species underlay with velocity arrows on a coarse grid.
-    Velocity,
-    /// Species underlay with one arrow per cluster: the rotational force.
-    Forces,
-}
-
-impl Field {
-    pub const NAMES: &'static [&'static str] = &[
-        "species",
-        "speed",
-        "spin",
-        "pressure",
-        "cluster",
-        "circulation",
-        "velocity",
-        "forces",
-    ];
-
-    pub fn parse(s: &str) -> Option<Field> {
-        Some(match s {
-            "species" => Field::Species,
-            "speed" => Field::Speed,
-            "spin" => Field::Spin,
-            "pressure" => Field::Pressure,
-            "cluster" => Field::Cluster,
-            "circulation" => Field::Circulation,
-            "velocity" => Field::Velocity,
-            "forces" => Field::Forces,
-            _ => return None,
-        })
-    }
-
-    pub fn name(self) -> &'static str {
-        Self::NAMES[self as usize]
-    }
-
-    /// Fields that only mean something with two species.
-    pub fn needs_two_fluid(self) -> bool {
-        matches!(
-            self,
-            Field::Spin | Field::Cluster | Field::Circulation | Field::Forces
-        )
-    }
-}
 
 /// Frame settings resolved from `[output]`.
 #[derive(Clone, Debug)]
@@ -89,6 +30,22 @@ pub struct FrameSettings {
     pub cluster_link: f64,
     /// Smallest cluster (particles) that gets an id colour and a force arrow.
     pub cluster_min: usize,
+}
+
+impl From<&OutputSection> for FrameSettings {
+    /// The scene's `[output]` frame keys, already typed and range-checked by `config`.
+    fn from(o: &OutputSection) -> Self {
+        FrameSettings {
+            width: o.frame_width as u32,
+            fields: o.fields.clone(),
+            colormap: o.colormap,
+            speed_max: o.speed_max,
+            radius_factor: o.frame_radius_factor,
+            arrows_across: o.arrows_across as u32,
+            cluster_link: o.cluster_link,
+            cluster_min: o.cluster_min as usize,
+        }
+    }
 }
 
 impl Default for FrameSettings {
@@ -124,6 +81,22 @@ pub struct FrameContext<'a> {
     pub rotational: Option<f64>,
 }
 
+impl FrameContext<'_> {
+    /// What the diagnostics of this context are computed with, clusters as `settings` ask.
+    pub fn diagnostics_params(&self, settings: &FrameSettings) -> diagnostics::Params {
+        diagnostics::Params {
+            dp: self.dp,
+            h: self.h,
+            spin: self.spin,
+            kappa: self.kappa,
+            rotational: self.rotational,
+            reference_speed: self.reference_speed,
+            cluster_link: settings.cluster_link * self.dp,
+            cluster_min: settings.cluster_min,
+        }
+    }
+}
+
 /// Where the field of view lies: fixed at the first frame, so a movie does not jump.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct View {
@@ -135,28 +108,15 @@ pub struct View {
 }
 
 impl View {
-    /// The bounding box of all particles with half a spacing to spare, `width` pixels across.
+    /// The bounding box of all particles with a spacing to spare, `width` pixels across.
     pub fn fit(s: &Snapshot, dp: f64, width: u32) -> View {
-        let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-        for k in 0..s.x.len() {
-            x0 = x0.min(s.x[k]);
-            x1 = x1.max(s.x[k]);
-            y0 = y0.min(s.y[k]);
-            y1 = y1.max(s.y[k]);
-        }
-        if s.x.is_empty() {
-            (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
-        }
-        let pad = dp;
-        let (x0, x1, y0, y1) = (x0 - pad, x1 + pad, y0 - pad, y1 + pad);
-        let cm_per_pixel = (x1 - x0) / width as f64;
-        let height = ((y1 - y0) / cm_per_pixel).ceil().max(1.0) as u32;
+        let g = CellGrid::fit(s, dp, width as usize);
         View {
             width,
-            height,
-            cm_per_pixel,
-            origin_x: x0,
-            origin_y: y1,
+            height: g.ny as u32,
+            cm_per_pixel: g.cell,
+            origin_x: g.origin.0,
+            origin_y: g.origin.1,
         }
     }
 
@@ -185,86 +145,6 @@ pub struct Frame {
     pub meta: FrameMeta,
 }
 
-/// Normal-particle clusters: an id per particle (0 = none) for groups of at least `min`
-/// particles linked within `link`, numbered from 1 in order of their first particle.
-pub fn cluster_ids(s: &Snapshot, link: f64, min: usize) -> Vec<usize> {
-    let idx: Vec<usize> = (0..s.x.len())
-        .filter(|&k| s.kind[k] == Kind::Normal)
-        .collect();
-    let pts: Vec<(f64, f64)> = idx.iter().map(|&k| (s.x[k], s.y[k])).collect();
-    let comp = components(&pts, link);
-    let size = sizes(&comp);
-    let mut renumber = vec![0usize; size.len()];
-    let mut next = 0;
-    for &c in &comp {
-        if size[c as usize] >= min && renumber[c as usize] == 0 {
-            next += 1;
-            renumber[c as usize] = next;
-        }
-    }
-    let mut ids = vec![0usize; s.x.len()];
-    for (j, &k) in idx.iter().enumerate() {
-        ids[k] = renumber[comp[j] as usize];
-    }
-    ids
-}
-
-/// Circulation 2ωm/ρ of each particle (cm²/s): ω0 on normal particles, 0 elsewhere.
-pub fn particle_circulation(s: &Snapshot, spin: f64) -> Vec<f64> {
-    (0..s.x.len())
-        .map(|k| {
-            if s.kind[k] == Kind::Normal {
-                2.0 * spin * s.mass[k] / s.rho[k]
-            } else {
-                0.0
-            }
-        })
-        .collect()
-}
-
-/// The rotational force 2ηr/ρn ∇×ω on every normal particle (cm/s²), the same pair term the
-/// solver uses, over a cell grid of the snapshot.
-pub fn rotational_acceleration(s: &Snapshot, h: f64, spin: f64, coef: f64) -> Vec<(f64, f64)> {
-    let k = CubicSpline::<f64>::new(h);
-    let cell = 2.0 * h;
-    let key = |x: f64, y: f64| ((x / cell).floor() as i64, (y / cell).floor() as i64);
-    let mut grid: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
-    for j in 0..s.x.len() {
-        grid.entry(key(s.x[j], s.y[j])).or_default().push(j);
-    }
-    let spin_of = |kind: Kind| if kind == Kind::Superfluid { 0.0 } else { spin };
-    (0..s.x.len())
-        .map(|i| {
-            if s.kind[i] != Kind::Normal {
-                return (0.0, 0.0);
-            }
-            let (cx, cy) = key(s.x[i], s.y[i]);
-            let (mut ax, mut ay) = (0.0, 0.0);
-            for oy in -1..=1 {
-                for ox in -1..=1 {
-                    for &j in grid
-                        .get(&(cx + ox, cy + oy))
-                        .map(Vec::as_slice)
-                        .unwrap_or(&[])
-                    {
-                        let (dx, dy) = (s.x[i] - s.x[j], s.y[i] - s.y[j]);
-                        let r = dx.hypot(dy);
-                        if j == i || r >= 2.0 * h {
-                            continue;
-                        }
-                        let vol = s.mass[j] / s.rho[j];
-                        let (a, b) =
-                            curl_pair(vol, k.grad_factor(r), dx, dy, spin + spin_of(s.kind[j]));
-                        ax += a;
-                        ay += b;
-                    }
-                }
-            }
-            (coef * ax, coef * ay)
-        })
-        .collect()
-}
-
 fn map_for(field: Field, settings: &FrameSettings) -> ColourMap {
     settings.colormap.unwrap_or(match field {
         Field::Pressure => ColourMap::Coolwarm,
@@ -274,7 +154,7 @@ fn map_for(field: Field, settings: &FrameSettings) -> ColourMap {
 }
 
 fn lut_of(colours: &[[u8; 3]]) -> [u32; 256] {
-    let mut lut = [colormap::pack(colormap::BACKGROUND); 256];
+    let mut lut = [colormap::pack(colour::BACKGROUND); 256];
     for (k, c) in colours.iter().take(256).enumerate() {
         lut[k] = colormap::pack(*c);
     }
@@ -292,10 +172,25 @@ fn species_code(k: Kind) -> f32 {
 /// Wall particles in continuous fields: drawn in the wall grey through the categorical slot.
 const WALL_SENTINEL: f32 = -3.0e38;
 
-/// Draws one field of `ctx` in `view`.
+/// Draws one field of `ctx` in `view`, with the diagnostics it needs computed for this frame
+/// alone; a run hands every frame of a step the same [`Diagnostics`] through [`draw`] instead.
 pub fn render(
     gpu: &Gpu,
     ctx: &FrameContext,
+    view: &View,
+    settings: &FrameSettings,
+    field: Field,
+) -> Result<Frame, String> {
+    let diag = Diagnostics::new(ctx.snapshot, ctx.diagnostics_params(settings));
+    draw(gpu, ctx, &diag, view, settings, field)
+}
+
+/// Draws one field of `ctx` in `view`; clusters, circulation and the rotational force are read
+/// from `diag`, the diagnostics of the same snapshot.
+pub fn draw(
+    gpu: &Gpu,
+    ctx: &FrameContext,
+    diag: &Diagnostics,
     view: &View,
     settings: &FrameSettings,
     field: Field,
@@ -319,17 +214,17 @@ pub fn render(
             })
             .collect()
     };
-    let bg = colormap::pack(colormap::BACKGROUND);
-    let species_lut = lut_of(&[colormap::NORMAL, colormap::SUPERFLUID, colormap::WALL]);
+    let bg = colormap::pack(colour::BACKGROUND);
+    let species_lut = lut_of(&[colour::NORMAL, colour::SUPERFLUID, colour::WALL]);
     let mut overlays = Vec::new();
     let mut units = String::new();
     let (vmin, vmax, map_name, image, scale, offset);
     match field {
         Field::Species | Field::Velocity | Field::Forces | Field::Cluster => {
             let (parts, lut) = if field == Field::Cluster {
-                let ids = cluster_ids(s, settings.cluster_link * ctx.dp, settings.cluster_min);
-                let mut colours = vec![colormap::SUPERFLUID, colormap::WALL];
-                colours.extend((1..=253).map(colormap::cluster_colour));
+                let ids = diag.cluster_ids();
+                let mut colours = vec![colour::SUPERFLUID, colour::WALL];
+                colours.extend((1..=253).map(colour::cluster_colour));
                 let parts = make(&|k| match s.kind[k] {
                     Kind::Wall => 1.0,
                     Kind::Superfluid => 0.0,
@@ -338,7 +233,7 @@ pub fn render(
                     Kind::Normal => (2 + (ids[k] - 1) % 253) as f32,
                 });
                 let mut lut = lut_of(&colours);
-                lut[255] = colormap::pack(colormap::NORMAL);
+                lut[255] = colormap::pack(colour::NORMAL);
                 (parts, lut)
             } else {
                 (make(&|k| species_code(s.kind[k])), species_lut)
@@ -360,8 +255,8 @@ pub fn render(
                 }
                 Field::Forces => {
                     c.dim(0.55);
-                    if let Some(coef) = ctx.rotational {
-                        force_arrows(&mut c, ctx, view, settings, coef);
+                    if diag.params.rotational.is_some() {
+                        force_arrows(&mut c, diag, view);
                         overlays.push("rotational_force_arrows".to_string());
                     }
                 }
@@ -449,7 +344,7 @@ pub fn render(
             (scale, offset) = (None, None);
         }
         Field::Circulation => {
-            let g = particle_circulation(s, ctx.spin);
+            let g = diag.circulation();
             let pa = view.cm_per_pixel * view.cm_per_pixel;
             let parts = make(&|k| g[k] as f32);
             let words = gpu.draw(
@@ -517,7 +412,7 @@ pub fn render(
 
 fn canvas_of(view: &View, words: &[u32], bar: u32) -> Canvas {
     let w = (view.width + bar) as usize;
-    let mut c = Canvas::new(view.width + bar, view.height, colormap::BACKGROUND);
+    let mut c = Canvas::new(view.width + bar, view.height, colour::BACKGROUND);
     for (y, row) in words.chunks_exact(view.width as usize).enumerate() {
         let out = &mut c.rgb[y * w * 3..(y * w + view.width as usize) * 3];
         for (px, &word) in out.chunks_exact_mut(3).zip(row) {
@@ -527,56 +422,20 @@ fn canvas_of(view: &View, words: &[u32], bar: u32) -> Canvas {
     c
 }
 
-/// Mean velocity of the fluid particles in each cell of an `nx`×`ny` grid of `cell`-cm cells
-/// whose top-left corner is (x0, y_top); cells with fewer than 3 particles are left out. Returns
-/// (centre x, centre y, vx, vy) in cm and cm/s.
-pub fn velocity_grid(
-    s: &Snapshot,
-    (x0, y_top): (f64, f64),
-    cell: f64,
-    (nx, ny): (usize, usize),
-) -> Vec<(f64, f64, f64, f64)> {
-    let mut acc = vec![(0.0, 0.0, 0u32); nx * ny];
-    for k in 0..s.x.len() {
-        if !s.kind[k].is_fluid() {
-            continue;
-        }
-        let (i, j) = ((s.x[k] - x0) / cell, (y_top - s.y[k]) / cell);
-        if i < 0.0 || j < 0.0 || i >= nx as f64 || j >= ny as f64 {
-            continue;
-        }
-        let a = &mut acc[j as usize * nx + i as usize];
-        a.0 += s.vx[k];
-        a.1 += s.vy[k];
-        a.2 += 1;
-    }
-    let mut out = Vec::new();
-    for j in 0..ny {
-        for i in 0..nx {
-            let (sx, sy, m) = acc[j * nx + i];
-            if m >= 3 {
-                let centre = (
-                    x0 + (i as f64 + 0.5) * cell,
-                    y_top - (j as f64 + 0.5) * cell,
-                );
-                out.push((centre.0, centre.1, sx / m as f64, sy / m as f64));
-            }
-        }
-    }
-    out
-}
-
 /// The velocity grid as arrows, scaled so that the top of the speed scale spans 0.9 of a cell;
 /// colour by speed.
 fn velocity_arrows(c: &mut Canvas, ctx: &FrameContext, view: &View, settings: &FrameSettings) {
     let nx = settings.arrows_across.max(1) as usize;
     let cell_px = view.width as f64 / nx as f64;
     let ny = (view.height as f64 / cell_px).ceil() as usize;
-    let grid = velocity_grid(
+    let grid = diagnostics::velocity_grid(
         ctx.snapshot,
-        (view.origin_x, view.origin_y),
-        cell_px * view.cm_per_pixel,
-        (nx, ny),
+        &CellGrid {
+            origin: (view.origin_x, view.origin_y),
+            cell: cell_px * view.cm_per_pixel,
+            nx,
+            ny,
+        },
     );
     let vref = if settings.speed_max > 0.0 {
         settings.speed_max
@@ -608,21 +467,17 @@ fn velocity_arrows(c: &mut Canvas, ctx: &FrameContext, view: &View, settings: &F
 /// acceleration; the 95th percentile spans 1.5 dp), which shows the torque the force exerts along
 /// the cluster's edge, and one thick arrow per cluster at its mass centre for the net force
 /// Σ m a (the largest spans 4 dp); colour by magnitude within each set.
-fn force_arrows(
-    c: &mut Canvas,
-    ctx: &FrameContext,
-    view: &View,
-    settings: &FrameSettings,
-    coef: f64,
-) {
-    let s = ctx.snapshot;
-    let ids = cluster_ids(s, settings.cluster_link * ctx.dp, settings.cluster_min);
-    let nclusters = ids.iter().copied().max().unwrap_or(0);
+fn force_arrows(c: &mut Canvas, diag: &Diagnostics, view: &View) {
+    let s = diag.snapshot;
+    let ids = diag.cluster_ids();
+    let nclusters = diag.cluster_count();
     if nclusters == 0 {
         return;
     }
-    let acc = rotational_acceleration(s, ctx.h, ctx.spin, coef);
-    let px_per_dp = ctx.dp / view.cm_per_pixel;
+    let Some(acc) = diag.rotational_force() else {
+        return;
+    };
+    let px_per_dp = diag.params.dp / view.cm_per_pixel;
     let mut mags: Vec<f64> = (0..s.x.len())
         .filter(|&k| ids[k] > 0)
         .map(|k| acc[k].0.hypot(acc[k].1))

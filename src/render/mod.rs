@@ -3,8 +3,6 @@
 //! sidecar; and movies of them (`video`).
 
 pub mod colormap;
-#[rustfmt::skip]
-mod colormap_tables;
 pub mod draw;
 pub mod frame;
 pub mod meta;
@@ -14,6 +12,7 @@ pub mod video;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use crate::analysis::diagnostics::Diagnostics;
 use crate::error::Result;
 use crate::output::write_atomic;
 pub use frame::{Field, FrameContext, FrameSettings, View};
@@ -27,6 +26,13 @@ pub struct Renderer {
     /// Seconds spent drawing and writing frames, and frames written.
     pub seconds: f64,
     pub frames: u64,
+}
+
+/// A frame as written: its field, its file and the PNG bytes in it.
+pub struct Written {
+    pub field: Field,
+    pub path: PathBuf,
+    pub png: Vec<u8>,
 }
 
 /// File stem of a frame: `FIELD_STEP` with the step zero-padded to 8 digits.
@@ -55,14 +61,15 @@ impl Renderer {
         self.view = Some(view);
     }
 
-    /// Draws every listed field of `ctx` and writes PNG + sidecar atomically. A device failure is
-    /// returned as `Ok(Err(message))` so the caller can go on without frames; a write failure is
-    /// an error.
+    /// Draws every listed field of `ctx`, its diagnostics read from `diag`, and writes PNG +
+    /// sidecar atomically. A device failure is returned as `Ok(Err(message))` so the caller can go
+    /// on without frames; a write failure is an error.
     pub fn write_all(
         &mut self,
         ctx: &FrameContext,
+        diag: &Diagnostics,
         dir: &Path,
-    ) -> Result<std::result::Result<Vec<PathBuf>, String>> {
+    ) -> Result<std::result::Result<Vec<Written>, String>> {
         let t0 = Instant::now();
         let view = *self
             .view
@@ -71,7 +78,7 @@ impl Renderer {
         std::fs::create_dir_all(&frames_dir).map_err(crate::error::Error::io(&frames_dir))?;
         let mut written = Vec::new();
         for &field in &self.settings.fields {
-            let f = match frame::render(&self.gpu, ctx, &view, &self.settings, field) {
+            let f = match frame::draw(&self.gpu, ctx, diag, &view, &self.settings, field) {
                 Ok(f) => f,
                 Err(e) => return Ok(Err(e)),
             };
@@ -85,7 +92,7 @@ impl Renderer {
                 .map_err(|e| crate::error::Error::Other(e.to_string()))?;
             json.push('\n');
             write_atomic(&meta::FrameMeta::path_for(&path), json.as_bytes())?;
-            written.push(path);
+            written.push(Written { field, path, png });
             self.frames += 1;
         }
         self.seconds += t0.elapsed().as_secs_f64();
@@ -93,9 +100,9 @@ impl Renderer {
     }
 }
 
-/// Removes the frames a run continued from a checkpoint at `step` would not have written: those
-/// after `step`, and the off-schedule end-of-run frame at `step` (every `every` steps).
-pub fn truncate_after(dir: &Path, step: u64, every: u64) -> Result<()> {
+/// Removes the frames (PNG and sidecar) whose step `keep` refuses; the caller's schedule says which
+/// a resumed run keeps.
+pub fn retain_frames(dir: &Path, keep: impl Fn(u64) -> bool) -> Result<()> {
     let frames = dir.join("frames");
     let Ok(rd) = std::fs::read_dir(&frames) else {
         return Ok(());
@@ -111,7 +118,6 @@ pub fn truncate_after(dir: &Path, step: u64, every: u64) -> Result<()> {
         let Some((_, s)) = stem.rsplit_once('_') else {
             continue;
         };
-        let keep = |s: u64| s < step || (s == step && every > 0 && s % every == 0);
         if s.parse::<u64>().is_ok_and(|s| !keep(s)) {
             std::fs::remove_file(e.path()).map_err(crate::error::Error::io(e.path()))?;
         }

@@ -254,7 +254,7 @@ impl Gpu {
             pixel_area,
             groups_x: gx,
             pixel_groups_x: pgx,
-            wall: super::colormap::pack(super::colormap::WALL),
+            wall: super::colormap::pack(crate::colour::WALL),
         };
         use wgpu::util::DeviceExt;
         let d = &self.device;

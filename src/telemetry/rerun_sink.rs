@@ -11,8 +11,9 @@
 //! - `scalars/COLUMN`: every numeric column of metrics.csv, plus `scalars/clusters`, the number
 //!   of normal clusters of at least `output.cluster_min` particles;
 //! - `frames/FIELD`: the rendered frames (EncodedImage, PNG).
-
-use crate::render::{FrameContext, FrameSettings};
+//!
+//! Clusters, circulations, forces and velocities are the step's
+//! [`Diagnostics`](crate::analysis::diagnostics::Diagnostics), the ones the frames draw.
 
 /// Where to send the recording.
 #[derive(Clone, Debug, Default)]
@@ -36,20 +37,11 @@ pub fn connect_url(addr: &str) -> String {
     }
 }
 
-/// What one logging call draws on: the frame context and the cluster settings.
-pub struct Scene<'a> {
-    pub ctx: &'a FrameContext<'a>,
-    pub settings: &'a FrameSettings,
-}
-
 #[cfg(feature = "rerun")]
 mod imp {
     use super::*;
-    use crate::render::colormap::{self, ColourMap};
-    use crate::render::frame::{
-        cluster_ids, particle_circulation, rotational_acceleration, velocity_grid,
-    };
-    use crate::render::View;
+    use crate::analysis::diagnostics::{velocity_grid, CellGrid, Diagnostics};
+    use crate::colour::{self, ColourMap};
     use crate::sph::state::Kind;
 
     pub struct Sink {
@@ -91,16 +83,12 @@ mod imp {
             );
         }
 
-        pub fn state(&self, sc: &Scene) {
-            let (s, fc) = (sc.ctx.snapshot, sc.ctx);
+        pub fn state(&self, diag: &Diagnostics) {
+            let (s, fc) = (diag.snapshot, &diag.params);
             for (kind, path, col) in [
-                (Kind::Normal, "particles/normal", colormap::NORMAL),
-                (
-                    Kind::Superfluid,
-                    "particles/superfluid",
-                    colormap::SUPERFLUID,
-                ),
-                (Kind::Wall, "particles/wall", colormap::WALL),
+                (Kind::Normal, "particles/normal", colour::NORMAL),
+                (Kind::Superfluid, "particles/superfluid", colour::SUPERFLUID),
+                (Kind::Wall, "particles/wall", colour::WALL),
             ] {
                 let idx: Vec<usize> = (0..s.x.len()).filter(|&k| s.kind[k] == kind).collect();
                 let pts = idx.iter().map(|&k| (s.x[k] as f32, -s.y[k] as f32));
@@ -114,14 +102,12 @@ mod imp {
                         .with_colors([rerun::Color::from_rgb(col[0], col[1], col[2])]),
                 );
             }
-            let ids = cluster_ids(s, sc.settings.cluster_link * fc.dp, sc.settings.cluster_min);
-            let n = ids.iter().copied().max().unwrap_or(0);
+            let ids = diag.cluster_ids();
+            let n = diag.cluster_count();
             self.scalar("clusters", n as f64);
             if n > 0 && fc.spin > 0.0 {
-                let gamma = particle_circulation(s, fc.spin);
-                let acc = fc
-                    .rotational
-                    .map(|c| rotational_acceleration(s, fc.h, fc.spin, c));
+                let gamma = diag.circulation();
+                let acc = diag.rotational_force();
                 // per cluster: Σm x, Σm y, Σm, Γ, Σ m ax, Σ m ay
                 let mut c = vec![[0.0f64; 6]; n + 1];
                 for k in 0..s.x.len() {
@@ -131,7 +117,7 @@ mod imp {
                     e[1] += m * s.y[k];
                     e[2] += m;
                     e[3] += gamma[k];
-                    if let Some(a) = &acc {
+                    if let Some(a) = acc {
                         e[4] += m * a[k].0;
                         e[5] += m * a[k].1;
                     }
@@ -169,20 +155,15 @@ mod imp {
                     }
                 }
             }
-            self.velocity(sc);
+            self.velocity(diag);
         }
 
-        fn velocity(&self, sc: &Scene) {
-            let (s, fc) = (sc.ctx.snapshot, sc.ctx);
-            // A 24-cell-wide grid over the particles' box: a 24-"pixel" view.
-            let v = View::fit(s, fc.dp, 24);
-            let grid = velocity_grid(
-                s,
-                (v.origin_x, v.origin_y),
-                v.cm_per_pixel,
-                (24, v.height as usize),
-            );
-            let scale = v.cm_per_pixel / (1.2 * fc.reference_speed.max(1e-30));
+        fn velocity(&self, diag: &Diagnostics) {
+            let (s, fc) = (diag.snapshot, &diag.params);
+            // 24 cells across the particles' box, padded by dp as the frames' view is
+            let g = CellGrid::fit(s, fc.dp, 24);
+            let grid = velocity_grid(s, &g);
+            let scale = g.cell / (1.2 * fc.reference_speed.max(1e-30));
             let origins = grid.iter().map(|g| (g.0 as f32, -g.1 as f32));
             let vecs = grid
                 .iter()
@@ -202,6 +183,7 @@ mod imp {
 #[cfg(not(feature = "rerun"))]
 mod imp {
     use super::*;
+    use crate::analysis::diagnostics::Diagnostics;
 
     /// Stands in where the `rerun` feature is off: it cannot be opened.
     pub enum Sink {}
@@ -219,7 +201,7 @@ mod imp {
         pub fn frame(&self, _: &str, _: Vec<u8>) {
             match *self {}
         }
-        pub fn state(&self, _: &Scene) {
+        pub fn state(&self, _: &Diagnostics) {
             match *self {}
         }
         pub fn flush(&self) {

@@ -1,0 +1,48 @@
+//! manifest.json: what ran (scene, seed, backend, precision, threads), how far and how fast, the
+//! final state's hash, how it ended, and what the scene kind and the observers add.
+
+use serde_json::json;
+
+use crate::backend::Backend;
+use crate::config::Scene;
+use crate::telemetry::peak_rss;
+use crate::validation::Validation;
+
+/// The manifest of a run at a moment: `status` is running, completed, steady, interrupted,
+/// blow-up or failed, with `message` saying why where it is not one of the first three.
+pub fn manifest(
+    scene: &Scene,
+    validation: &dyn Validation,
+    b: &dyn Backend,
+    threads: usize,
+    wall: f64,
+    status: &str,
+    message: Option<&str>,
+) -> serde_json::Value {
+    let psps = b.len() as f64 * b.steps() as f64 / wall.max(1e-12);
+    json!({
+        "he4sph_version": env!("CARGO_PKG_VERSION"),
+        "status": status,
+        "message": message,
+        "scene": scene,
+        "seed": scene.seed,
+        "backend": b.name(),
+        "precision": scene.run.precision,
+        "threads": threads,
+        "particles": b.len(),
+        "fluid_particles": b.fluid_len(),
+        "steps": b.steps(),
+        "sim_time": b.time(),
+        "wall_seconds": wall,
+        "particle_steps_per_second": psps,
+        "peak_rss_bytes": peak_rss(),
+        "stage_seconds": b.timers().seconds(),
+        "final_state_sha256": b.state_hash(),
+        "two_fluid": validation.two_fluid_constants(scene),
+    })
+}
+
+/// The manifest of a run whose backend could not be built.
+pub fn failed_to_start(scene: &Scene, message: &str) -> serde_json::Value {
+    json!({"status": "failed", "message": message, "scene": scene})
+}

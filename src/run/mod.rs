@@ -1,0 +1,377 @@
+//! Running a scene end to end: validate, refuse what cannot fit, create the run directory, step the
+//! backend, write metrics as it goes, and write the scene's validation at the end. The jobs live
+//! apart: `driver` (the step loop), `schedule` (every N steps, and what a resumed run keeps),
+//! `observers` (frames and Rerun), `manifest`, `signals`; the scene kinds' own parts are
+//! `crate::validation`'s.
+
+mod driver;
+mod manifest;
+mod observers;
+pub mod schedule;
+mod signals;
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::analysis::diagnostics::Diagnostics;
+use crate::backend::{self, Backend};
+use crate::config::{ConfigError, Precision, Scene};
+use crate::error::{Error, Result};
+use crate::output::checkpoint;
+use crate::output::metrics::{CsvWriter, METRICS_COLUMNS, TIMING_COLUMNS};
+use crate::output::{write_atomic, write_json};
+use crate::render::{FrameSettings, Renderer};
+use crate::scenes;
+use crate::sph::grid::Neighbours;
+use crate::sph::real::Real;
+use crate::sph::state::{Particles, Snapshot};
+use crate::telemetry::available_memory;
+use crate::telemetry::rerun_sink::Target as RerunTarget;
+use crate::validation;
+use driver::{Carried, Driver};
+use schedule::Schedule;
+
+/// What `he4sph run` was asked for.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    pub scene: PathBuf,
+    /// Run directory; default `runs/<scene name>`.
+    pub out: Option<PathBuf>,
+    /// `--set KEY=VALUE` assignments, applied in order.
+    pub sets: Vec<String>,
+    pub force: bool,
+    pub quiet: bool,
+    /// Rerun recording or viewer, if any.
+    pub rerun: RerunTarget,
+}
+
+/// What a finished run reports.
+#[derive(Clone, Debug)]
+pub struct RunSummary {
+    pub dir: PathBuf,
+    pub steps: u64,
+    pub time: f64,
+    pub wall_seconds: f64,
+    pub particles: usize,
+    pub particle_steps_per_second: f64,
+    pub state_hash: String,
+    pub validation: Option<serde_json::Value>,
+    pub status: String,
+}
+
+/// Bytes a scene is expected to need, estimated before anything is allocated.
+pub fn memory_estimate(scene: &Scene) -> u64 {
+    let n = scenes::particle_count(scene) as u64;
+    let per = match scene.run.precision {
+        Precision::F64 => {
+            Particles::<f64>::bytes_per_particle() + Neighbours::<f64>::bytes_estimate(1, 32)
+        }
+        Precision::F32 => {
+            Particles::<f32>::bytes_per_particle() + Neighbours::<f32>::bytes_estimate(1, 32)
+        }
+    } as u64;
+    // scratch arrays, snapshots and sort buffers: about twice the state again
+    n * (per + 3 * Particles::<f64>::bytes_per_particle() as u64)
+}
+
+/// Refuses a scene whose memory estimate exceeds what the machine has available.
+pub fn check_memory(scene: &Scene) -> Result<()> {
+    let need = memory_estimate(scene);
+    if let Some(avail) = available_memory() {
+        if need > avail {
+            let (key, val) = validation::of(scene.kind).resolution(scene);
+            return Err(ConfigError::new(
+                &scene.file,
+                key,
+                format!(
+                    "`{key}` = {val} needs about {:.1} GiB for {} particles, but this machine has {:.1} GiB available; lower the resolution",
+                    need as f64 / 2f64.powi(30),
+                    scenes::particle_count(scene),
+                    avail as f64 / 2f64.powi(30)
+                ),
+            )
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// Builds the backend a scene asks for (`[run] backend`, `run.precision`) over its initial state.
+pub fn make_backend(scene: &Scene) -> Result<Box<dyn Backend>> {
+    open_backend(scene, None)
+}
+
+/// Rebuilds a scene's backend from a checkpoint payload.
+fn restore_backend(
+    scene: &Scene,
+    h: &checkpoint::Header,
+    payload: &[u8],
+) -> Result<Box<dyn Backend>> {
+    open_backend(scene, Some((h, payload)))
+}
+
+/// The backend of a scene in its precision, over its initial state or restored from a
+/// checkpoint; `backend::open` and `backend::restore` choose the implementation.
+fn open_backend(
+    scene: &Scene,
+    saved: Option<(&checkpoint::Header, &[u8])>,
+) -> Result<Box<dyn Backend>> {
+    fn build<T: Real>(
+        scene: &Scene,
+        saved: Option<(&checkpoint::Header, &[u8])>,
+    ) -> Result<Box<dyn Backend>> {
+        let setup = scenes::build::<T>(scene);
+        let kind = scene.run.backend;
+        let Some((h, payload)) = saved else {
+            return Ok(backend::open(kind, setup.params, setup.particles)?);
+        };
+        let state = checkpoint::decode::<T>(payload, h.particles as usize)
+            .map_err(|e| Error::Refused(format!("checkpoint payload: {e}")))?;
+        Ok(backend::restore(
+            kind,
+            setup.params,
+            &setup.particles,
+            state,
+            h.time,
+            h.step,
+            h.dt,
+        ))
+    }
+    match scene.run.precision {
+        Precision::F64 => build::<f64>(scene, saved),
+        Precision::F32 => build::<f32>(scene, saved),
+    }
+}
+
+/// A rayon pool with `threads` workers (0 = one per core).
+pub fn thread_pool(threads: u64) -> Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads as usize)
+        .build()
+        .map_err(|e| Error::Other(format!("cannot start worker threads: {e}")))
+}
+
+/// Validates, prepares the run directory and runs the scene.
+pub fn run(opts: &RunOptions) -> Result<RunSummary> {
+    signals::register();
+    let scene = Scene::load(&opts.scene, &opts.sets)?;
+    check_memory(&scene)?;
+    let dir = opts
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("runs").join(&scene.name));
+    prepare_dir(&dir, opts.force)?;
+    let rerun = match observers::open_rerun(&opts.rerun, &scene) {
+        Ok(r) => r,
+        Err(e) => {
+            let _ = std::fs::remove_dir(&dir);
+            return Err(e);
+        }
+    };
+    write_atomic(&dir.join("scene.toml"), scene.resolved_toml.as_bytes())?;
+    let pool = thread_pool(scene.run.threads)?;
+    let threads = pool.current_num_threads();
+    pool.install(|| {
+        let b = match make_backend(&scene) {
+            Ok(b) => b,
+            Err(e) => {
+                let _ = write_json(
+                    &dir.join("manifest.json"),
+                    &manifest::failed_to_start(&scene, &e.to_string()),
+                );
+                return Err(e);
+            }
+        };
+        let metrics = CsvWriter::create(&dir.join("metrics.csv"), &metrics_columns(&scene))?;
+        let timing = CsvWriter::create(&dir.join("timing.csv"), TIMING_COLUMNS)?;
+        let schedule = Schedule::of(&scene.output);
+        let mut d = Driver {
+            scene: &scene,
+            validation: validation::of(scene.kind),
+            schedule,
+            dir: &dir,
+            threads,
+            b,
+            metrics,
+            timing,
+            carried: Carried {
+                next_output: scene.output.interval,
+                ..Carried::default()
+            },
+            observers: observers::open(&scene, &schedule, rerun),
+            start: Instant::now(),
+        };
+        d.write_initial()?;
+        d.run(opts.quiet)
+    })
+}
+
+/// What `he4sph resume` was asked for.
+#[derive(Clone, Debug, Default)]
+pub struct ResumeOptions {
+    pub dir: PathBuf,
+    /// New end time (s).
+    pub until: Option<f64>,
+    /// New step limit.
+    pub steps: Option<u64>,
+    pub threads: Option<u64>,
+    pub quiet: bool,
+    pub rerun: RerunTarget,
+}
+
+/// Continues a run from its newest valid checkpoint, cutting metrics, timing, VTK and frames
+/// back to it so that no row or file is missing or written twice.
+pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
+    signals::register();
+    let dir = &opts.dir;
+    let scene_path = run_scene_file(dir)?;
+    let mut sets = vec![];
+    if let Some(t) = opts.until {
+        sets.push(format!("run.end_time={t:?}"));
+    }
+    if let Some(n) = opts.steps {
+        sets.push(format!("run.max_steps={n}"));
+    }
+    if let Some(n) = opts.threads {
+        sets.push(format!("run.threads={n}"));
+    }
+    let scene = Scene::load(&scene_path, &sets)?;
+    let (path, header, payload) = checkpoint::newest_valid(dir)?;
+    let expected = scenes::particle_count(&scene) as u64;
+    if header.particles != expected || header.precision != precision_name(&scene) {
+        return Err(Error::Refused(format!(
+            "{}: holds {} {} particles, the run's scene has {expected} {}",
+            path.display(),
+            header.particles,
+            header.precision,
+            precision_name(&scene)
+        )));
+    }
+    eprintln!(
+        "resuming {} from {} (step {}, t = {:.6e} s)",
+        dir.display(),
+        path.display(),
+        header.step,
+        header.time
+    );
+    let rerun = observers::open_rerun(&opts.rerun, &scene)?;
+    write_atomic(&scene_path, scene.resolved_toml.as_bytes())?;
+    let pool = thread_pool(scene.run.threads)?;
+    let threads = pool.current_num_threads();
+    pool.install(|| {
+        let b = restore_backend(&scene, &header, &payload)?;
+        let metrics = CsvWriter::resume(
+            &dir.join("metrics.csv"),
+            &metrics_columns(&scene),
+            header.metrics_rows,
+        )?;
+        let timing =
+            CsvWriter::resume(&dir.join("timing.csv"), TIMING_COLUMNS, header.timing_rows)?;
+        let schedule = Schedule::of(&scene.output);
+        schedule.cut_back(dir, header.step)?;
+        let wall_before = std::fs::read_to_string(dir.join("manifest.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|m| m["wall_seconds"].as_f64())
+            .unwrap_or(0.0);
+        let mut d = Driver {
+            scene: &scene,
+            validation: validation::of(scene.kind),
+            schedule,
+            dir,
+            threads,
+            b,
+            metrics,
+            timing,
+            carried: Carried {
+                next_output: header.next_output,
+                last_row_step: header.last_row_step,
+                history: header.history.clone(),
+                wall_before,
+            },
+            observers: observers::open(&scene, &schedule, rerun),
+            start: Instant::now(),
+        };
+        d.run(opts.quiet)
+    })
+}
+
+/// Columns of metrics.csv for a scene: the common ones, then the scene kind's own.
+pub fn metrics_columns(scene: &Scene) -> Vec<&'static str> {
+    let mut c = METRICS_COLUMNS.to_vec();
+    c.extend(validation::of(scene.kind).metrics_columns());
+    c
+}
+
+fn precision_name(scene: &Scene) -> &'static str {
+    match scene.run.precision {
+        Precision::F64 => "f64",
+        Precision::F32 => "f32",
+    }
+}
+
+/// Refuses an existing directory without `force`; with it, empties it. Then creates it.
+pub fn prepare_dir(dir: &Path, force: bool) -> Result<()> {
+    if dir.exists() {
+        if !force {
+            return Err(Error::Refused(format!(
+                "output directory {} already exists; pass --force to overwrite it or -o to choose another",
+                dir.display()
+            )));
+        }
+        std::fs::remove_dir_all(dir).map_err(Error::io(dir))?;
+    }
+    std::fs::create_dir_all(dir).map_err(Error::io(dir))
+}
+
+/// The scene file of a run directory, or why `dir` is none.
+fn run_scene_file(dir: &Path) -> Result<PathBuf> {
+    let scene_path = dir.join("scene.toml");
+    if !scene_path.is_file() {
+        return Err(Error::Refused(format!(
+            "{}: not a run directory (no scene.toml)",
+            dir.display()
+        )));
+    }
+    Ok(scene_path)
+}
+
+/// The particle state of a run's newest valid checkpoint, with its scene.
+pub fn load_checkpoint(dir: &Path) -> Result<(Scene, Box<dyn Backend>)> {
+    let scene = Scene::load(&run_scene_file(dir)?, &[])?;
+    let (_, header, payload) = checkpoint::newest_valid(dir)?;
+    let b = restore_backend(&scene, &header, &payload)?;
+    Ok((scene, b))
+}
+
+/// The snapshot of a run's newest valid checkpoint.
+pub fn load_snapshot(dir: &Path) -> Result<Snapshot> {
+    Ok(load_checkpoint(dir)?.1.snapshot())
+}
+
+/// Renders the newest checkpoint of a run into its frames directory; returns the files written.
+pub fn render_checkpoint(
+    dir: &Path,
+    fields: &[String],
+    width: Option<u64>,
+) -> Result<Vec<PathBuf>> {
+    let mut sets: Vec<String> = vec![];
+    if !fields.is_empty() {
+        let list: Vec<String> = fields.iter().map(|f| format!("{f:?}")).collect();
+        sets.push(format!("output.fields=[{}]", list.join(",")));
+    }
+    if let Some(w) = width {
+        sets.push(format!("output.frame_width={w}"));
+    }
+    let scene = Scene::load(&run_scene_file(dir)?, &sets)?;
+    let (_, header, payload) = checkpoint::newest_valid(dir)?;
+    let b = restore_backend(&scene, &header, &payload)?;
+    let mut r = Renderer::new(FrameSettings::from(&scene.output)).map_err(Error::Refused)?;
+    r.set_view(observers::initial_view(&scene));
+    let s = b.snapshot();
+    let params = driver::diagnostics_params(&scene, validation::of(scene.kind), b.as_ref());
+    let diag = Diagnostics::new(&s, params);
+    let ctx = observers::frame_context(&scene, &diag, b.steps(), b.time());
+    let written = r.write_all(&ctx, &diag, dir)?.map_err(Error::Other)?;
+    Ok(written.into_iter().map(|w| w.path).collect())
+}
