@@ -418,3 +418,107 @@ fn zero_steps_is_refused() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--steps"));
 }
+
+/// `--backend` (run and sweep) and `[run] backend` accept `cpu` only until the GPU solver exists:
+/// any other value exits 2 naming the file, the key, the value and the allowed values.
+#[test]
+fn backend_other_than_cpu_is_refused() {
+    let not_built = "the GPU solver is not built yet";
+    check(
+        "--backend gpu",
+        OK,
+        &["--backend", "gpu"],
+        &[
+            "scene.toml",
+            "`run.backend`",
+            "\"gpu\"",
+            "choose one of cpu",
+            not_built,
+        ],
+    );
+    check(
+        "--backend auto",
+        OK,
+        &["--backend", "auto"],
+        &["`run.backend`", "\"auto\"", "choose one of cpu", not_built],
+    );
+    check(
+        "backend key",
+        &OK.replace("[run]\n", "[run]\nbackend = \"quantum\"\n"),
+        &[],
+        &[
+            "scene.toml",
+            "`run.backend`",
+            "\"quantum\"",
+            "choose one of cpu",
+        ],
+    );
+    check(
+        "backend not a string",
+        &OK.replace("[run]\n", "[run]\nbackend = 1\n"),
+        &[],
+        &["`run.backend`", "must be a string"],
+    );
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("scene.toml"), OK).unwrap();
+    let out = run_in(
+        dir.path(),
+        &[
+            "sweep",
+            "scene.toml",
+            "--grid",
+            "cavity.resolution=8",
+            "--backend",
+            "gpu",
+            "-o",
+            "sw",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains(not_built));
+    assert!(!dir.path().join("sw").exists());
+}
+
+/// `--backend cpu` runs, records the backend in the scene the run directory keeps, and `resume`
+/// reads it from there: a run directory whose scene asks for another backend is refused.
+#[test]
+fn backend_cpu_runs_and_resume_reads_it_from_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("scene.toml"), OK).unwrap();
+    let out = run_in(
+        dir.path(),
+        &[
+            "run",
+            "scene.toml",
+            "-o",
+            "out",
+            "--quiet",
+            "--backend",
+            "cpu",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let m = json(dir.path().join("out/manifest.json"));
+    assert!(m["backend"].as_str().unwrap().starts_with("cpu"), "{m}");
+    let kept = std::fs::read_to_string(dir.path().join("out/scene.toml")).unwrap();
+    assert!(kept.contains("backend = \"cpu\""), "{kept}");
+    std::fs::write(
+        dir.path().join("out/scene.toml"),
+        kept.replace("backend = \"cpu\"", "backend = \"gpu\""),
+    )
+    .unwrap();
+    let out = run_in(
+        dir.path(),
+        &["resume", "out", "--quiet", "--until", "0.002"],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("out/scene.toml") && err.contains("`run.backend`") && err.contains("gpu"),
+        "{err}"
+    );
+}
