@@ -183,7 +183,7 @@ fn golden_frames() {
 /// The golden images normalise continuous fields to their own range, so they cannot see a value
 /// off in magnitude: the sidecar's range and scale are checked against what the state implies.
 fn sidecar_matches_state(
-    m: &he4sph::render::meta::FrameMeta,
+    m: &he4sph::output::frame_meta::FrameMeta,
     scene: &he4sph::config::Scene,
     s: &Snapshot,
 ) {
@@ -384,7 +384,7 @@ fn species_frame_count_matches_solver_clusters() {
     }
     let frame = run.join("frames/species_00001500.png");
     let img = he4sph::analysis::count::load_png(&frame).unwrap();
-    let meta = he4sph::render::meta::FrameMeta::for_image(&frame)
+    let meta = he4sph::output::frame_meta::FrameMeta::for_image(&frame)
         .unwrap()
         .unwrap();
     let dp = 0.2 / 80.0;

@@ -2,6 +2,7 @@
 //! written so that a final name never holds a half-written file.
 
 pub mod checkpoint;
+pub mod frame_meta;
 pub mod metrics;
 pub mod vtk;
 

@@ -5,11 +5,11 @@ use crate::analysis::diagnostics::{self, CellGrid, Diagnostics};
 use crate::colour::{self, ColourMap};
 pub use crate::config::Field;
 use crate::config::OutputSection;
+use crate::output::frame_meta::{FrameMeta, FORMAT, VERSION};
 use crate::sph::state::{Kind, Snapshot};
 
 use super::colormap;
 use super::draw::{self, Canvas};
-use super::meta::{FrameMeta, FORMAT, VERSION};
 use super::splat::{Gpu, GpuParticle, Shade};
 
 /// Frame settings resolved from `[output]`.

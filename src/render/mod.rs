@@ -5,7 +5,6 @@
 pub mod colormap;
 pub mod draw;
 pub mod frame;
-pub mod meta;
 pub mod splat;
 pub mod video;
 
@@ -14,6 +13,7 @@ use std::time::Instant;
 
 use crate::analysis::diagnostics::Diagnostics;
 use crate::error::Result;
+use crate::output::frame_meta::FrameMeta;
 use crate::output::write_atomic;
 pub use frame::{Field, FrameContext, FrameSettings, View};
 pub use splat::Gpu;
@@ -91,7 +91,7 @@ impl Renderer {
             let mut json = serde_json::to_string_pretty(&f.meta)
                 .map_err(|e| crate::error::Error::Other(e.to_string()))?;
             json.push('\n');
-            write_atomic(&meta::FrameMeta::path_for(&path), json.as_bytes())?;
+            write_atomic(&FrameMeta::path_for(&path), json.as_bytes())?;
             written.push(Written { field, path, png });
             self.frames += 1;
         }

@@ -11,7 +11,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
-use crate::render::meta::FrameMeta;
+use crate::output::frame_meta::FrameMeta;
 pub use image::{load_png, GreyImage};
 pub use particles::Blob;
 pub use threshold::Method;
