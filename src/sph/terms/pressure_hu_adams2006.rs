@@ -30,7 +30,7 @@ mod tests {
 
     #[test]
     fn reciprocal_form_matches() {
-        let a = inter_particle_pressure(1.01, 3.0, 0.99, 2.5);
+        let a: f64 = inter_particle_pressure(1.01, 3.0, 0.99, 2.5);
         let b = inter_particle_pressure_inv(1.01, 3.0, 0.99, 2.5, 1.0 / (1.01 + 0.99));
         assert!((a - b).abs() < 1e-15 * a.abs());
     }

@@ -100,7 +100,7 @@ mod tests {
     /// The coefficient form equals the paper's: mⱼ 2μ/(ρᵢ ρⱼ) = 2μ Vⱼ/ρᵢ.
     #[test]
     fn coefficient_form_matches() {
-        let (m_j, mu2, rho_i, rho_j) = (1.3e-5, 0.02, 0.146, 0.144);
+        let (m_j, mu2, rho_i, rho_j) = (1.3e-5f64, 0.02, 0.146, 0.144);
         let (a, _) = morris_acceleration(m_j, mu2, rho_i, rho_j, -50.0, 1e-4, 1e-6, 1.0, 0.0);
         let coef = mu2 * (m_j / rho_j) * (1.0 / rho_i);
         let (b, _) = morris_acceleration_coef(coef, -50.0, 1e-4, 1e-6, 1.0, 0.0);
