@@ -297,11 +297,9 @@ fn thermomechanical_counterflow() {
     };
     let (vs, vn) = (mean_vx(Kind::Superfluid), mean_vx(Kind::Normal));
     assert!(vs > 0.0 && vn < 0.0, "superfluid {vs:e}, normal {vn:e}");
-    let m: serde_json::Value = serde_json::to_value(b.timers().seconds()).unwrap();
-    assert!(m.get("thermomechanical").is_some());
-    let mut uniform = make_backend(&scene(CYL, &["cylinder.omega=0"])).unwrap();
-    uniform.step().unwrap();
-    assert!(!uniform.timers().seconds().contains_key("thermomechanical"));
+    assert!(b.terms().contains(&"thermomechanical"));
+    let uniform = make_backend(&scene(CYL, &["cylinder.omega=0"])).unwrap();
+    assert!(!uniform.terms().contains(&"thermomechanical"));
 }
 
 /// Same seed, 1 and 2 threads, every two-fluid term on (mutual friction against fluid and wall,
@@ -324,15 +322,16 @@ fn rotating_cylinder_deterministic_across_thread_counts() {
             for _ in 0..150 {
                 b.step().unwrap();
             }
-            let stages = b.timers().seconds();
+            let terms = b.terms();
             for s in [
                 "mutual_friction",
                 "rotational_force",
                 "thermomechanical",
                 "surface_tension",
                 "collision",
+                "riemann",
             ] {
-                assert!(stages.contains_key(s), "{s} did not run: {stages:?}");
+                assert!(terms.contains(&s), "{s} is not summed: {terms:?}");
             }
             b.state_hash()
         })

@@ -268,7 +268,10 @@ fn superfluid_rubs_against_a_still_wall_at_the_rate_cl_over_rho_s() {
     let mut in_reach = 0.0;
     for i in 0..p.len() {
         if p.kind[i] == Kind::Superfluid
-            && nb.of(i, &p.x, &p.y).iter().any(|q| p.kind[q.j] == Kind::Wall)
+            && nb
+                .of(i, &p.x, &p.y)
+                .iter()
+                .any(|q| p.kind[q.j] == Kind::Wall)
         {
             in_reach += p.mass[i] * (p.x[i] * p.vy[i] - p.y[i] * p.vx[i]);
         }

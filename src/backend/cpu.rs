@@ -163,15 +163,31 @@ impl<T: Real> CpuBackend<T> {
         let t = &mut self.timers;
         t.time("density", || {
             let pass = Density::new(params, self.eos, w0);
-            let v = View { p: &self.particles, nb: &self.nb, kernel };
+            let v = View {
+                p: &self.particles,
+                nb: &self.nb,
+                kernel,
+            };
             gather_into(&pass, &v, &mut b.density);
-            apply_density(&mut self.particles, &b.density, &mut b.p_tait, params.collision);
+            apply_density(
+                &mut self.particles,
+                &b.density,
+                &mut b.p_tait,
+                params.collision,
+            );
         });
         t.time("pressure", || {
             let p = &mut self.particles;
             if params.shepard_pressure {
-                let pass = Shepard { p_tait: &b.p_tait, w0 };
-                let v = View { p, nb: &self.nb, kernel };
+                let pass = Shepard {
+                    p_tait: &b.p_tait,
+                    w0,
+                };
+                let v = View {
+                    p,
+                    nb: &self.nb,
+                    kernel,
+                };
                 gather_into(&pass, &v, &mut b.pressure);
                 copy_fluid(&p.kind, &b.pressure, &mut p.p);
             } else {
@@ -185,7 +201,11 @@ impl<T: Real> CpuBackend<T> {
                 rest: rest_densities::<T>(params)[Kind::Wall as usize],
                 normal_ghost: tf.is_some_and(|t| t.ghost_normal_only),
             };
-            let v = View { p: &self.particles, nb: &self.nb, kernel };
+            let v = View {
+                p: &self.particles,
+                nb: &self.nb,
+                kernel,
+            };
             gather_into(&pass, &v, &mut b.walls);
             apply_walls(&mut self.particles, &b.walls, &mut b.ghost_n);
         });
@@ -196,7 +216,11 @@ impl<T: Real> CpuBackend<T> {
                 let pass = Colour {
                     alpha: T::c(tf.map_or(0.0, |t| t.surface_tension)),
                 };
-                let v = View { p: &self.particles, nb: &self.nb, kernel };
+                let v = View {
+                    p: &self.particles,
+                    nb: &self.nb,
+                    kernel,
+                };
                 gather_into(&pass, &v, &mut b.stress);
             });
         }
@@ -207,9 +231,17 @@ impl<T: Real> CpuBackend<T> {
         });
         t.time("forces", || {
             let pass = Forces::new(params, cl, &b.ghost_n, surface.then_some(&b.stress[..]));
-            let v = View { p: &self.particles, nb: &self.nb, kernel };
+            let v = View {
+                p: &self.particles,
+                nb: &self.nb,
+                kernel,
+            };
             gather_into(&pass, &v, &mut b.accel);
-            apply_accel(&mut self.particles, &b.accel, params.transport_pressure > 0.0);
+            apply_accel(
+                &mut self.particles,
+                &b.accel,
+                params.transport_pressure > 0.0,
+            );
         });
         if cl.is_some() {
             t.time("mutual_friction", || {
@@ -523,7 +555,15 @@ pub fn mutual_friction<T: Real>(
     pass.thermomechanical = None;
     pass.transport = None;
     let mut b = Buffers::default();
-    gather_into(&pass, &View { p, nb, kernel: &kernel }, &mut b.accel);
+    gather_into(
+        &pass,
+        &View {
+            p,
+            nb,
+            kernel: &kernel,
+        },
+        &mut b.accel,
+    );
     react(p, nb, &kernel, &mut b);
 }
 

@@ -72,6 +72,10 @@ pub trait Backend: Send {
     fn precision(&self) -> &'static str;
     /// The full particle state, bit-exact, for a checkpoint (see `output::checkpoint`).
     fn encode_state(&self) -> Vec<u8>;
+    /// The terms each step sums (see `sph::passes::terms`).
+    fn terms(&self) -> Vec<&'static str> {
+        crate::sph::passes::terms(self.params())
+    }
     /// The solver parameters the backend runs with.
     fn params(&self) -> &crate::sph::params::SolverParams;
 }

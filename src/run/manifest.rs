@@ -37,6 +37,7 @@ pub fn manifest(
         "particle_steps_per_second": psps,
         "peak_rss_bytes": peak_rss(),
         "stage_seconds": b.timers().seconds(),
+        "terms": b.terms(),
         "final_state_sha256": b.state_hash(),
         "two_fluid": validation.two_fluid_constants(scene),
     })

@@ -80,7 +80,10 @@ mod tests {
         for i in 1..700 {
             let r = i as f64 * 1e-3;
             let (a, b) = (k.grad_factor(r), k.grad_factor_inv_r(r, 1.0 / r));
-            assert!((a - b).abs() <= 1e-13 * a.abs().max(1e-30), "r={r}: {a} {b}");
+            assert!(
+                (a - b).abs() <= 1e-13 * a.abs().max(1e-30),
+                "r={r}: {a} {b}"
+            );
         }
     }
 

@@ -4,7 +4,9 @@
 use super::{Gather, View};
 use crate::sph::real::Real;
 use crate::sph::state::Kind;
-use crate::sph::terms::surface_tension_hu_adams2006::{colour_gradient_pair, surface_stress, Stress};
+use crate::sph::terms::surface_tension_hu_adams2006::{
+    colour_gradient_pair, surface_stress, Stress,
+};
 
 /// The surface-stress coefficient α (dyn/cm).
 pub struct Colour<T> {

@@ -112,13 +112,8 @@ impl<'a, T: Real> Forces<'a, T> {
             transport: (params.transport_pressure > 0.0).then(|| T::c(params.transport_pressure)),
             rotational: tf.and_then(|t| t.rotational.map(|c| (T::c(c), T::c(t.spin)))),
             thermomechanical: tf.and_then(|t| {
-                t.thermomechanical.map(|(g, sigma)| {
-                    (
-                        T::c(g),
-                        T::c(sigma),
-                        -T::c(sigma * (t.rho_s / t.rho_n)),
-                    )
-                })
+                t.thermomechanical
+                    .map(|(g, sigma)| (T::c(g), T::c(sigma), -T::c(sigma * (t.rho_s / t.rho_n))))
             }),
             surface,
             friction: tf.and_then(|t| cl.map(|cl| (T::c(cl / t.rho_s), t.wall_friction))),

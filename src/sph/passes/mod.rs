@@ -63,6 +63,47 @@ pub trait Gather<T: Real>: Sync {
     fn gather(&self, v: &View<'_, T>, i: usize) -> Self::Out;
 }
 
+/// The terms the passes sum for these parameters, in pass order (the manifest's `terms`; the
+/// passes' constructors read the same parameters).
+pub fn terms(params: &super::params::SolverParams) -> Vec<&'static str> {
+    let tf = params.two_fluid.as_ref();
+    let mut t = vec!["summation_density"];
+    if params.collision {
+        t.push("collision");
+    }
+    t.push("tait");
+    if params.shepard_pressure {
+        t.push("shepard_pressure");
+    }
+    t.push("wall_ghosts");
+    if tf.is_some_and(|t| t.surface_tension > 0.0) {
+        t.push("surface_tension");
+    }
+    t.push("pressure_hu_adams");
+    if params.riemann {
+        t.push("riemann");
+    }
+    if tf.is_some_and(|t| t.interface_pressure > 0.0) {
+        t.push("interface_pressure");
+    }
+    if params.nu > 0.0 {
+        t.push("viscosity");
+    }
+    if params.transport_pressure > 0.0 {
+        t.push("transport_velocity");
+    }
+    if tf.is_some_and(|t| t.rotational.is_some()) {
+        t.push("rotational_force");
+    }
+    if tf.is_some_and(|t| t.thermomechanical.is_some()) {
+        t.push("thermomechanical");
+    }
+    if tf.is_some_and(|t| t.mutual_friction.is_some()) {
+        t.push("mutual_friction");
+    }
+    t
+}
+
 /// Rest density by particle kind (all ρ0 for a single fluid).
 pub fn rest_densities<T: Real>(params: &super::params::SolverParams) -> [T; 3] {
     match &params.two_fluid {

@@ -69,7 +69,9 @@ mod tests {
         let (dx, dy) = (0.003f64, -0.004f64);
         let r = (dx * dx + dy * dy).sqrt();
         for (vi, vj) in [((1.0, 0.3), (-1.0, 0.1)), ((-0.5, 0.2), (0.7, -0.4))] {
-            let a = riemann_pressure(1.02, 2.0, vi.0, vi.1, 0.97, 2.4, vj.0, vj.1, dx, dy, r, 10.0);
+            let a = riemann_pressure(
+                1.02, 2.0, vi.0, vi.1, 0.97, 2.4, vj.0, vj.1, dx, dy, r, 10.0,
+            );
             let b = riemann_pressure_inv(
                 1.02,
                 2.0,
