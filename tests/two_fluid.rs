@@ -222,7 +222,11 @@ fn rotating_run_outputs() {
         (sigma / (1.428e-3 * 1.2276e6) - 1.0).abs() < 1e-3,
         "σ = {sigma}"
     );
-    assert!(man["stage_seconds"]["mutual_friction"].as_f64().is_some());
+    assert!(man["terms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|t| t == "mutual_friction"));
 }
 
 /// A rotating run resumed from a checkpoint (rotating wall, species, mutual friction with its L(t))

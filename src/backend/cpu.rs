@@ -11,8 +11,7 @@ use crate::sph::params::{SolverParams, WallMotion};
 use crate::sph::passes::colour::Colour;
 use crate::sph::passes::density::{Density, DensityOut};
 use crate::sph::passes::forces::{Accel, Forces};
-use crate::sph::passes::pressure::Shepard;
-use crate::sph::passes::reaction::Reaction;
+use crate::sph::passes::pressure::{Pressure, PressureOut};
 use crate::sph::passes::walls::{WallOut, Walls};
 use crate::sph::passes::{rest_densities, Gather, View};
 use crate::sph::real::Real;
@@ -26,15 +25,13 @@ use crate::sph::terms::tait::Tait;
 struct Buffers<T> {
     density: Vec<DensityOut<T>>,
     p_tait: Vec<T>,
-    pressure: Vec<T>,
+    pressure: Vec<PressureOut<T>>,
     walls: Vec<WallOut<T>>,
     /// Ghost velocity of wall particles from the normal fluid only, for the normal fluid's
     /// viscosity (`two_fluid.ghost_velocity = "normal"`).
     ghost_n: Vec<(T, T)>,
     stress: Vec<Stress<T>>,
     accel: Vec<Accel<T>>,
-    share: Vec<(T, T)>,
-    reaction: Vec<(T, T)>,
 }
 
 /// Maps a pass over every particle with rayon, into `out` (one entry per particle).
@@ -144,7 +141,8 @@ impl<T: Real> CpuBackend<T> {
     }
 
     /// The passes of `sph::passes` at the current positions and velocities: neighbours, density
-    /// (with collisions), pressure, walls, surface stress, forces, mutual-friction reaction.
+    /// (with collisions), pressure (with the superfluid's friction), walls, surface stress,
+    /// forces (with the friction's reaction).
     fn evaluate(&mut self) {
         let grid = &self.grid;
         let kernel = &self.kernel;
@@ -176,12 +174,26 @@ impl<T: Real> CpuBackend<T> {
                 params.collision,
             );
         });
+        let tf = params.two_fluid.as_ref();
+        let friction = tf.and_then(|t| {
+            t.mutual_friction.map(|mf| {
+                let cl = friction_coefficient(
+                    t.rho_s,
+                    mf.alpha,
+                    mf.kappa,
+                    mf.line_density_at(self.time),
+                );
+                (T::c(cl / t.rho_s), t.wall_friction)
+            })
+        });
         t.time("pressure", || {
             let p = &mut self.particles;
-            if params.shepard_pressure {
-                let pass = Shepard {
+            if params.shepard_pressure || friction.is_some() {
+                let pass = Pressure {
                     p_tait: &b.p_tait,
                     w0,
+                    interpolate: params.shepard_pressure,
+                    friction,
                 };
                 let v = View {
                     p,
@@ -189,7 +201,7 @@ impl<T: Real> CpuBackend<T> {
                     kernel,
                 };
                 gather_into(&pass, &v, &mut b.pressure);
-                copy_fluid(&p.kind, &b.pressure, &mut p.p);
+                apply_pressure(&p.kind, &b.pressure, &mut p.p);
             } else {
                 copy_fluid(&p.kind, &b.p_tait, &mut p.p);
             }
@@ -209,7 +221,6 @@ impl<T: Real> CpuBackend<T> {
             gather_into(&pass, &v, &mut b.walls);
             apply_walls(&mut self.particles, &b.walls, &mut b.ghost_n);
         });
-        let tf = params.two_fluid.as_ref();
         let surface = tf.is_some_and(|t| t.surface_tension > 0.0);
         if surface {
             t.time("surface_stress", || {
@@ -224,13 +235,13 @@ impl<T: Real> CpuBackend<T> {
                 gather_into(&pass, &v, &mut b.stress);
             });
         }
-        let cl = tf.and_then(|t| {
-            t.mutual_friction.map(|mf| {
-                friction_coefficient(t.rho_s, mf.alpha, mf.kappa, mf.line_density_at(self.time))
-            })
-        });
         t.time("forces", || {
-            let pass = Forces::new(params, cl, &b.ghost_n, surface.then_some(&b.stress[..]));
+            let pass = Forces::new(
+                params,
+                friction.is_some().then_some(&b.pressure[..]),
+                &b.ghost_n,
+                surface.then_some(&b.stress[..]),
+            );
             let v = View {
                 p: &self.particles,
                 nb: &self.nb,
@@ -243,11 +254,6 @@ impl<T: Real> CpuBackend<T> {
                 params.transport_pressure > 0.0,
             );
         });
-        if cl.is_some() {
-            t.time("mutual_friction", || {
-                react(&mut self.particles, &self.nb, kernel, b)
-            });
-        }
     }
 
     /// The time step from the fluid's largest speed and acceleration, and the first fluid
@@ -453,6 +459,19 @@ fn apply_density<T: Real>(
         });
 }
 
+/// Stores pass 2's pressures of fluid particles.
+fn apply_pressure<T: Real>(kind: &[Kind], out: &[PressureOut<T>], dst: &mut [T]) {
+    dst.par_iter_mut()
+        .with_min_len(1024)
+        .zip(out.par_iter())
+        .zip(kind.par_iter())
+        .for_each(|((d, o), k)| {
+            if k.is_fluid() {
+                *d = o.p;
+            }
+        });
+}
+
 /// `dst[i] = src[i]` for fluid particles.
 fn copy_fluid<T: Real>(kind: &[Kind], src: &[T], dst: &mut [T]) {
     dst.par_iter_mut()
@@ -489,8 +508,7 @@ fn apply_walls<T: Real>(p: &mut Particles<T>, out: &[WallOut<T>], ghost_n: &mut 
         });
 }
 
-/// Stores pass 5's accelerations of fluid particles (mutual friction waits for its reaction) and,
-/// with the transport velocity on, b.
+/// Stores pass 5's accelerations of fluid particles and, with the transport velocity on, b.
 fn apply_accel<T: Real>(p: &mut Particles<T>, out: &[Accel<T>], transport: bool) {
     (
         p.ax.par_iter_mut(),
@@ -512,48 +530,26 @@ fn apply_accel<T: Real>(p: &mut Particles<T>, out: &[Accel<T>], transport: bool)
         });
 }
 
-/// Pass 6: the normal fluid gathers the mutual-friction reaction, then every particle adds its
-/// reaction and its own friction acceleration from pass 5 (`b.accel`).
-fn react<T: Real>(
-    p: &mut Particles<T>,
-    nb: &Neighbours<T>,
-    kernel: &CubicSpline<T>,
-    b: &mut Buffers<T>,
-) {
-    b.share.clear();
-    b.share
-        .par_extend(b.accel.par_iter().map(|a| (a.share_x, a.share_y)));
-    let pass = Reaction { share: &b.share };
-    let v = View { p, nb, kernel };
-    gather_into(&pass, &v, &mut b.reaction);
-    (
-        p.ax.par_iter_mut(),
-        p.ay.par_iter_mut(),
-        b.reaction.par_iter(),
-        b.accel.par_iter(),
-    )
-        .into_par_iter()
-        .with_min_len(1024)
-        .for_each(|(ax, ay, r, a)| {
-            *ax += r.0 + a.fax;
-            *ay += r.1 + a.fay;
-        });
-}
-
-/// The mutual friction of a state alone, added to `p.ax`/`p.ay` (superfluid action and normal
-/// reaction at coefficient `cl`), through the same passes as a step: for tests and analysis.
+/// The mutual friction of a state alone at coefficient `cl` (the superfluid's action and the
+/// normal fluid's reaction), added to `p.ax`/`p.ay` of fluid particles, through the same passes
+/// as a step: for tests and analysis.
 pub fn mutual_friction<T: Real>(
     cl: f64,
     params: &SolverParams,
     nb: &Neighbours<T>,
     p: &mut Particles<T>,
 ) {
+    let tf = params
+        .two_fluid
+        .as_ref()
+        .expect("mutual friction needs the two-fluid model");
     let kernel = CubicSpline::<T>::new(params.h);
-    let mut pass = Forces::new(params, Some(cl), &[], None);
-    pass.base = false;
-    pass.rotational = None;
-    pass.thermomechanical = None;
-    pass.transport = None;
+    let pass = Pressure {
+        p_tait: &p.p,
+        w0: kernel.w(T::zero()),
+        interpolate: false,
+        friction: Some((T::c(cl / tf.rho_s), tf.wall_friction)),
+    };
     let mut b = Buffers::default();
     gather_into(
         &pass,
@@ -562,9 +558,28 @@ pub fn mutual_friction<T: Real>(
             nb,
             kernel: &kernel,
         },
+        &mut b.pressure,
+    );
+    let mut forces = Forces::new(params, Some(&b.pressure), &[], None);
+    forces.base = false;
+    forces.rotational = None;
+    forces.thermomechanical = None;
+    forces.transport = None;
+    gather_into(
+        &forces,
+        &View {
+            p,
+            nb,
+            kernel: &kernel,
+        },
         &mut b.accel,
     );
-    react(p, nb, &kernel, &mut b);
+    for (i, a) in b.accel.iter().enumerate() {
+        if p.kind[i].is_fluid() {
+            p.ax[i] += a.ax;
+            p.ay[i] += a.ay;
+        }
+    }
 }
 
 impl<T: Real> Backend for CpuBackend<T> {

@@ -8,14 +8,15 @@
 //! 4. the rotational force 2ηr/ρn ∇×ω on normal particles (Tsuzuki 2021 Eq. 8), when on;
 //! 5. the thermomechanical force ±σ∇T (Tsuzuki 2021 Eq. 6, difference form), when on;
 //! 6. the Hu–Adams surface force from the stresses of pass 4, when on;
-//! 7. the superfluid's mutual friction −Fs/ρs against its normal (and wall) neighbours
-//!    (Tsuzuki 2021 Eqs. 9–10), with the reaction share gᵢ that pass 6 hands to the normal fluid.
+//! 7. mutual friction (Tsuzuki 2021 Eqs. 9–10): a normal particle gathers the reaction
+//!    Σᵢ gᵢ Wᵢⱼ/mⱼ of its superfluid neighbours from the shares of pass 2, and adds it with its own
+//!    friction (zero: only the superfluid has one, from pass 2).
 
+use super::pressure::PressureOut;
 use super::{Gather, View};
 use crate::sph::params::SolverParams;
 use crate::sph::real::Real;
 use crate::sph::state::Kind;
-use crate::sph::terms::mutual_friction_tsuzuki2021::mutual_friction_superfluid;
 use crate::sph::terms::pressure_hu_adams2006::{inter_particle_pressure_inv, pressure_force_pair};
 use crate::sph::terms::riemann_zhang2017::riemann_pressure_inv;
 use crate::sph::terms::rotational_viscosity_tsuzuki2021::curl_pair;
@@ -65,16 +66,16 @@ pub struct Forces<'a, T> {
     pub thermomechanical: Option<(T, T, T)>,
     /// Surface stresses of pass 4, when surface tension is on.
     pub surface: Option<&'a [Stress<T>]>,
-    /// (CL/ρs, include wall neighbours), when mutual friction is on.
-    pub friction: Option<(T, bool)>,
+    /// Pass 2's friction and reaction shares, when mutual friction is on.
+    pub friction: Option<&'a [PressureOut<T>]>,
 }
 
 impl<'a, T: Real> Forces<'a, T> {
-    /// The pass for a scene: every term the parameters turn on. `cl` is the mutual-friction
-    /// coefficient CL at the current time, `ghost_n` and `surface` the outputs of passes 3 and 4.
+    /// The pass for a scene: every term the parameters turn on. `friction` (when mutual friction
+    /// is on), `ghost_n` and `surface` are the outputs of passes 2, 3 and 4.
     pub fn new(
         params: &SolverParams,
-        cl: Option<f64>,
+        friction: Option<&'a [PressureOut<T>]>,
         ghost_n: &'a [(T, T)],
         surface: Option<&'a [Stress<T>]>,
     ) -> Self {
@@ -116,7 +117,7 @@ impl<'a, T: Real> Forces<'a, T> {
                     .map(|(g, sigma)| (T::c(g), T::c(sigma), -T::c(sigma * (t.rho_s / t.rho_n))))
             }),
             surface,
-            friction: tf.and_then(|t| cl.map(|cl| (T::c(cl / t.rho_s), t.wall_friction))),
+            friction,
         }
     }
 }
@@ -134,18 +135,12 @@ fn select<T: Real>(c: bool, a: T, b: T) -> T {
 /// One fluid particle's accelerations.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Accel<T> {
-    /// Every term but mutual friction (cm/s²).
+    /// Every term (cm/s²).
     pub ax: T,
     pub ay: T,
     /// Transport-velocity acceleration b.
     pub bx: T,
     pub by: T,
-    /// The superfluid's mutual-friction acceleration −Fs/ρs.
-    pub fax: T,
-    pub fay: T,
-    /// Its reaction share gᵢ = mᵢ Fs(i)/(ρs Σₖ Wᵢₖ), for pass 6.
-    pub share_x: T,
-    pub share_y: T,
 }
 
 impl<T: Real> Gather<T> for Forces<'_, T> {
@@ -155,8 +150,8 @@ impl<T: Real> Gather<T> for Forces<'_, T> {
         kind.is_fluid()
     }
 
-    /// Dispatches to the sum compiled for this particle's terms: a normal particle has viscosity
-    /// and the rotational force, a superfluid one mutual friction. Terms a sum does not have
+    /// Dispatches to the sum compiled for this particle's terms: a normal particle has viscosity,
+    /// the rotational force and the friction reaction, a superfluid one none of them. Terms a sum does not have
     /// cost it nothing (their accumulators would otherwise fill the registers and spill).
     #[inline]
     fn gather(&self, v: &View<'_, T>, i: usize) -> Accel<T> {
@@ -164,7 +159,7 @@ impl<T: Real> Gather<T> for Forces<'_, T> {
         let normal = ki == Kind::Normal;
         let visc = normal && self.base && !matches!(self.viscosity, Viscosity::Off);
         let rot = normal && self.rotational.is_some();
-        let fric = ki == Kind::Superfluid && self.friction.is_some();
+        let fric = normal && self.friction.is_some();
         let extra =
             self.transport.is_some() || self.thermomechanical.is_some() || self.surface.is_some();
         macro_rules! sum {
@@ -188,8 +183,8 @@ impl<T: Real> Gather<T> for Forces<'_, T> {
 }
 
 impl<T: Real> Forces<'_, T> {
-    /// The sum of particle i with viscosity (`VISC`), the rotational force (`ROT`), mutual
-    /// friction (`FRIC`) and the rarer terms (`EXTRA`: transport velocity, thermomechanical,
+    /// The sum of particle i with viscosity (`VISC`), the rotational force (`ROT`), the
+    /// mutual-friction reaction (`FRIC`) and the rarer terms (`EXTRA`: transport velocity, thermomechanical,
     /// surface force) compiled in or out.
     #[inline(always)]
     fn sum<const VISC: bool, const ROT: bool, const FRIC: bool, const EXTRA: bool>(
@@ -214,7 +209,7 @@ impl<T: Real> Forces<'_, T> {
         let has_interface = self.interface > zero;
         let rotational = self.rotational.filter(|_| ROT);
         let spin_of = |kj: Kind, spin: T| if kj == Kind::Superfluid { zero } else { spin };
-        let friction = self.friction.filter(|_| FRIC);
+        let reaction = self.friction.filter(|_| FRIC);
         let stress_i = self.surface.map(|s| s[i]);
         let (mut fx, mut fy) = (zero, zero);
         let (mut avx, mut avy) = (zero, zero);
@@ -222,7 +217,7 @@ impl<T: Real> Forces<'_, T> {
         let (mut cx, mut cy) = (zero, zero);
         let (mut tx, mut ty) = (zero, zero);
         let (mut sfx, mut sfy) = (zero, zero);
-        let (mut mfx, mut mfy, mut mfw) = (zero, zero, zero);
+        let (mut gx, mut gy) = (zero, zero);
         v.pairs(i, |q| {
             let j = q.j;
             let (dx, dy) = (q.dx, q.dy);
@@ -315,12 +310,11 @@ impl<T: Real> Forces<'_, T> {
                     sfy += b;
                 }
             }
-            if let Some((_, walls)) = friction {
-                let coupled = kj == Kind::Normal || (walls && kj == Kind::Wall);
-                let w = select(coupled, k.w(r), zero);
-                mfx += w * (vxi - p.vx[j]);
-                mfy += w * (vyi - p.vy[j]);
-                mfw += w;
+            if let Some(shares) = reaction {
+                let w = if kj == Kind::Superfluid { k.w(r) } else { zero };
+                let g = &shares[j];
+                gx += g.share_x * w;
+                gy += g.share_y * w;
             }
         });
         let (mut ax, mut ay) = (fx / m_i + avx, fy / m_i + avy);
@@ -338,24 +332,21 @@ impl<T: Real> Forces<'_, T> {
             ax += sfx / m_i;
             ay += sfy / m_i;
         }
-        let ((fax, fay), (share_x, share_y)) = match friction {
-            Some((cl_s, _)) => mutual_friction_superfluid(cl_s, (mfx, mfy), mfw, m_i),
-            None => ((zero, zero), (zero, zero)),
-        };
+        if let Some(fr) = self.friction {
+            // the reaction (normal particles) and the particle's own friction (superfluid ones)
+            let (rx, ry) = if FRIC {
+                (gx / m_i, gy / m_i)
+            } else {
+                (zero, zero)
+            };
+            ax += rx + fr[i].fax;
+            ay += ry + fr[i].fay;
+        }
         let (bx, by) = if self.transport.is_some() {
             (tbx / m_i, tby / m_i)
         } else {
             (zero, zero)
         };
-        Accel {
-            ax,
-            ay,
-            bx,
-            by,
-            fax,
-            fay,
-            share_x,
-            share_y,
-        }
+        Accel { ax, ay, bx, by }
     }
 }

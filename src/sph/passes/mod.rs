@@ -7,15 +7,16 @@
 //!
 //! 1. [`density`]: kernel sum → density, volume, Tait pressure; the pair-collision velocity
 //!    correction from the same pairs (both read positions and pre-collision velocities only).
-//! 2. [`pressure`]: the Shepard-like interpolant of the Tait pressure over fluid neighbours.
+//! 2. [`pressure`]: the Shepard-like interpolant of the Tait pressure over fluid neighbours; the
+//!    superfluid's mutual friction from the same pairs (it reads velocities only), with the share
+//!    of its reaction that each normal neighbour will receive.
 //! 3. [`walls`]: the Adami ghost state of every wall particle from its fluid neighbours.
 //! 4. [`colour`]: the Hu–Adams surface stress, only when the scene has surface tension.
 //! 5. [`forces`]: every acceleration of a fluid particle in one sum over its neighbours:
 //!    pressure (Hu–Adams, Riemann for close pairs), viscosity (Morris), transport velocity,
-//!    rotational force, thermomechanical force, surface force, and the superfluid's mutual
-//!    friction with the share of its reaction that each normal neighbour will receive.
-//! 6. [`reaction`]: each normal particle gathers the mutual-friction reaction of its superfluid
-//!    neighbours (a second gather, so the sum does not depend on threads).
+//!    rotational force, thermomechanical force, surface force, and on a normal particle the
+//!    mutual-friction reaction of its superfluid neighbours (a gather of pass 2's shares, so the
+//!    sum does not depend on threads).
 //!
 //! Every pass is a gather (no particle writes into another's output), so results are the same
 //! on any number of threads and need no atomics on a GPU. Pair geometry is recomputed from the
@@ -25,7 +26,6 @@ pub mod colour;
 pub mod density;
 pub mod forces;
 pub mod pressure;
-pub mod reaction;
 pub mod walls;
 
 use super::grid::{Neighbours, Pair};
