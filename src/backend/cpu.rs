@@ -662,6 +662,6 @@ impl<T: Real> Backend for CpuBackend<T> {
     }
 
     fn encode_state(&self) -> Vec<u8> {
-        crate::output::checkpoint::encode(&self.particles)
+        self.particles.encode()
     }
 }

@@ -12,7 +12,7 @@ use sha2::{Digest, Sha256};
 use super::write_atomic;
 use crate::error::{Error, Result};
 use crate::sph::real::Real;
-use crate::sph::state::{Kind, Particles};
+use crate::sph::state::Particles;
 
 const MAGIC: &[u8; 8] = b"HE4SPHCK";
 /// Format version; a reader refuses other versions.
@@ -50,75 +50,14 @@ fn file_name(step: u64) -> String {
     format!("checkpoint_{step:012}.bin")
 }
 
-/// Encodes the particle arrays (bit-exact).
+/// Encodes the particle arrays (bit-exact): [`Particles::encode`].
 pub fn encode<T: Real>(p: &Particles<T>) -> Vec<u8> {
-    let n = p.len();
-    let mut out = Vec::with_capacity(n * (5 + 16 * T::BYTES));
-    for &id in &p.id {
-        out.extend_from_slice(&id.to_le_bytes());
-    }
-    out.extend(p.kind.iter().map(|&k| k as u8));
-    for v in [
-        &p.x, &p.y, &p.vx, &p.vy, &p.ax, &p.ay, &p.mass, &p.rho, &p.p, &p.vol, &p.gx, &p.gy, &p.bx,
-        &p.by,
-    ] {
-        for &x in v.iter() {
-            x.put_le(&mut out);
-        }
-    }
-    out
+    p.encode()
 }
 
-/// Decodes what [`encode`] wrote for `n` particles.
+/// Decodes what [`encode`] wrote for `n` particles: [`Particles::decode`].
 pub fn decode<T: Real>(bytes: &[u8], n: usize) -> std::result::Result<Particles<T>, String> {
-    let need = n * (4 + 1 + 14 * T::BYTES);
-    if bytes.len() != need {
-        return Err(format!(
-            "payload holds {} bytes, {need} expected for {n} particles in {}",
-            bytes.len(),
-            T::NAME
-        ));
-    }
-    let mut at = 0;
-    let mut p = Particles::<T> {
-        id: (0..n)
-            .map(|k| u32::from_le_bytes(bytes[4 * k..4 * k + 4].try_into().unwrap_or([0; 4])))
-            .collect(),
-        ..Default::default()
-    };
-    at += 4 * n;
-    p.kind = bytes[at..at + n]
-        .iter()
-        .map(|&b| match b {
-            0 => Ok(Kind::Normal),
-            1 => Ok(Kind::Superfluid),
-            2 => Ok(Kind::Wall),
-            other => Err(format!("unknown particle kind {other}")),
-        })
-        .collect::<std::result::Result<_, _>>()?;
-    at += n;
-    let mut take = || {
-        let v: Vec<T> = (0..n)
-            .map(|k| T::get_le(&bytes[at + k * T::BYTES..]))
-            .collect();
-        at += n * T::BYTES;
-        v
-    };
-    p.x = take();
-    p.y = take();
-    p.vx = take();
-    p.vy = take();
-    p.ax = take();
-    p.ay = take();
-    p.mass = take();
-    p.rho = take();
-    p.p = take();
-    p.vol = take();
-    p.gx = take();
-    p.gy = take();
-    p.bx = take();
-    p.by = take();
-    Ok(p)
+    Particles::decode(bytes, n)
 }
 
 /// Writes a checkpoint atomically and prunes all but the newest `keep`.

@@ -115,6 +115,78 @@ impl<T: Real> Particles<T> {
     pub fn bytes_per_particle() -> usize {
         4 + 1 + 14 * std::mem::size_of::<T>()
     }
+
+    /// Encodes the particle arrays (bit-exact).
+    pub fn encode(&self) -> Vec<u8> {
+        let p = self;
+        let n = p.len();
+        let mut out = Vec::with_capacity(n * (5 + 16 * T::BYTES));
+        for &id in &p.id {
+            out.extend_from_slice(&id.to_le_bytes());
+        }
+        out.extend(p.kind.iter().map(|&k| k as u8));
+        for v in [
+            &p.x, &p.y, &p.vx, &p.vy, &p.ax, &p.ay, &p.mass, &p.rho, &p.p, &p.vol, &p.gx, &p.gy,
+            &p.bx, &p.by,
+        ] {
+            for &x in v.iter() {
+                x.put_le(&mut out);
+            }
+        }
+        out
+    }
+
+    /// Decodes what [`Particles::encode`] wrote for `n` particles.
+    pub fn decode(bytes: &[u8], n: usize) -> Result<Particles<T>, String> {
+        let need = n * (4 + 1 + 14 * T::BYTES);
+        if bytes.len() != need {
+            return Err(format!(
+                "payload holds {} bytes, {need} expected for {n} particles in {}",
+                bytes.len(),
+                T::NAME
+            ));
+        }
+        let mut at = 0;
+        let mut p = Particles::<T> {
+            id: (0..n)
+                .map(|k| u32::from_le_bytes(bytes[4 * k..4 * k + 4].try_into().unwrap_or([0; 4])))
+                .collect(),
+            ..Default::default()
+        };
+        at += 4 * n;
+        p.kind = bytes[at..at + n]
+            .iter()
+            .map(|&b| match b {
+                0 => Ok(Kind::Normal),
+                1 => Ok(Kind::Superfluid),
+                2 => Ok(Kind::Wall),
+                other => Err(format!("unknown particle kind {other}")),
+            })
+            .collect::<Result<_, _>>()?;
+        at += n;
+        let mut take = || {
+            let v: Vec<T> = (0..n)
+                .map(|k| T::get_le(&bytes[at + k * T::BYTES..]))
+                .collect();
+            at += n * T::BYTES;
+            v
+        };
+        p.x = take();
+        p.y = take();
+        p.vx = take();
+        p.vy = take();
+        p.ax = take();
+        p.ay = take();
+        p.mass = take();
+        p.rho = take();
+        p.p = take();
+        p.vol = take();
+        p.gx = take();
+        p.gy = take();
+        p.bx = take();
+        p.by = take();
+        Ok(p)
+    }
 }
 
 /// A backend-independent f64 copy of the state, in original particle order, for output and analysis.
