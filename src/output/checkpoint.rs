@@ -160,6 +160,7 @@ pub fn newest_valid(run: &Path) -> Result<(PathBuf, Header, Vec<u8>)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sph::state::Kind;
 
     #[test]
     fn round_trip_is_bit_exact_and_corruption_is_caught() {
