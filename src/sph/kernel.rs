@@ -51,18 +51,6 @@ impl<T: Real> CubicSpline<T> {
         self.sigma * T::c(0.25) * self.inv_h * self.inv_h * num / q.max(T::c(1e-12))
     }
 
-    /// [`CubicSpline::grad_factor`] from r and 1/r (`inv_r` = 1/max(r, ε)), without a division:
-    /// σ/(4h) [12(1 − q)₊² − 3(2 − q)₊²] / r. The force pass already holds 1/r for the Riemann
-    /// term, and the divider, not the memory, limits that pass.
-    #[inline(always)]
-    pub fn grad_factor_inv_r(&self, r: T, inv_r: T) -> T {
-        let q = r * self.inv_h;
-        let a = (T::c(2.0) - q).max(T::zero());
-        let b = (T::one() - q).max(T::zero());
-        let num = T::c(12.0) * b * b - T::c(3.0) * a * a;
-        self.sigma * T::c(0.25) * self.inv_h * num * inv_r
-    }
-
     /// dW/dr.
     pub fn dw_dr(&self, r: T) -> T {
         self.grad_factor(r) * r
@@ -72,20 +60,6 @@ impl<T: Real> CubicSpline<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The division-free gradient factor equals the reference one across the support.
-    #[test]
-    fn grad_factor_from_inverse_distance() {
-        let k = CubicSpline::<f64>::new(0.3);
-        for i in 1..700 {
-            let r = i as f64 * 1e-3;
-            let (a, b) = (k.grad_factor(r), k.grad_factor_inv_r(r, 1.0 / r));
-            assert!(
-                (a - b).abs() <= 1e-13 * a.abs().max(1e-30),
-                "r={r}: {a} {b}"
-            );
-        }
-    }
 
     /// ∫W dA = 1, computed on a fine polar quadrature.
     #[test]

@@ -17,13 +17,13 @@ use super::{Gather, View};
 use crate::sph::params::SolverParams;
 use crate::sph::real::Real;
 use crate::sph::state::Kind;
-use crate::sph::terms::pressure_hu_adams2006::{inter_particle_pressure_inv, pressure_force_pair};
-use crate::sph::terms::riemann_zhang2017::riemann_pressure_inv;
+use crate::sph::terms::pressure_hu_adams2006::{inter_particle_pressure, pressure_force_pair};
+use crate::sph::terms::riemann_zhang2017::riemann_pressure;
 use crate::sph::terms::rotational_viscosity_tsuzuki2021::curl_pair;
 use crate::sph::terms::surface_tension_hu_adams2006::{surface_force_pair, Stress};
 use crate::sph::terms::thermomechanical_tsuzuki2021::temperature_gradient_pair;
 use crate::sph::terms::transport_velocity_adami2013::transport_velocity_pair;
-use crate::sph::terms::viscosity_morris1997::morris_acceleration_coef;
+use crate::sph::terms::viscosity_morris1997::{morris_acceleration, species_density};
 
 /// Which pairs of a normal particle are viscous, with which densities.
 #[derive(Clone, Copy, Debug)]
@@ -36,17 +36,15 @@ pub enum Viscosity<T> {
     /// The normal fluid's own viscosity over its own neighbours (SPEC §3):
     /// mⱼ ν (1/ρ̂ᵢ + 1/ρ̂ⱼ) with ρ̂ = ρ · share (ρn/ρ) against normal neighbours; against a wall
     /// particle 2ν Vw with the wall's own volume and the normal-only ghost velocity.
-    /// `inv_share` = ρ/ρn.
-    Species { nu: T, inv_share: T },
+    Species { nu: T, share: T },
 }
 
 /// The force pass's constants and the inputs of earlier passes it reads.
 pub struct Forces<'a, T> {
     /// Sum the pressure and viscous terms (off only to evaluate other terms alone, in tests).
     pub base: bool,
-    /// The pair's sound speed c̄ = (cᵢ + cⱼ)/2 by kinds, and 1/c̄ (for the Riemann solver).
-    pub speed: [[T; 3]; 3],
-    pub inv_speed: [[T; 3]; 3],
+    /// Sound speed by kind (for the Riemann solver).
+    pub speed: [T; 3],
     /// Pairs closer than dp (and farther than `tiny`) use the Riemann pressure, when `riemann`.
     pub riemann: bool,
     pub dp: T,
@@ -89,20 +87,15 @@ impl<'a, T: Real> Forces<'a, T> {
             let t = tf.expect("two-fluid");
             Viscosity::Species {
                 nu: T::c(params.nu),
-                inv_share: T::c((t.rho_s + t.rho_n) / t.rho_n),
+                share: T::c(t.rho_n / (t.rho_s + t.rho_n)),
             }
         };
-        let c: [f64; 3] = match tf {
-            Some(t) => t.sound_speed,
-            None => [params.c0; 3],
-        };
-        let pair_speed = |a: usize, b: usize| 0.5 * (c[a] + c[b]);
         Forces {
             base: true,
-            speed: std::array::from_fn(|a| std::array::from_fn(|b| T::c(pair_speed(a, b)))),
-            inv_speed: std::array::from_fn(|a| {
-                std::array::from_fn(|b| T::c(1.0 / pair_speed(a, b)))
-            }),
+            speed: match tf {
+                Some(t) => t.sound_speed.map(T::c),
+                None => [T::c(params.c0); 3],
+            },
             riemann: params.riemann,
             dp: T::c(params.dp),
             tiny: T::c(1e-9 * params.dp),
@@ -199,12 +192,9 @@ impl<T: Real> Forces<'_, T> {
         let (vxi, vyi) = (p.vx[i], p.vy[i]);
         // superfluid particles are inviscid
         let viscosity = if VISC { self.viscosity } else { Viscosity::Off };
-        // reciprocals once per particle; per pair the pass divides three times (1/r, 1/(ρᵢ + ρⱼ)
-        // and the Morris denominator): the divider limits this loop
-        let inv_rho_i = T::one() / rho_i;
-        let inv_rho_hat_i = match viscosity {
-            Viscosity::Species { inv_share, .. } => inv_rho_i * inv_share,
-            _ => inv_rho_i,
+        let rho_hat_i = match viscosity {
+            Viscosity::Species { share, .. } => species_density(rho_i, share),
+            _ => rho_i,
         };
         let has_interface = self.interface > zero;
         let rotational = self.rotational.filter(|_| ROT);
@@ -222,8 +212,7 @@ impl<T: Real> Forces<'_, T> {
             let j = q.j;
             let (dx, dy) = (q.dx, q.dy);
             let r = q.r2.sqrt();
-            let inv_r = T::one() / r.max(self.tiny);
-            let f = k.grad_factor_inv_r(r, inv_r);
+            let f = k.grad_factor(r);
             let kj = p.kind[j];
             let vol_j = p.vol[j];
             if self.base {
@@ -233,26 +222,11 @@ impl<T: Real> Forces<'_, T> {
                 } else {
                     (p.vx[j], p.vy[j])
                 };
-                let inv_rho_sum = T::one() / (rho_i + rho_j);
                 let mut pt = if self.riemann && r < self.dp && r > self.tiny {
-                    let (a, b) = (ki as usize, kj as usize);
-                    riemann_pressure_inv(
-                        rho_i,
-                        p_i,
-                        vxi,
-                        vyi,
-                        rho_j,
-                        p_j,
-                        vxj,
-                        vyj,
-                        dx * inv_r,
-                        dy * inv_r,
-                        self.speed[a][b],
-                        self.inv_speed[a][b],
-                        inv_rho_sum,
-                    )
+                    let c = T::c(0.5) * (self.speed[ki as usize] + self.speed[kj as usize]);
+                    riemann_pressure(rho_i, p_i, vxi, vyi, rho_j, p_j, vxj, vyj, dx, dy, r, c)
                 } else {
-                    inter_particle_pressure_inv(rho_i, p_i, rho_j, p_j, inv_rho_sum)
+                    inter_particle_pressure(rho_i, p_i, rho_j, p_j)
                 };
                 if has_interface {
                     pt += select(kj != ki && kj != Kind::Wall, self.interface, zero);
@@ -265,29 +239,42 @@ impl<T: Real> Forces<'_, T> {
                     tbx += a;
                     tby += b;
                 }
-                // (mⱼ (ηᵢ + ηⱼ)/(ρᵢ ρⱼ), velocity of j) of a viscous pair, by selects on the
-                // neighbour's kind (the species are drawn at random): a superfluid neighbour gets
-                // a zero coefficient, so it adds exact zeros
+                // (η sum, ρi, ρj, velocity of j) of a viscous pair, by selects on the neighbour's
+                // kind (the species are drawn at random): a superfluid neighbour gets a zero η
+                // sum, so it adds exact zeros
                 let pair = match viscosity {
                     Viscosity::Off => None,
-                    Viscosity::AllPairs { eta_sum } => {
-                        Some((eta_sum * vol_j * inv_rho_i, vxj, vyj))
-                    }
-                    Viscosity::Species { nu, inv_share } => {
+                    Viscosity::AllPairs { eta_sum } => Some((eta_sum, rho_i, rho_j, vxj, vyj)),
+                    Viscosity::Species { nu, share } => {
                         let wall = kj == Kind::Wall;
+                        let rj = species_density(rho_j, share);
                         let (gx, gy) = self.ghost_n[j];
-                        let normal_j = nu * (vol_j * inv_share + m_j * inv_rho_hat_i);
-                        let coef = select(
+                        let es = select(
                             kj == Kind::Superfluid,
                             zero,
-                            select(wall, (nu + nu) * vol_j, normal_j),
+                            select(wall, (nu + nu) * rho_j, nu * (rho_hat_i + rj)),
                         );
-                        Some((coef, select(wall, gx, vxj), select(wall, gy, vyj)))
+                        Some((
+                            es,
+                            select(wall, rho_j, rho_hat_i),
+                            select(wall, rho_j, rj),
+                            select(wall, gx, vxj),
+                            select(wall, gy, vyj),
+                        ))
                     }
                 };
-                if let Some((coef, ux, uy)) = pair {
-                    let (a, b) =
-                        morris_acceleration_coef(coef, f, r * r, self.eps, vxi - ux, vyi - uy);
+                if let Some((es, ri, rj, ux, uy)) = pair {
+                    let (a, b) = morris_acceleration(
+                        m_j,
+                        es,
+                        ri,
+                        rj,
+                        f,
+                        r * r,
+                        self.eps,
+                        vxi - ux,
+                        vyi - uy,
+                    );
                     avx += a;
                     avy += b;
                 }

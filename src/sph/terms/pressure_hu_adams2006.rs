@@ -10,12 +10,6 @@ pub fn inter_particle_pressure<T: Real>(rho_i: T, p_i: T, rho_j: T, p_j: T) -> T
     (rho_j * p_i + rho_i * p_j) / (rho_i + rho_j)
 }
 
-/// p̃ᵢⱼ with 1/(ρᵢ + ρⱼ) given (the force pass shares it with the Riemann term).
-#[inline(always)]
-pub fn inter_particle_pressure_inv<T: Real>(rho_i: T, p_i: T, rho_j: T, p_j: T, inv_sum: T) -> T {
-    (rho_j * p_i + rho_i * p_j) * inv_sum
-}
-
 /// Force on i from j, −(Vᵢ² + Vⱼ²) p̃ ∇ᵢWᵢⱼ (dyn/cm per unit length); divide by mᵢ for the
 /// acceleration. Exactly the negative of the force on j from i.
 #[inline(always)]
@@ -27,13 +21,6 @@ pub fn pressure_force_pair<T: Real>(vol_i: T, vol_j: T, p_tilde: T, f: T, dx: T,
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn reciprocal_form_matches() {
-        let a: f64 = inter_particle_pressure(1.01, 3.0, 0.99, 2.5);
-        let b = inter_particle_pressure_inv(1.01, 3.0, 0.99, 2.5, 1.0 / (1.01 + 0.99));
-        assert!((a - b).abs() < 1e-15 * a.abs());
-    }
 
     #[test]
     fn antisymmetric_pair_force() {

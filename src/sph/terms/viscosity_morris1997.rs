@@ -23,14 +23,6 @@ pub fn morris_acceleration<T: Real>(
     (s * dvx, s * dvy)
 }
 
-/// [`morris_acceleration`] with its coefficient mⱼ (ηᵢ + ηⱼ)/(ρᵢ ρⱼ) formed by the caller from
-/// volumes and reciprocals (the force pass: `coef` = 2μ Vⱼ/ρᵢ for one fluid), one division.
-#[inline(always)]
-pub fn morris_acceleration_coef<T: Real>(coef: T, f: T, r2: T, eps: T, dvx: T, dvy: T) -> (T, T) {
-    let s = coef * f * r2 / (r2 + eps);
-    (s * dvx, s * dvy)
-}
-
 /// The density ρ̂ᵢ = ρᵢ · share that a normal particle carries in a viscous sum over the normal
 /// fluid (and walls) only, `share` = ρn/ρ, the probability that a fluid site is normal.
 ///
@@ -95,16 +87,6 @@ mod tests {
                 );
             }
         }
-    }
-
-    /// The coefficient form equals the paper's: mⱼ 2μ/(ρᵢ ρⱼ) = 2μ Vⱼ/ρᵢ.
-    #[test]
-    fn coefficient_form_matches() {
-        let (m_j, mu2, rho_i, rho_j) = (1.3e-5f64, 0.02, 0.146, 0.144);
-        let (a, _) = morris_acceleration(m_j, mu2, rho_i, rho_j, -50.0, 1e-4, 1e-6, 1.0, 0.0);
-        let coef = mu2 * (m_j / rho_j) * (1.0 / rho_i);
-        let (b, _) = morris_acceleration_coef(coef, -50.0, 1e-4, 1e-6, 1.0, 0.0);
-        assert!((a - b).abs() < 1e-13 * a.abs(), "{a} {b}");
     }
 
     #[test]
