@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use crate::cli::{Cli, Command, RunArgs, SweepArgs};
 use crate::config::{ConfigError, Scene};
 use crate::error::{Error, Result};
-use crate::run::{prepare_dir, resume, run, ResumeOptions, RunOptions, RunSummary};
+use crate::run::{default_dir, prepare_dir, resume, run, ResumeOptions, RunOptions, RunSummary};
 
 /// Runs a parsed command line.
 pub fn dispatch(cli: Cli) -> Result<ExitCode> {
@@ -190,10 +190,12 @@ fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
         .first()
         .map(|(_, s)| s.name.clone())
         .unwrap_or_default();
-    let dir = a
-        .out
-        .unwrap_or_else(|| Path::new("runs").join(format!("sweep-{name}")));
-    prepare_dir(&dir, a.overrides.force)?;
+    let dir = match a.out {
+        Some(d) => d,
+        None => default_dir(&format!("sweep-{name}"))?,
+    };
+    // the sweep directory is this process's until it ends; each point's `run` locks its own
+    let _lock = prepare_dir(&dir, a.overrides.force)?;
     let exe = std::env::current_exe()
         .map_err(|e| Error::Other(format!("cannot find own executable: {e}")))?;
     let error_keys = [

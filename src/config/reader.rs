@@ -142,8 +142,7 @@ impl<'a> Reader<'a> {
                 return Err(self.err(
                     key,
                     format!(
-                        "`{key}` must be a number ({}), got {} {other}",
-                        range.unit,
+                        "`{key}` must be a number in {range}, got {} {other}",
                         type_name(other)
                     ),
                 ))
@@ -415,6 +414,24 @@ mod tests {
             Some("cavity.reynolds")
         );
         assert_eq!(nearest("zzzzzzzzzz", &["run.end_time"]), None);
+    }
+
+    /// Regression (issue 15): a unitless key's type error printed an empty unit, "must be a
+    /// number (), got ..."; it names the allowed range, with the unit where there is one.
+    #[test]
+    fn type_error_names_the_range_and_no_empty_unit() {
+        let t: toml::Table = toml::from_str("a = \"x\"\nb = true\n").unwrap();
+        let mut r = Reader::new("f.toml", &t);
+        let e = r
+            .f64("a", 1.0, Range::left_open(0.0, 10.0, ""))
+            .unwrap_err()
+            .message;
+        assert_eq!(e, "`a` must be a number in (0, 10], got a string \"x\"");
+        let e = r
+            .f64("b", 1.0, Range::closed(0.0, 5.0, "s"))
+            .unwrap_err()
+            .message;
+        assert_eq!(e, "`b` must be a number in [0, 5] s, got a boolean true");
     }
 
     #[test]

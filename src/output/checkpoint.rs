@@ -3,13 +3,18 @@
 //!
 //! Layout: `HE4SPHCK` | u32 version | u64 header length | header (JSON) | payload | SHA-256 of all
 //! that precedes it. The payload holds every particle array in internal order.
+//!
+//! Test hook: with `HE4SPH_ABORT_IN_CHECKPOINT=STAGE@STEP` set (STAGE one of `partial`,
+//! `written`, `synced`, `renamed`; see [`Stage`]), the process aborts (`std::process::abort`) at
+//! that point of writing the checkpoint of step STEP, as a kill at that moment would: the tests
+//! show that the previous checkpoint stays valid and `resume` takes it. Read only here.
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use super::write_atomic;
+use super::{write_atomic_staged, Stage};
 use crate::error::{Error, Result};
 use crate::sph::real::Real;
 use crate::sph::state::{Kind, Particles};
@@ -135,7 +140,17 @@ pub fn write(run: &Path, header: &Header, payload: &[u8], keep: usize) -> Result
     let digest = Sha256::digest(&bytes);
     bytes.extend_from_slice(&digest);
     let path = d.join(file_name(header.step));
-    write_atomic(&path, &bytes)?;
+    let abort_at = abort_point().filter(|&(_, step)| step == header.step);
+    write_atomic_staged(&path, &bytes, &mut |stage| {
+        if abort_at.is_some_and(|(s, _)| s == stage) {
+            eprintln!(
+                "HE4SPH_ABORT_IN_CHECKPOINT: aborting at `{}` of {}",
+                stage.name(),
+                path.display()
+            );
+            std::process::abort();
+        }
+    })?;
     if let Ok(f) = std::fs::File::open(&d) {
         let _ = f.sync_all();
     }
@@ -143,6 +158,19 @@ pub fn write(run: &Path, header: &Header, payload: &[u8], keep: usize) -> Result
         let _ = std::fs::remove_file(old);
     }
     Ok(path)
+}
+
+/// The fault-injection point of `HE4SPH_ABORT_IN_CHECKPOINT` (module docs), if set.
+fn abort_point() -> Option<(Stage, u64)> {
+    let v = std::env::var("HE4SPH_ABORT_IN_CHECKPOINT").ok()?;
+    let parsed = v.split_once('@').and_then(|(stage, step)| {
+        let stage = Stage::ALL.into_iter().find(|s| s.name() == stage)?;
+        Some((stage, step.parse().ok()?))
+    });
+    if parsed.is_none() {
+        eprintln!("warning: HE4SPH_ABORT_IN_CHECKPOINT={v:?} is not STAGE@STEP; ignored");
+    }
+    parsed
 }
 
 /// Checkpoint files of a run, newest (highest step) first.
@@ -163,34 +191,90 @@ pub fn list(run: &Path) -> Vec<PathBuf> {
     v
 }
 
+/// Why a checkpoint file cannot be used.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Unusable {
+    /// Written in another format version (by another build of he4sph).
+    Version {
+        found: u32,
+        /// The writer's he4sph version, where its header still reads.
+        writer: Option<String>,
+    },
+    /// Truncated, corrupt or not a checkpoint.
+    Corrupt(String),
+}
+
+impl std::fmt::Display for Unusable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Unusable::Version { found, writer } => {
+                write!(f, "checkpoint format version {found}")?;
+                if let Some(w) = writer {
+                    write!(f, " (written by he4sph {w})")?;
+                }
+                write!(
+                    f,
+                    ", and this build (he4sph {}) reads version {VERSION} only",
+                    env!("CARGO_PKG_VERSION")
+                )
+            }
+            Unusable::Corrupt(why) => f.write_str(why),
+        }
+    }
+}
+
 /// Reads and verifies one checkpoint: magic, version, length and checksum.
-pub fn read(path: &Path) -> std::result::Result<(Header, Vec<u8>), String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
+pub fn read(path: &Path) -> std::result::Result<(Header, Vec<u8>), Unusable> {
+    let bytes = std::fs::read(path).map_err(|e| Unusable::Corrupt(format!("cannot read: {e}")))?;
     if bytes.len() < 8 + 4 + 8 + 32 || &bytes[..8] != MAGIC {
-        return Err("not a he4sph checkpoint (bad magic or too short)".into());
-    }
-    let (body, digest) = bytes.split_at(bytes.len() - 32);
-    if Sha256::digest(body).as_slice() != digest {
-        return Err("checksum mismatch (truncated or corrupt)".into());
-    }
-    let version = u32::from_le_bytes(body[8..12].try_into().unwrap_or([0; 4]));
-    if version != VERSION {
-        return Err(format!(
-            "format version {version}, this build reads {VERSION}"
+        return Err(Unusable::Corrupt(
+            "not a he4sph checkpoint (bad magic or too short)".into(),
         ));
     }
-    let hlen = u64::from_le_bytes(body[12..20].try_into().unwrap_or([0; 8])) as usize;
-    if 20 + hlen > body.len() {
-        return Err("header length beyond the file".into());
+    let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap_or([0; 4]));
+    let hlen = u64::from_le_bytes(bytes[12..20].try_into().unwrap_or([0; 8]));
+    let header_bytes = usize::try_from(hlen)
+        .ok()
+        .and_then(|n| bytes.get(20..20usize.checked_add(n)?));
+    let (body, digest) = bytes.split_at(bytes.len() - 32);
+    let verifies = Sha256::digest(body).as_slice() == digest;
+    if version != VERSION {
+        // Another layout may follow; its header's he4sph version is read where it still parses.
+        // A version field that does not verify, in a file this very build wrote (or one whose
+        // header does not read), is damage, and the file is skipped like any corrupt one.
+        let writer = header_bytes
+            .and_then(|h| serde_json::from_slice::<serde_json::Value>(h).ok())
+            .and_then(|v| v["he4sph_version"].as_str().map(String::from));
+        let other_build = writer
+            .as_deref()
+            .is_some_and(|w| w != env!("CARGO_PKG_VERSION"));
+        if verifies || other_build {
+            return Err(Unusable::Version {
+                found: version,
+                writer,
+            });
+        }
+        return Err(Unusable::Corrupt(format!(
+            "format version field reads {version} and the file does not verify (corrupt)"
+        )));
     }
-    let header: Header =
-        serde_json::from_slice(&body[20..20 + hlen]).map_err(|e| format!("bad header: {e}"))?;
+    if !verifies {
+        return Err(Unusable::Corrupt(
+            "checksum mismatch (truncated or corrupt)".into(),
+        ));
+    }
+    let hlen = hlen as usize;
+    if 20 + hlen > body.len() {
+        return Err(Unusable::Corrupt("header length beyond the file".into()));
+    }
+    let header: Header = serde_json::from_slice(&body[20..20 + hlen])
+        .map_err(|e| Unusable::Corrupt(format!("bad header: {e}")))?;
     Ok((header, body[20 + hlen..].to_vec()))
 }
 
-/// The newest checkpoint that verifies; every one that does not is reported on stderr and
-/// skipped. Leftover temporary files of an interrupted write are removed.
-pub fn newest_valid(run: &Path) -> Result<(PathBuf, Header, Vec<u8>)> {
+/// Removes the temporary files an interrupted checkpoint write left. Only a process holding the
+/// run directory's lock may: a reader would delete a writer's file before its rename.
+pub fn remove_leftovers(run: &Path) {
     if let Ok(rd) = std::fs::read_dir(dir(run)) {
         for e in rd.flatten() {
             if e.path().extension().is_some_and(|x| x == "tmp") {
@@ -198,6 +282,12 @@ pub fn newest_valid(run: &Path) -> Result<(PathBuf, Header, Vec<u8>)> {
             }
         }
     }
+}
+
+/// The newest checkpoint that verifies; every corrupt one is reported on stderr and skipped. A
+/// checkpoint of another format version is refused (exit 2) with both versions and what to do:
+/// falling back to an older one would throw away the later one's steps. Writes nothing.
+pub fn newest_valid(run: &Path) -> Result<(PathBuf, Header, Vec<u8>)> {
     let files = list(run);
     if files.is_empty() {
         return Err(Error::Refused(format!(
@@ -208,6 +298,14 @@ pub fn newest_valid(run: &Path) -> Result<(PathBuf, Header, Vec<u8>)> {
     for f in &files {
         match read(f) {
             Ok((h, payload)) => return Ok((f.clone(), h, payload)),
+            Err(e @ Unusable::Version { .. }) => {
+                return Err(Error::Refused(format!(
+                    "{}: {e}; continue the run with the he4sph that wrote it, or start it again with this one (`he4sph run {} -o {} --force`)",
+                    f.display(),
+                    run.join("scene.toml").display(),
+                    run.display()
+                )))
+            }
             Err(e) => eprintln!("warning: skipping checkpoint {}: {e}", f.display()),
         }
     }
@@ -259,7 +357,7 @@ mod tests {
         let mid = raw.len() / 2;
         raw[mid] ^= 1;
         std::fs::write(&path, &raw).unwrap();
-        assert!(read(&path).unwrap_err().contains("checksum"));
+        assert!(read(&path).unwrap_err().to_string().contains("checksum"));
         std::fs::write(&path, &raw[..raw.len() - 10]).unwrap();
         assert!(read(&path).is_err());
     }
@@ -279,6 +377,59 @@ mod tests {
                 "{s}"
             );
         }
+    }
+
+    /// A checkpoint of another format version is told apart from a corrupt one: it verifies (or
+    /// names another build), and both versions are named.
+    #[test]
+    fn another_format_version_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let h = Header {
+            version: VERSION,
+            he4sph_version: "9.9.9".into(),
+            scene_name: "s".into(),
+            seed: 1,
+            precision: "f64".into(),
+            particles: 0,
+            step: 5,
+            time: 0.0,
+            dt: 0.0,
+            metrics_rows: 0,
+            timing_rows: 0,
+            next_output: 0.0,
+            last_row_step: 0,
+            history: vec![],
+        };
+        let path = write(dir.path(), &h, &[], 2).unwrap();
+        let mut raw = std::fs::read(&path).unwrap();
+        raw[8..12].copy_from_slice(&(VERSION + 1).to_le_bytes());
+        std::fs::write(&path, &raw).unwrap();
+        // the checksum no longer verifies, but the header names another build
+        let e = read(&path).unwrap_err();
+        assert_eq!(
+            e,
+            Unusable::Version {
+                found: VERSION + 1,
+                writer: Some("9.9.9".into())
+            }
+        );
+        let msg = e.to_string();
+        assert!(msg.contains(&format!("version {}", VERSION + 1)), "{msg}");
+        assert!(msg.contains(&format!("reads version {VERSION}")), "{msg}");
+        // a flipped version field in a file of this build, not verifying: corrupt
+        let mut own = h.clone();
+        own.he4sph_version = env!("CARGO_PKG_VERSION").into();
+        let path = write(dir.path(), &own, &[], 2).unwrap();
+        let mut raw = std::fs::read(&path).unwrap();
+        raw[8] ^= 4;
+        std::fs::write(&path, &raw).unwrap();
+        assert!(matches!(read(&path), Err(Unusable::Corrupt(_))));
+        // re-sealed with its checksum, it is another version whatever its header says
+        let n = raw.len() - 32;
+        let digest = Sha256::digest(&raw[..n]);
+        raw[n..].copy_from_slice(&digest);
+        std::fs::write(&path, &raw).unwrap();
+        assert!(matches!(read(&path), Err(Unusable::Version { .. })));
     }
 
     #[test]

@@ -3,6 +3,7 @@
 
 pub mod checkpoint;
 pub mod frame_meta;
+pub mod lock;
 pub mod metrics;
 pub mod vtk;
 
@@ -44,17 +45,60 @@ pub fn guarded_write(f: &mut File, bytes: &[u8]) -> std::io::Result<()> {
     f.write_all(bytes)
 }
 
+/// The points of an atomic write, in order, at which a checkpoint's fault injection can stop the
+/// process (see `checkpoint`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// The temporary file holds the first half of the bytes.
+    Partial,
+    /// The temporary file holds every byte, not yet fsynced.
+    Written,
+    /// The temporary file is fsynced, not yet renamed.
+    Synced,
+    /// The file has its final name.
+    Renamed,
+}
+
+impl Stage {
+    pub const ALL: [Stage; 4] = [
+        Stage::Partial,
+        Stage::Written,
+        Stage::Synced,
+        Stage::Renamed,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Partial => "partial",
+            Stage::Written => "written",
+            Stage::Synced => "synced",
+            Stage::Renamed => "renamed",
+        }
+    }
+}
+
 /// Writes `bytes` to `path` atomically: temporary file in the same directory, fsync, rename. On
 /// failure the temporary file is removed and `path` keeps what it held.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_atomic_staged(path, bytes, &mut |_| {})
+}
+
+/// [`write_atomic`], calling `at` at each [`Stage`] it passes.
+pub fn write_atomic_staged(path: &Path, bytes: &[u8], at: &mut dyn FnMut(Stage)) -> Result<()> {
     let tmp = path.with_extension(format!(
         "{}.tmp",
         path.extension().and_then(|e| e.to_str()).unwrap_or("")
     ));
     let result = (|| -> std::io::Result<()> {
         let mut f = File::create(&tmp)?;
-        guarded_write(&mut f, bytes)?;
-        f.sync_all()
+        let (first, rest) = bytes.split_at(bytes.len() / 2);
+        guarded_write(&mut f, first)?;
+        at(Stage::Partial);
+        guarded_write(&mut f, rest)?;
+        at(Stage::Written);
+        f.sync_all()?;
+        at(Stage::Synced);
+        Ok(())
     })();
     if let Err(e) = result {
         let _ = std::fs::remove_file(&tmp);
@@ -63,7 +107,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
             source: e,
         });
     }
-    std::fs::rename(&tmp, path).map_err(Error::io(path))
+    std::fs::rename(&tmp, path).map_err(Error::io(path))?;
+    at(Stage::Renamed);
+    Ok(())
 }
 
 /// Writes a value as pretty JSON, atomically.

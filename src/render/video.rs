@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use crate::error::{Error, Result};
+use crate::output::lock::RunLock;
 
 /// The frames of `field` in `dir/frames`, sorted by step.
 pub fn frames_of(dir: &Path, field: &str) -> Result<Vec<(u64, PathBuf)>> {
@@ -38,11 +39,8 @@ fn ffmpeg_missing(e: std::io::Error) -> Error {
     ))
 }
 
-/// Encodes the frames into `out` (default `dir/FIELD.mp4`); returns the path and frame count.
-pub fn encode(dir: &Path, field: &str, fps: u32, out: Option<&Path>) -> Result<(PathBuf, usize)> {
-    if fps == 0 || fps > 240 {
-        return Err(Error::Refused(format!("--fps {fps}: allowed 1 to 240")));
-    }
+/// The frames of `field`, refused (exit 2) when there are none.
+fn some_frames_of(dir: &Path, field: &str) -> Result<Vec<(u64, PathBuf)>> {
     let frames = frames_of(dir, field)?;
     if frames.is_empty() {
         return Err(Error::Refused(format!(
@@ -50,6 +48,17 @@ pub fn encode(dir: &Path, field: &str, fps: u32, out: Option<&Path>) -> Result<(
             dir.join("frames").display()
         )));
     }
+    Ok(frames)
+}
+
+/// Encodes the frames into `out` (default `dir/FIELD.mp4`); returns the path and frame count.
+/// The run directory is locked for the encoding (a run or `render` writing it is refused), after
+/// the checks that write nothing.
+pub fn encode(dir: &Path, field: &str, fps: u32, out: Option<&Path>) -> Result<(PathBuf, usize)> {
+    if fps == 0 || fps > 240 {
+        return Err(Error::Refused(format!("--fps {fps}: allowed 1 to 240")));
+    }
+    some_frames_of(dir, field)?;
     let out = out
         .map(Path::to_path_buf)
         .unwrap_or_else(|| dir.join(format!("{field}.mp4")));
@@ -59,6 +68,23 @@ pub fn encode(dir: &Path, field: &str, fps: u32, out: Option<&Path>) -> Result<(
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
+    if !parent.is_dir() {
+        return Err(Error::Refused(format!(
+            "-o {}: the directory {} does not exist; create it first or choose another -o",
+            out.display(),
+            parent.display()
+        )));
+    }
+    if out.is_dir() {
+        return Err(Error::Refused(format!(
+            "-o {}: is a directory; name the movie file, e.g. {}",
+            out.display(),
+            out.join(format!("{field}.mp4")).display()
+        )));
+    }
+    let _lock = RunLock::acquire(dir)?;
+    // listed again under the lock: a run that held it may have cut frames back
+    let frames = some_frames_of(dir, field)?;
     let scratch = tempdir_in(parent)?;
     for (k, (_, p)) in frames.iter().enumerate() {
         let link = scratch.join(format!("{k:06}.png"));

@@ -18,6 +18,7 @@ use crate::backend::{self, Backend};
 use crate::config::{ConfigError, Precision, Scene};
 use crate::error::{Error, Result};
 use crate::output::checkpoint;
+use crate::output::lock::{create_run_dir, RunLock};
 use crate::output::metrics::{CsvWriter, METRICS_COLUMNS, TIMING_COLUMNS};
 use crate::output::{write_atomic, write_json};
 use crate::render::{FrameSettings, Renderer};
@@ -156,15 +157,16 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
     signals::register();
     let scene = Scene::load(&opts.scene, &opts.sets)?;
     check_memory(&scene)?;
-    let dir = opts
-        .out
-        .clone()
-        .unwrap_or_else(|| Path::new("runs").join(&scene.name));
-    prepare_dir(&dir, opts.force)?;
+    let dir = match &opts.out {
+        Some(d) => d.clone(),
+        None => default_dir(&scene.name)?,
+    };
+    // held to the end of the run; the OS releases it if the process dies
+    let lock = prepare_dir(&dir, opts.force)?;
     let rerun = match observers::open_rerun(&opts.rerun, &scene) {
         Ok(r) => r,
         Err(e) => {
-            let _ = std::fs::remove_dir(&dir);
+            lock.abandon();
             return Err(e);
         }
     };
@@ -236,17 +238,8 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
         sets.push(format!("run.threads={n}"));
     }
     let scene = Scene::load(&scene_path, &sets)?;
-    let (path, header, payload) = checkpoint::newest_valid(dir)?;
-    let expected = scenes::particle_count(&scene) as u64;
-    if header.particles != expected || header.precision != precision_name(&scene) {
-        return Err(Error::Refused(format!(
-            "{}: holds {} {} particles, the run's scene has {expected} {}",
-            path.display(),
-            header.particles,
-            header.precision,
-            precision_name(&scene)
-        )));
-    }
+    let _lock = RunLock::acquire(dir)?;
+    let (path, header, payload) = newest_checkpoint(dir, &scene)?;
     eprintln!(
         "resuming {} from {} (step {}, t = {:.6e} s)",
         dir.display(),
@@ -255,6 +248,7 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
         header.time
     );
     let rerun = observers::open_rerun(&opts.rerun, &scene)?;
+    checkpoint::remove_leftovers(dir);
     write_atomic(&scene_path, scene.resolved_toml.as_bytes())?;
     let pool = thread_pool(scene.run.threads)?;
     let threads = pool.current_num_threads();
@@ -310,18 +304,36 @@ fn precision_name(scene: &Scene) -> &'static str {
     }
 }
 
-/// Refuses an existing directory without `force`; with it, empties it. Then creates it.
-pub fn prepare_dir(dir: &Path, force: bool) -> Result<()> {
-    if dir.exists() {
-        if !force {
-            return Err(Error::Refused(format!(
-                "output directory {} already exists; pass --force to overwrite it or -o to choose another",
-                dir.display()
-            )));
-        }
-        std::fs::remove_dir_all(dir).map_err(Error::io(dir))?;
+/// Creates the run (or sweep) directory and locks it for this process: an existing one is refused
+/// without `force` and, with it, emptied under the lock; one that another process is writing is
+/// refused either way, and a missing parent is refused before anything is written (all exit 2).
+pub fn prepare_dir(dir: &Path, force: bool) -> Result<RunLock> {
+    create_run_dir(dir, force)
+}
+
+/// `runs/NAME`, the default directory of a run or sweep, with `runs/` created where missing.
+pub fn default_dir(name: &str) -> Result<PathBuf> {
+    let runs = Path::new("runs");
+    std::fs::create_dir_all(runs).map_err(Error::io(runs))?;
+    Ok(runs.join(name))
+}
+
+/// The newest valid checkpoint of a run, refused (exit 2) when it does not hold the particles of
+/// the run's scene (a `scene.toml` edited after the run).
+fn newest_checkpoint(dir: &Path, scene: &Scene) -> Result<(PathBuf, checkpoint::Header, Vec<u8>)> {
+    let (path, header, payload) = checkpoint::newest_valid(dir)?;
+    let expected = scenes::particle_count(scene) as u64;
+    if header.particles != expected || header.precision != precision_name(scene) {
+        return Err(Error::Refused(format!(
+            "{}: holds {} {} particles, the run's scene ({}) has {expected} {}",
+            path.display(),
+            header.particles,
+            header.precision,
+            dir.join("scene.toml").display(),
+            precision_name(scene)
+        )));
     }
-    std::fs::create_dir_all(dir).map_err(Error::io(dir))
+    Ok((path, header, payload))
 }
 
 /// The scene file of a run directory, or why `dir` is none.
@@ -339,7 +351,7 @@ fn run_scene_file(dir: &Path) -> Result<PathBuf> {
 /// The particle state of a run's newest valid checkpoint, with its scene.
 pub fn load_checkpoint(dir: &Path) -> Result<(Scene, Box<dyn Backend>)> {
     let scene = Scene::load(&run_scene_file(dir)?, &[])?;
-    let (_, header, payload) = checkpoint::newest_valid(dir)?;
+    let (_, header, payload) = newest_checkpoint(dir, &scene)?;
     let b = restore_backend(&scene, &header, &payload)?;
     Ok((scene, b))
 }
@@ -364,7 +376,17 @@ pub fn render_checkpoint(
         sets.push(format!("output.frame_width={w}"));
     }
     let scene = Scene::load(&run_scene_file(dir)?, &sets)?;
-    let (_, header, payload) = checkpoint::newest_valid(dir)?;
+    let _lock = RunLock::acquire(dir)?;
+    if checkpoint::list(dir).is_empty() {
+        return Err(Error::Refused(format!(
+            "{}: no checkpoint to draw; `render` draws a run's newest checkpoint, which a run \
+             writes at its end and every `output.checkpoint_every` steps (`--set \
+             output.checkpoint_every=N`): run the scene (its copy is {}) until it has written one",
+            dir.display(),
+            dir.join("scene.toml").display()
+        )));
+    }
+    let (_, header, payload) = newest_checkpoint(dir, &scene)?;
     let b = restore_backend(&scene, &header, &payload)?;
     let mut r = Renderer::new(FrameSettings::from(&scene.output)).map_err(Error::Refused)?;
     r.set_view(observers::initial_view(&scene));

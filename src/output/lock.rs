@@ -1,0 +1,296 @@
+//! One writer per run directory: an exclusive lock on `DIR/he4sph.lock`, taken by every command
+//! that writes into the directory (`run`, `resume`, `render`, `video`, and `sweep` on its sweep
+//! directory) before it writes anything, and held until it ends. The lock is the operating
+//! system's (`flock`, through `File::try_lock`): it goes with the process, so a run that crashed
+//! or was killed never leaves a stale lock. The file holds the holder's process id and command
+//! line while it is held, so that a second writer can name it; it is emptied on release.
+//!
+//! The lock file lives inside the run directory and is never removed while the directory exists:
+//! `run --force` clears everything else, under the lock, so that two processes clearing and
+//! creating the same directory always lock the same file.
+
+use std::fs::{File, OpenOptions, TryLockError};
+use std::io::{ErrorKind, Read, Write};
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+
+/// Name of the lock file in a run directory.
+pub const LOCK_FILE: &str = "he4sph.lock";
+
+/// The held lock of a run directory; dropping it releases the lock.
+#[derive(Debug)]
+pub struct RunLock {
+    file: Option<File>,
+    path: PathBuf,
+    dir: PathBuf,
+    /// Whether this process created the directory (so that giving up may remove it).
+    created: bool,
+}
+
+/// What the lock file says about its holder, for the message of a refused writer.
+fn describe_holder(text: &str) -> String {
+    let mut lines = text.lines();
+    match lines.next().map(str::trim).filter(|l| !l.is_empty()) {
+        Some(pid) => {
+            let command = lines.next().map(str::trim).unwrap_or("");
+            if command.is_empty() {
+                format!("process {pid}")
+            } else {
+                format!("process {pid} (`{command}`)")
+            }
+        }
+        None => "another process (which has not yet written its id)".into(),
+    }
+}
+
+fn busy(dir: &Path, holder: &str) -> Error {
+    Error::Refused(format!(
+        "{} is being written by {holder}; wait until it ends (or stop it), then retry",
+        dir.display()
+    ))
+}
+
+/// The command line of this process, as the lock file records it.
+fn command_line() -> String {
+    let args: Vec<String> = std::env::args_os()
+        .map(|a| a.to_string_lossy().into_owned())
+        .collect();
+    let mut s = args.join(" ");
+    s.retain(|c| c != '\n');
+    s
+}
+
+impl RunLock {
+    /// Locks the existing directory `dir`, creating its lock file if needed; a directory locked
+    /// by another process is refused (exit 2) with that process's id and command.
+    pub fn acquire(dir: &Path) -> Result<RunLock> {
+        Self::acquire_inner(dir, false)
+    }
+
+    fn acquire_inner(dir: &Path, created: bool) -> Result<RunLock> {
+        let path = dir.join(LOCK_FILE);
+        let mut file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(Error::io(&path))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(TryLockError::WouldBlock) => {
+                let mut text = String::new();
+                let _ = file.read_to_string(&mut text);
+                return Err(busy(dir, &describe_holder(&text)));
+            }
+            Err(TryLockError::Error(e)) if e.kind() == ErrorKind::Unsupported => {
+                eprintln!(
+                    "warning: cannot lock {} ({e}); nothing stops a second writer of this directory",
+                    path.display()
+                );
+            }
+            Err(TryLockError::Error(e)) => return Err(Error::io(&path)(e)),
+        }
+        file.set_len(0).map_err(Error::io(&path))?;
+        writeln!(file, "{}\n{}", std::process::id(), command_line()).map_err(Error::io(&path))?;
+        Ok(RunLock {
+            file: Some(file),
+            path,
+            dir: dir.to_path_buf(),
+            created,
+        })
+    }
+
+    /// The holder of `dir`'s lock, when another process holds it; writes nothing (a missing lock
+    /// file is not created).
+    pub fn holder(dir: &Path) -> Option<String> {
+        let mut file = File::open(dir.join(LOCK_FILE)).ok()?;
+        match file.try_lock() {
+            Err(TryLockError::WouldBlock) => {
+                let mut text = String::new();
+                let _ = file.read_to_string(&mut text);
+                Some(describe_holder(&text))
+            }
+            _ => None,
+        }
+    }
+
+    /// Refuses (exit 2) when another process holds `dir`'s lock; writes nothing.
+    pub fn refuse_if_held(dir: &Path) -> Result<()> {
+        match Self::holder(dir) {
+            Some(h) => Err(busy(dir, &h)),
+            None => Ok(()),
+        }
+    }
+
+    /// The locked directory.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Removes everything in the directory but the lock file (`--force`), under the lock.
+    pub fn clear(&self) -> Result<()> {
+        let rd = std::fs::read_dir(&self.dir).map_err(Error::io(&self.dir))?;
+        for e in rd {
+            let e = e.map_err(Error::io(&self.dir))?;
+            if e.file_name() == LOCK_FILE {
+                continue;
+            }
+            let p = e.path();
+            let is_dir = e.file_type().map(|t| t.is_dir()).unwrap_or(false);
+            let r = if is_dir {
+                std::fs::remove_dir_all(&p)
+            } else {
+                std::fs::remove_file(&p)
+            };
+            r.map_err(Error::io(&p))?;
+        }
+        Ok(())
+    }
+
+    /// Gives up before anything else was written: a directory this process created is removed
+    /// with its lock file; otherwise the lock is only released.
+    pub fn abandon(mut self) {
+        if self.created {
+            self.file = None;
+            let _ = std::fs::remove_file(&self.path);
+            let _ = std::fs::remove_dir(&self.dir);
+        }
+    }
+}
+
+impl Drop for RunLock {
+    /// Empties the lock file and releases the lock (closing the file does).
+    fn drop(&mut self) {
+        if let Some(f) = self.file.take() {
+            let _ = f.set_len(0);
+        }
+    }
+}
+
+/// Creates the run directory `dir` and locks it. An existing directory is refused without
+/// `force` (or while another process writes it); with `force` it is locked and emptied, so a
+/// directory in use is never cleared. The parent must exist: a missing one is refused (exit 2)
+/// before anything is written, naming it.
+pub fn create_run_dir(dir: &Path, force: bool) -> Result<RunLock> {
+    // at most twice: a directory created by another process between the two checks is then
+    // handled as an existing one
+    for _ in 0..2 {
+        match std::fs::metadata(dir) {
+            Ok(m) => {
+                if !m.is_dir() {
+                    return Err(Error::Refused(format!(
+                        "output directory {} exists and is not a directory; choose another -o",
+                        dir.display()
+                    )));
+                }
+                RunLock::refuse_if_held(dir)?;
+                if !force {
+                    return Err(Error::Refused(format!(
+                        "output directory {} already exists; pass --force to overwrite it or -o to choose another",
+                        dir.display()
+                    )));
+                }
+                let lock = RunLock::acquire(dir)?;
+                lock.clear()?;
+                return Ok(lock);
+            }
+            Err(e) if e.kind() == ErrorKind::NotFound => {
+                let parent = dir
+                    .parent()
+                    .filter(|p| !p.as_os_str().is_empty())
+                    .unwrap_or(Path::new("."));
+                if !parent.is_dir() {
+                    let what = if parent.exists() {
+                        "is not a directory"
+                    } else {
+                        "does not exist"
+                    };
+                    return Err(Error::Refused(format!(
+                        "output directory {}: its parent {} {what}; create it first or choose another -o",
+                        dir.display(),
+                        parent.display()
+                    )));
+                }
+                match std::fs::create_dir(dir) {
+                    Ok(()) => return RunLock::acquire_inner(dir, true),
+                    Err(e) if e.kind() == ErrorKind::AlreadyExists => continue,
+                    Err(e) => return Err(Error::io(dir)(e)),
+                }
+            }
+            Err(e) => return Err(Error::io(dir)(e)),
+        }
+    }
+    Err(Error::Refused(format!(
+        "output directory {} appeared and disappeared while it was being created; retry",
+        dir.display()
+    )))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Locks are per open file: a second acquire, even from this process, is refused and names
+    /// the holder; the lock file is emptied on release and the lock is free again.
+    #[test]
+    fn second_writer_is_refused_and_release_frees_it() {
+        let d = tempfile::tempdir().unwrap();
+        let first = RunLock::acquire(d.path()).unwrap();
+        let text = std::fs::read_to_string(d.path().join(LOCK_FILE)).unwrap();
+        assert!(
+            text.starts_with(&format!("{}\n", std::process::id())),
+            "{text}"
+        );
+        let e = RunLock::acquire(d.path()).unwrap_err().to_string();
+        assert!(
+            e.contains(&format!("process {}", std::process::id())),
+            "{e}"
+        );
+        assert!(e.contains(&d.path().display().to_string()), "{e}");
+        assert!(RunLock::holder(d.path()).is_some());
+        drop(first);
+        assert_eq!(std::fs::read(d.path().join(LOCK_FILE)).unwrap(), b"");
+        assert!(RunLock::holder(d.path()).is_none());
+        drop(RunLock::acquire(d.path()).unwrap());
+    }
+
+    #[test]
+    fn force_clears_all_but_the_lock_and_refuses_a_held_directory() {
+        let d = tempfile::tempdir().unwrap();
+        let run = d.path().join("run");
+        let lock = create_run_dir(&run, false).unwrap();
+        std::fs::create_dir(run.join("sub")).unwrap();
+        std::fs::write(run.join("sub/a"), "a").unwrap();
+        std::fs::write(run.join("b"), "b").unwrap();
+        // held: refused with and without force, nothing removed
+        assert!(create_run_dir(&run, true).is_err());
+        assert!(create_run_dir(&run, false)
+            .unwrap_err()
+            .to_string()
+            .contains("being written"));
+        assert!(run.join("sub/a").exists());
+        drop(lock);
+        assert!(create_run_dir(&run, false)
+            .unwrap_err()
+            .to_string()
+            .contains("--force"));
+        let lock = create_run_dir(&run, true).unwrap();
+        let names: Vec<_> = std::fs::read_dir(&run)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, [LOCK_FILE]);
+        lock.abandon();
+        assert!(run.exists(), "abandon keeps a directory it did not create");
+        let fresh = d.path().join("fresh");
+        create_run_dir(&fresh, false).unwrap().abandon();
+        assert!(!fresh.exists(), "abandon removes a directory it created");
+        let e = create_run_dir(&d.path().join("no/such/run"), false)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no/such") && e.contains("does not exist"), "{e}");
+        assert!(!d.path().join("no").exists());
+    }
+}
