@@ -196,7 +196,7 @@ pub fn create_run_dir(dir: &Path, force: bool) -> Result<RunLock> {
                 lock.clear()?;
                 return Ok(lock);
             }
-            Err(e) if e.kind() == ErrorKind::NotFound => {
+            Err(e) if matches!(e.kind(), ErrorKind::NotFound | ErrorKind::NotADirectory) => {
                 let parent = dir
                     .parent()
                     .filter(|p| !p.as_os_str().is_empty())

@@ -276,8 +276,47 @@ pub struct CountArgs {
     pub circulation: Option<PathBuf>,
 }
 
+/// Refuses (exit 2) a table file that cannot be written: its directory missing, or a directory
+/// itself. Checked before any image is read, so that a bad flag never leaves one table written
+/// and the other not.
+fn check_output(flag: &str, path: &Path) -> Result<()> {
+    let parent = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if path.is_dir() {
+        return Err(Error::Refused(format!(
+            "{flag} {}: is a directory; name a file, e.g. {}",
+            path.display(),
+            path.join("table.csv").display()
+        )));
+    }
+    if !parent.is_dir() {
+        return Err(Error::Refused(format!(
+            "{flag} {}: the directory {} does not exist; create it first",
+            path.display(),
+            parent.display()
+        )));
+    }
+    Ok(())
+}
+
 /// Counts every image and writes (or prints) the tables.
 pub fn run_count(a: &CountArgs) -> Result<()> {
+    if let Some(p) = &a.results {
+        check_output("--results", p)?;
+    }
+    if let Some(p) = &a.summary {
+        check_output("--summary", p)?;
+    }
+    if let (Some(r), Some(s)) = (&a.results, &a.summary) {
+        if r == s {
+            return Err(Error::Refused(format!(
+                "--results and --summary both name {}; give each table its own file",
+                r.display()
+            )));
+        }
+    }
     let circ = a
         .circulation
         .as_deref()
