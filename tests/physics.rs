@@ -64,7 +64,7 @@ fn taylor_green_decays_at_analytic_rate() {
     let (mut t, mut lk) = (vec![], vec![]);
     while b.time() < 1.0 {
         b.step().unwrap();
-        if b.steps() % 20 == 0 && b.time() > 0.1 {
+        if b.steps().is_multiple_of(20) && b.time() > 0.1 {
             t.push(b.time());
             lk.push(b.snapshot().kinetic_energy().ln());
         }

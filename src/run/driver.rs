@@ -245,7 +245,7 @@ impl Driver<'_> {
                 return Err(e.into());
             }
             let steps = self.b.steps();
-            if steps % 25 == 0 {
+            if steps.is_multiple_of(25) {
                 progress.update(steps, self.b.time(), self.rate());
             }
             let row = self.b.time() >= self.carried.next_output * (1.0 - 1e-9);

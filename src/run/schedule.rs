@@ -27,12 +27,12 @@ impl Every {
 
     /// Due at `step` of the schedule: a multiple of N.
     pub fn due(self, step: u64) -> bool {
-        self.0 > 0 && step % self.0 == 0
+        self.0 > 0 && step.is_multiple_of(self.0)
     }
 
     /// Due at the last step of a run, `step`: written again unless the schedule already did.
     pub fn due_at_end(self, step: u64) -> bool {
-        self.0 > 0 && step % self.0 != 0
+        self.0 > 0 && !step.is_multiple_of(self.0)
     }
 
     /// Whether a file written at step `written` stays when the run resumes from a checkpoint at
