@@ -124,11 +124,6 @@ impl RunLock {
         }
     }
 
-    /// The locked directory.
-    pub fn dir(&self) -> &Path {
-        &self.dir
-    }
-
     /// Removes everything in the directory but the lock file (`--force`), under the lock.
     pub fn clear(&self) -> Result<()> {
         let rd = std::fs::read_dir(&self.dir).map_err(Error::io(&self.dir))?;
