@@ -6,10 +6,6 @@
 
 pub mod analysis;
 pub mod app;
-// rust-version 1.89 (for `File::try_lock`, the run-directory lock) makes clippy ask for
-// `is_multiple_of` (1.87) in place of `% n == 0`; the backend's one such test is left to the
-// solver's owner, and this allow goes when it is converted.
-#[allow(clippy::manual_is_multiple_of)]
 pub mod backend;
 pub mod cli;
 pub mod colour;

@@ -620,7 +620,7 @@ impl<T: Real> Backend for CpuBackend<T> {
         self.time += dt;
         self.steps += 1;
         self.move_walls();
-        if self.steps % self.params.resort_every == 0 {
+        if self.steps.is_multiple_of(self.params.resort_every) {
             let t0 = std::time::Instant::now();
             self.resort();
             *self.timers.stages.entry("neighbours").or_default() += t0.elapsed();
