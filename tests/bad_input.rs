@@ -15,23 +15,6 @@ use sha2::{Digest, Sha256};
 const SCENE: &str =
     "[scene]\nkind = \"cavity\"\n[cavity]\nresolution = 8\n[run]\nend_time = 0.001\n";
 
-/// Every file and directory under `dir` with its bytes (directories with none), sorted.
-fn tree(dir: &Path) -> Vec<(String, Option<Vec<u8>>)> {
-    let mut v = vec![];
-    for e in std::fs::read_dir(dir).unwrap().flatten() {
-        let p = e.path();
-        let name = p.display().to_string();
-        if p.is_dir() {
-            v.push((name, None));
-            v.extend(tree(&p));
-        } else {
-            v.push((name, Some(std::fs::read(&p).unwrap())));
-        }
-    }
-    v.sort();
-    v
-}
-
 /// A small grey PNG.
 fn write_png(path: &Path) {
     let f = std::fs::File::create(path).unwrap();

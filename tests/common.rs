@@ -119,3 +119,21 @@ pub fn run_with_frames(
         &format!("a wgpu adapter ({})", m["frames"]["no_adapter"]),
     )
 }
+
+/// Every file and directory under `dir` with its bytes (directories with none), sorted: a
+/// directory before and after a command that must write nothing.
+pub fn tree(dir: &std::path::Path) -> Vec<(String, Option<Vec<u8>>)> {
+    let mut v = vec![];
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        let p = e.path();
+        let name = p.display().to_string();
+        if p.is_dir() {
+            v.push((name, None));
+            v.extend(tree(&p));
+        } else {
+            v.push((name, Some(std::fs::read(&p).unwrap())));
+        }
+    }
+    v.sort();
+    v
+}

@@ -28,23 +28,6 @@ fn tiny(extra: &[&str]) -> Vec<String> {
     TINY.iter().chain(extra).map(|s| s.to_string()).collect()
 }
 
-/// Every file and directory under `dir` with its bytes, sorted.
-fn tree(dir: &Path) -> Vec<(String, Option<Vec<u8>>)> {
-    let mut v = vec![];
-    for e in std::fs::read_dir(dir).unwrap().flatten() {
-        let p = e.path();
-        let name = p.display().to_string();
-        if p.is_dir() {
-            v.push((name, None));
-            v.extend(tree(&p));
-        } else {
-            v.push((name, Some(std::fs::read(&p).unwrap())));
-        }
-    }
-    v.sort();
-    v
-}
-
 fn signal(pid: u32, sig: &str) {
     let ok = Command::new("kill")
         .args([&format!("-{sig}"), &pid.to_string()])

@@ -209,18 +209,12 @@ impl<T: Real> Neighbours<T> {
     /// (a resumed run matches bit for bit).
     #[inline(always)]
     pub fn for_each(&self, i: usize, x: &[T], y: &[T], mut f: impl FnMut(Pair<T>)) {
-        let s = i * self.stride;
-        let (xi, yi) = (x[i], y[i]);
-        let (px, py) = (self.periodic_x, self.periodic_y);
-        for &j in &self.cand[s..s + self.cand_count[i] as usize] {
-            let j = j as usize;
-            let dx = min_image(xi - x[j], self.lx, px);
-            let dy = min_image(yi - y[j], self.ly, py);
-            let r2 = dx * dx + dy * dy;
-            if r2 < self.support2 {
-                f(Pair { j, dx, dy, r2 });
+        let support2 = self.support2;
+        self.for_each_candidate(i, x, y, |q| {
+            if q.r2 < support2 {
+                f(q)
             }
-        }
+        });
     }
 
     /// Calls `f` for every candidate j of particle i (within 2h + skin), in ascending j, without
