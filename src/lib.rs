@@ -10,6 +10,7 @@ pub mod backend;
 pub mod cli;
 pub mod colour;
 pub mod config;
+pub mod device;
 pub mod error;
 pub mod output;
 pub mod physics;

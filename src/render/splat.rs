@@ -68,58 +68,14 @@ struct Buffers {
     staging: wgpu::Buffer,
 }
 
-/// Why no frames can be drawn, with how to fix it.
-pub fn no_adapter_help(detail: &str) -> String {
-    format!(
-        "no GPU adapter for rendering ({detail}). Frames need any wgpu adapter: a GPU driver, \
-         or a software one (Debian/Ubuntu: `apt-get install -y mesa-vulkan-drivers` for Vulkan \
-         lavapipe; Mesa's GL llvmpipe also serves). `WGPU_BACKEND=vulkan` or `gl` picks one. \
-         The simulation itself does not need an adapter: set `output.frame_every = 0` to run \
-         without frames"
-    )
-}
+pub use crate::device::no_adapter_help;
 
 impl Gpu {
-    /// Opens the first adapter wgpu offers (`WGPU_BACKEND` honoured), with its own limits.
+    /// Opens the device (`crate::device::open`) and builds the splatting pipelines.
     pub fn new() -> Result<Gpu, String> {
-        // Vulkan (or Metal/DX12) first; GL only where none serves, since probing EGL prints
-        // display warnings on headless machines. `WGPU_BACKEND` overrides both.
-        let from_env = wgpu::Backends::from_env();
-        let tries = match from_env {
-            Some(b) => vec![b],
-            None => vec![wgpu::Backends::PRIMARY, wgpu::Backends::GL],
-        };
-        let mut last = String::from("no backend enabled");
-        let mut found = None;
-        for backends in tries {
-            let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
-            desc.backends = backends;
-            let instance = wgpu::Instance::new(desc);
-            match pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-                power_preference: wgpu::PowerPreference::HighPerformance,
-                force_fallback_adapter: false,
-                compatible_surface: None,
-                apply_limit_buckets: false,
-            })) {
-                Ok(a) => {
-                    found = Some(a);
-                    break;
-                }
-                Err(e) => last = format!("{backends:?}: {e}"),
-            }
-        }
-        let adapter = found.ok_or_else(|| no_adapter_help(&last))?;
-        let info = adapter.get_info();
-        let limits = adapter.limits();
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("he4sph render"),
-            required_features: wgpu::Features::empty(),
-            required_limits: limits.clone(),
-            experimental_features: wgpu::ExperimentalFeatures::disabled(),
-            memory_hints: wgpu::MemoryHints::Performance,
-            trace: wgpu::Trace::Off,
-        }))
-        .map_err(|e| no_adapter_help(&format!("{} refused a device: {e}", info.name)))?;
+        let d = crate::device::open("he4sph render", wgpu::Features::empty())?;
+        let (adapter, max_buffer) = (d.describe(), d.max_storage_buffer());
+        let (device, queue) = (d.device, d.queue);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("splat.wgsl"),
             source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/splat.wgsl").into()),
@@ -164,10 +120,8 @@ impl Gpu {
         };
         let (splat, count, shade) = (pipeline("splat"), pipeline("count"), pipeline("shade"));
         Ok(Gpu {
-            adapter: format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type),
-            max_buffer: limits
-                .max_storage_buffer_binding_size
-                .min(limits.max_buffer_size),
+            adapter,
+            max_buffer,
             device,
             queue,
             layout,

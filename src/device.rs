@@ -1,0 +1,94 @@
+//! The headless wgpu device: one way to open an adapter and a device with the adapter's own
+//! limits, used by the renderer now and by the GPU solver when it lands (issue 11), so that both
+//! pick adapters, report them and explain a missing one alike.
+
+/// An open device and what the adapter is.
+pub struct Device {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    /// The adapter's own limits, which the device was opened with (wgpu's defaults cap storage
+    /// buffers at 128–256 MiB).
+    pub limits: wgpu::Limits,
+    pub info: wgpu::AdapterInfo,
+}
+
+impl Device {
+    /// "NAME (BACKEND, TYPE)", for manifests and progress lines.
+    pub fn describe(&self) -> String {
+        format!(
+            "{} ({:?}, {:?})",
+            self.info.name, self.info.backend, self.info.device_type
+        )
+    }
+
+    /// A software adapter (Mesa lavapipe or llvmpipe, WARP): it runs compute on the CPU cores.
+    pub fn is_software(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
+    }
+
+    /// The largest storage buffer a binding may hold (bytes).
+    pub fn max_storage_buffer(&self) -> u64 {
+        self.limits
+            .max_storage_buffer_binding_size
+            .min(self.limits.max_buffer_size)
+    }
+}
+
+/// Why no device could be opened, with how to fix it.
+pub fn no_adapter_help(detail: &str) -> String {
+    format!(
+        "no GPU adapter for rendering ({detail}). Frames need any wgpu adapter: a GPU driver, \
+         or a software one (Debian/Ubuntu: `apt-get install -y mesa-vulkan-drivers` for Vulkan \
+         lavapipe; Mesa's GL llvmpipe also serves). `WGPU_BACKEND=vulkan` or `gl` picks one. \
+         The simulation itself does not need an adapter: set `output.frame_every = 0` to run \
+         without frames"
+    )
+}
+
+/// Opens the first adapter wgpu offers (`WGPU_BACKEND` honoured), with its own limits and
+/// `features`; `label` names the device in driver messages.
+pub fn open(label: &str, features: wgpu::Features) -> Result<Device, String> {
+    // Vulkan (or Metal/DX12) first; GL only where none serves, since probing EGL prints display
+    // warnings on headless machines. `WGPU_BACKEND` overrides both.
+    let tries = match wgpu::Backends::from_env() {
+        Some(b) => vec![b],
+        None => vec![wgpu::Backends::PRIMARY, wgpu::Backends::GL],
+    };
+    let mut last = String::from("no backend enabled");
+    let mut found = None;
+    for backends in tries {
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        desc.backends = backends;
+        let instance = wgpu::Instance::new(desc);
+        match pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            force_fallback_adapter: false,
+            compatible_surface: None,
+            apply_limit_buckets: false,
+        })) {
+            Ok(a) => {
+                found = Some(a);
+                break;
+            }
+            Err(e) => last = format!("{backends:?}: {e}"),
+        }
+    }
+    let adapter = found.ok_or_else(|| no_adapter_help(&last))?;
+    let info = adapter.get_info();
+    let limits = adapter.limits();
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        label: Some(label),
+        required_features: features,
+        required_limits: limits.clone(),
+        experimental_features: wgpu::ExperimentalFeatures::disabled(),
+        memory_hints: wgpu::MemoryHints::Performance,
+        trace: wgpu::Trace::Off,
+    }))
+    .map_err(|e| no_adapter_help(&format!("{} refused a device: {e}", info.name)))?;
+    Ok(Device {
+        device,
+        queue,
+        limits,
+        info,
+    })
+}
