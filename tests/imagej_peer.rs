@@ -9,7 +9,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use he4sph::analysis::count::{analyze, load_png, CountOptions, Method};
+use he4sph::analysis::count::{analyze, load_image, CountOptions, Method};
 
 /// ImageJ's jar: `HE4SPH_IJ_JAR`, else where Debian's libij-java puts it.
 fn imagej_jar() -> Option<PathBuf> {
@@ -29,30 +29,9 @@ struct IjParticle {
     perim: f64,
 }
 
-/// Runs tests/imagej/analyze.ijm; returns ImageJ's particles and its (lower, upper) threshold.
-fn imagej(jar: &Path, image: &Path, method: &str, dark: bool) -> (Vec<IjParticle>, (f64, f64)) {
-    let csv = image.with_extension(format!("{method}{}.csv", if dark { "-dark" } else { "" }));
-    let macro_path = common::root("tests/imagej/analyze.ijm");
-    let out = Command::new("xvfb-run")
-        .args(["-a", "java", "-Djava.awt.headless=false", "-jar"])
-        .arg(jar)
-        .arg("-batch")
-        .arg(&macro_path)
-        .arg(format!(
-            "{} {} {method} {}",
-            image.display(),
-            csv.display(),
-            if dark { 1 } else { 0 }
-        ))
-        .output()
-        .expect("start ImageJ");
-    assert!(
-        csv.is_file(),
-        "ImageJ wrote no results: {}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = std::fs::read_to_string(&csv).unwrap();
+/// Reads ImageJ's results table and threshold for one image or slice.
+fn read_ij(csv: &Path) -> (Vec<IjParticle>, (f64, f64)) {
+    let text = std::fs::read_to_string(csv).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
@@ -76,58 +55,149 @@ fn imagej(jar: &Path, image: &Path, method: &str, dark: bool) -> (Vec<IjParticle
     (parts, (v[0], v[1]))
 }
 
-/// Compares the counter with ImageJ on one image; returns the number of particles.
+/// Runs tests/imagej/analyze.ijm; returns ImageJ's particles and its (lower, upper) threshold,
+/// one entry per slice (one for an image that is not a stack).
+fn imagej(
+    jar: &Path,
+    image: &Path,
+    method: &str,
+    dark: bool,
+) -> Vec<(Vec<IjParticle>, (f64, f64))> {
+    let csv = image.with_extension(format!("{method}{}.csv", if dark { "-dark" } else { "" }));
+    let macro_path = common::root("tests/imagej/analyze.ijm");
+    let out = Command::new("xvfb-run")
+        .args(["-a", "java", "-Djava.awt.headless=false", "-jar"])
+        .arg(jar)
+        .arg("-batch")
+        .arg(&macro_path)
+        .arg(format!(
+            "{} {} {method} {}",
+            image.display(),
+            csv.display(),
+            if dark { 1 } else { 0 }
+        ))
+        .output()
+        .expect("start ImageJ");
+    let slice = |k: usize| {
+        let s = csv.display().to_string();
+        PathBuf::from(format!("{}_s{k}.csv", &s[..s.len() - 4]))
+    };
+    if csv.is_file() {
+        return vec![read_ij(&csv)];
+    }
+    assert!(
+        slice(1).is_file(),
+        "ImageJ wrote no results: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (1..)
+        .map(slice)
+        .take_while(|p| p.is_file())
+        .map(|p| read_ij(&p))
+        .collect()
+}
+
+/// How close the counter must come to ImageJ.
+#[derive(Clone, Copy)]
+struct Tolerance {
+    /// Grey levels the threshold may differ by (0 where both decode the same pixels).
+    level: f64,
+    /// Pixels an area may differ by.
+    area: f64,
+}
+
+const EXACT: Tolerance = Tolerance {
+    level: 0.0,
+    area: 1.0,
+};
+
+/// What one comparison found: per slice, (our level, ImageJ's level, particles, largest area
+/// difference, largest centroid difference).
+type Agreement = Vec<(f64, f64, usize, f64, f64)>;
+
+/// Compares the counter with ImageJ on one image, slice by slice; returns the number of
+/// particles (all slices).
 fn compare(jar: &Path, image: &Path, method: Method, dark: bool) -> usize {
+    compare_within(jar, image, method, dark, EXACT)
+        .iter()
+        .map(|s| s.2)
+        .sum()
+}
+
+fn compare_within(
+    jar: &Path,
+    image: &Path,
+    method: Method,
+    dark: bool,
+    tol: Tolerance,
+) -> Agreement {
     let name = match method {
         Method::Default => "Default",
         Method::Otsu => "Otsu",
         Method::IsoData => "IsoData",
         Method::Level(_) => unreachable!(),
     };
-    let (ij, (lower, upper)) = imagej(jar, image, name, dark);
-    let img = load_png(image).unwrap();
-    let ours = analyze(
-        &img,
-        &CountOptions {
-            method,
-            dark,
-            ..Default::default()
-        },
-    );
-    let what = format!(
-        "{} {name}{}",
-        image.display(),
-        if dark { " dark" } else { "" }
-    );
-    if dark {
-        assert_eq!(ours.level as f64 + 1.0, lower, "{what}: threshold");
-        assert_eq!(upper, 255.0, "{what}");
-    } else {
-        assert_eq!(ours.level as f64, upper, "{what}: threshold");
+    let ij_slices = imagej(jar, image, name, dark);
+    let slices = load_image(image).unwrap();
+    assert_eq!(slices.len(), ij_slices.len(), "{}: slices", image.display());
+    let mut agreement = Vec::new();
+    for (s, (img, (ij, (lower, upper)))) in slices.iter().zip(ij_slices).enumerate() {
+        let ours = analyze(
+            img,
+            &CountOptions {
+                method,
+                dark,
+                ..Default::default()
+            },
+        );
+        let what = format!(
+            "{} slice {} {name}{}",
+            image.display(),
+            s + 1,
+            if dark { " dark" } else { "" }
+        );
+        let theirs = if dark {
+            assert_eq!(upper, 255.0, "{what}");
+            lower - 1.0
+        } else {
+            upper
+        };
+        assert!(
+            (ours.level as f64 - theirs).abs() <= tol.level,
+            "{what}: threshold {} vs {theirs}",
+            ours.level
+        );
+        assert_eq!(ours.blobs.len(), ij.len(), "{what}: particle count");
+        let (mut da, mut dc) = (0.0f64, 0.0f64);
+        for (k, (a, b)) in ours.blobs.iter().zip(&ij).enumerate() {
+            da = da.max((a.area as f64 - b.area).abs());
+            dc = dc.max((a.x - b.x).abs().max((a.y - b.y).abs()));
+            assert!(
+                (a.area as f64 - b.area).abs() <= tol.area,
+                "{what} #{}: area {} vs {}",
+                k + 1,
+                a.area,
+                b.area
+            );
+            assert!(
+                (a.x - b.x).abs() <= 0.5 && (a.y - b.y).abs() <= 0.5,
+                "{what} #{}: centroid",
+                k + 1
+            );
+            if tol.level == 0.0 {
+                assert!(
+                    (a.perimeter - b.perim).abs() <= 1e-3 * b.perim.max(1.0),
+                    "{what} #{}: perimeter {} vs {}",
+                    k + 1,
+                    a.perimeter,
+                    b.perim
+                );
+            }
+        }
+        agreement.push((ours.level as f64, theirs, ours.blobs.len(), da, dc));
     }
-    assert_eq!(ours.blobs.len(), ij.len(), "{what}: particle count");
-    for (k, (a, b)) in ours.blobs.iter().zip(&ij).enumerate() {
-        assert!(
-            (a.area as f64 - b.area).abs() <= 1.0,
-            "{what} #{}: area {} vs {}",
-            k + 1,
-            a.area,
-            b.area
-        );
-        assert!(
-            (a.x - b.x).abs() <= 0.5 && (a.y - b.y).abs() <= 0.5,
-            "{what} #{}: centroid",
-            k + 1
-        );
-        assert!(
-            (a.perimeter - b.perim).abs() <= 1e-3 * b.perim.max(1.0),
-            "{what} #{}: perimeter {} vs {}",
-            k + 1,
-            a.perimeter,
-            b.perim
-        );
-    }
-    ours.blobs.len()
+    agreement
 }
 
 struct Lcg(u64);
@@ -158,14 +228,14 @@ struct Look {
     bright: bool,
 }
 
-/// Writes a w×h image of 40 random discs.
-fn discs(path: &Path, w: u32, h: u32, look: &Look) {
+/// The grey levels (0..255, unclamped) of a w×h image of 40 random discs.
+fn disc_grey(w: u32, h: u32, look: &Look) -> Vec<f64> {
     let Look {
         seed,
         aa,
         noise,
-        rgb,
         bright,
+        ..
     } = *look;
     let mut rng = Lcg(seed);
     let discs: Vec<(f64, f64, f64)> = (0..40)
@@ -199,19 +269,24 @@ fn discs(path: &Path, w: u32, h: u32, look: &Look) {
             grey[(y * w + x) as usize] = if bright { v } else { 255.0 - v };
         }
     }
+    grey
+}
+
+/// A tinted grey: the channels differ, their mean is g.
+fn tint(g: f64) -> [u8; 3] {
+    let g = g.clamp(0.0, 255.0);
+    [(g * 1.1).min(255.0) as u8, g as u8, (g * 0.9) as u8]
+}
+
+/// Writes a w×h PNG of 40 random discs.
+fn discs(path: &Path, w: u32, h: u32, look: &Look) {
+    let grey = disc_grey(w, h, look);
     let f = std::fs::File::create(path).unwrap();
     let mut enc = png::Encoder::new(std::io::BufWriter::new(f), w, h);
     enc.set_depth(png::BitDepth::Eight);
-    if rgb {
+    if look.rgb {
         enc.set_color(png::ColorType::Rgb);
-        let data: Vec<u8> = grey
-            .iter()
-            .flat_map(|&g| {
-                let g = g.clamp(0.0, 255.0);
-                // a tinted grey: channels differ, the mean is g
-                [(g * 1.1).min(255.0) as u8, g as u8, (g * 0.9) as u8]
-            })
-            .collect();
+        let data: Vec<u8> = grey.iter().flat_map(|&g| tint(g)).collect();
         enc.write_header().unwrap().write_image_data(&data).unwrap();
     } else {
         enc.set_color(png::ColorType::Grayscale);
@@ -270,6 +345,106 @@ fn counter_matches_imagej_on_rendered_frames() {
         let p = run.join("frames").join(f);
         for method in [Method::Default, Method::Otsu, Method::IsoData] {
             compare(&jar, &p, method, true);
+        }
+    }
+}
+
+/// Writes TIFF pages (16-bit or 32-bit float grey) with the `tiff` encoder: no ImageJ metadata,
+/// so ImageJ sets the display range itself.
+fn write_tiff16(path: &Path, w: u32, h: u32, pages: &[Vec<u16>]) {
+    use tiff::encoder::{colortype, TiffEncoder};
+    let f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let mut enc = TiffEncoder::new(f).unwrap();
+    for p in pages {
+        enc.write_image::<colortype::Gray16>(w, h, p).unwrap();
+    }
+}
+
+fn write_tiff32(path: &Path, w: u32, h: u32, page: &[f32]) {
+    use tiff::encoder::{colortype, TiffEncoder};
+    let f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let mut enc = TiffEncoder::new(f).unwrap();
+    enc.write_image::<colortype::Gray32Float>(w, h, page)
+        .unwrap();
+}
+
+#[test]
+fn counter_matches_imagej_on_tiff_stacks_jpeg_and_bmp() {
+    let Some(jar) = imagej_jar() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let (w, h) = (320u32, 240u32);
+    let look = |seed, rgb, noise| Look {
+        seed,
+        aa: true,
+        noise,
+        rgb,
+        bright: true,
+    };
+    let to16 = |g: &[f64], offset: f64, scale: f64| -> Vec<u16> {
+        g.iter()
+            .map(|&v| (offset + scale * v).round().clamp(0.0, 65535.0) as u16)
+            .collect()
+    };
+    // a 16-bit TIFF, a 32-bit float TIFF, a 3-slice 16-bit stack whose slices span different
+    // ranges (ImageJ converts them all over the first slice's), a grey JPEG and an RGB BMP
+    let t16 = dir.path().join("discs16.tif");
+    write_tiff16(
+        &t16,
+        w,
+        h,
+        &[to16(&disc_grey(w, h, &look(21, false, 8.0)), 1000.0, 50.0)],
+    );
+    let t32 = dir.path().join("discs32.tif");
+    let g32: Vec<f32> = disc_grey(w, h, &look(22, false, 8.0))
+        .iter()
+        .map(|&v| (v / 255.0 * 3.0 - 1.0) as f32)
+        .collect();
+    write_tiff32(&t32, w, h, &g32);
+    let stack = dir.path().join("stack.tif");
+    let pages: Vec<Vec<u16>> = (0..3)
+        .map(|k| {
+            let g = disc_grey(w, h, &look(23 + k as u64, false, 8.0));
+            to16(&g, 1000.0 + 150.0 * k as f64, 50.0 + 4.0 * k as f64)
+        })
+        .collect();
+    write_tiff16(&stack, w, h, &pages);
+    // the later slices are converted over the first slice's range, not their own
+    let slices = load_image(&stack).unwrap();
+    assert_ne!(
+        slices[2].grey,
+        he4sph::analysis::count::image::scale16(&pages[2])
+    );
+    let jpeg = dir.path().join("discs.jpg");
+    let grey: Vec<u8> = disc_grey(w, h, &look(26, false, 6.0))
+        .iter()
+        .map(|&g| g.clamp(0.0, 255.0).round() as u8)
+        .collect();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(std::fs::File::create(&jpeg).unwrap(), 95)
+        .encode(&grey, w, h, image::ExtendedColorType::L8)
+        .unwrap();
+    let bmp = dir.path().join("discs.bmp");
+    let rgb: Vec<u8> = disc_grey(w, h, &look(27, true, 8.0))
+        .iter()
+        .flat_map(|&g| tint(g))
+        .collect();
+    image::codecs::bmp::BmpEncoder::new(&mut std::fs::File::create(&bmp).unwrap())
+        .encode(&rgb, w, h, image::ExtendedColorType::Rgb8)
+        .unwrap();
+    for p in [&t16, &t32, &stack, &jpeg, &bmp] {
+        for method in [Method::Default, Method::Otsu, Method::IsoData] {
+            let a = compare_within(&jar, p, method, true, EXACT);
+            for (k, (ours, theirs, n, da, dc)) in a.iter().enumerate() {
+                eprintln!(
+                    "{} slice {} {method:?}: level {ours} (ImageJ {theirs}), {n} particles, \
+                     areas within {da} px, centroids within {dc:.2e} px",
+                    p.file_name().unwrap().to_string_lossy(),
+                    k + 1
+                );
+                assert!(*n >= 10, "{}: only {n} particles", p.display());
+            }
+            if p == &stack {
+                assert_eq!(a.len(), 3);
+            }
         }
     }
 }

@@ -1,13 +1,21 @@
 // ImageJ's "Analyze Particles" on one image, for tests/imagej_peer.rs.
-// Arguments (one string, space-separated): INPUT.png RESULTS.csv METHOD DARK(0|1)
+// Arguments (one string, space-separated): INPUT RESULTS.csv METHOD DARK(0|1)
+// A stack is analysed slice by slice, each with its own threshold: slice K's results go to
+// RESULTS_sK.csv (and its threshold to RESULTS_sK.csv.threshold).
 args = split(getArgument(), " ");
 open(args[0]);
-if (bitDepth() == 24) run("8-bit");
-if (args[3] == "1") setAutoThreshold(args[2] + " dark");
-else setAutoThreshold(args[2]);
-getThreshold(lower, upper);
-run("Set Measurements...", "area centroid perimeter shape redirect=None decimal=6");
-run("Analyze Particles...", "size=0-Infinity pixel circularity=0.00-1.00 display clear");
-saveAs("Results", args[1]);
-File.saveString("" + lower + " " + upper, args[1] + ".threshold");
+if (bitDepth() != 8) run("8-bit");
+n = nSlices;
+for (k = 1; k <= n; k++) {
+    setSlice(k);
+    out = args[1];
+    if (n > 1) out = substring(out, 0, lengthOf(out) - 4) + "_s" + k + ".csv";
+    if (args[3] == "1") setAutoThreshold(args[2] + " dark");
+    else setAutoThreshold(args[2]);
+    getThreshold(lower, upper);
+    run("Set Measurements...", "area centroid perimeter shape redirect=None decimal=6");
+    run("Analyze Particles...", "size=0-Infinity pixel circularity=0.00-1.00 display clear");
+    saveAs("Results", out);
+    File.saveString("" + lower + " " + upper, out + ".threshold");
+}
 close("*");

@@ -1,4 +1,4 @@
-//! The image-based vortex counter (SPEC §7): ImageJ's "Analyze Particles" on any PNG — grey
+//! The image-based vortex counter (SPEC §7): ImageJ's "Analyze Particles" on PNG, TIFF (stacks slice by slice), JPEG, BMP or GIF — grey
 //! conversion, automatic or fixed threshold, 8-connected particles with area, centroid, perimeter
 //! and circularity, a size and circularity filter, a summary — and, with a frame's sidecar, areas
 //! in cm² and circulations integrated over a circulation-density frame.
@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 use crate::output::frame_meta::FrameMeta;
-pub use image::{load_png, GreyImage};
+pub use image::{load_image, load_png, GreyImage};
 pub use particles::Blob;
 pub use threshold::Method;
 
@@ -90,12 +90,15 @@ pub struct CirculationFrame {
 
 impl CirculationFrame {
     pub fn load(path: &Path) -> Result<Self> {
-        let img = load_png(path)?;
-        let Some(raw) = img.raw16 else {
-            return Err(Error::Refused(format!(
-                "{}: a circulation frame must be a 16-bit grey PNG (as `circulation_*.png`)",
-                path.display()
-            )));
+        let mut slices = load_image(path)?;
+        let raw = match (slices.len(), slices.pop().and_then(|s| s.raw16)) {
+            (1, Some(raw)) => raw,
+            _ => {
+                return Err(Error::Refused(format!(
+                    "{}: a circulation frame must be one 16-bit grey image, PNG or TIFF (as `circulation_*.png`)",
+                    path.display()
+                )))
+            }
         };
         let meta = FrameMeta::for_image(path)
             .map_err(Error::Refused)?
@@ -130,57 +133,75 @@ impl CirculationFrame {
     }
 }
 
-/// One counted image with what was found next to it.
+/// One counted image (or one slice of a stack) with what was found next to it.
 pub struct Counted {
     pub label: String,
+    /// The slice of a stack (from 1); `None` for an image of one slice.
+    pub slice: Option<usize>,
     pub analysis: Analysis,
     pub meta: Option<FrameMeta>,
     pub circulation: Option<Vec<f64>>,
     pub kappa: Option<f64>,
 }
 
-/// Counts one image file, reading its sidecar and the circulation frame where given.
+/// Counts one image file, each slice of a stack on its own (its own threshold, as ImageJ's
+/// "Analyze Particles" slice by slice), reading its sidecar and the circulation frame where given.
 pub fn count_file(
     path: &Path,
     opts: &CountOptions,
     circulation: Option<&CirculationFrame>,
-) -> Result<Counted> {
-    let img = load_png(path)?;
+) -> Result<Vec<Counted>> {
+    let slices = load_image(path)?;
     let meta = FrameMeta::for_image(path).map_err(Error::Refused)?;
-    let analysis = analyze(&img, opts);
-    let circ = match circulation {
-        Some(c) => {
-            if (c.meta.width as usize, c.meta.height as usize) != (img.width, img.height)
-                || c.raw.len() != img.width * img.height
-            {
-                return Err(Error::Refused(format!(
-                    "{}: {}×{} pixels, but the circulation frame is {}×{}",
-                    path.display(),
-                    img.width,
-                    img.height,
-                    c.meta.width,
-                    c.meta.height
-                )));
-            }
-            Some(analysis.blobs.iter().map(|b| c.circulation(b)).collect())
-        }
-        None => None,
-    };
-    Ok(Counted {
-        label: path
-            .file_name()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default(),
-        kappa: circulation.and_then(|c| c.meta.kappa),
-        analysis,
-        meta,
-        circulation: circ,
-    })
+    let name = path
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let stack = slices.len() > 1;
+    slices
+        .iter()
+        .enumerate()
+        .map(|(k, img)| {
+            let analysis = analyze(img, opts);
+            let circ = match circulation {
+                Some(c) => {
+                    if (c.meta.width as usize, c.meta.height as usize) != (img.width, img.height)
+                        || c.raw.len() != img.width * img.height
+                    {
+                        return Err(Error::Refused(format!(
+                            "{}: {}×{} pixels, but the circulation frame is {}×{}",
+                            path.display(),
+                            img.width,
+                            img.height,
+                            c.meta.width,
+                            c.meta.height
+                        )));
+                    }
+                    Some(analysis.blobs.iter().map(|b| c.circulation(b)).collect())
+                }
+                None => None,
+            };
+            Ok(Counted {
+                label: if stack {
+                    format!("{name}:{}", k + 1)
+                } else {
+                    name.clone()
+                },
+                slice: stack.then_some(k + 1),
+                kappa: circulation.and_then(|c| c.meta.kappa),
+                analysis,
+                meta: meta.clone(),
+                circulation: circ,
+            })
+        })
+        .collect()
 }
 
-/// The results table: ImageJ's columns, then cm² and circulation where known, then the image.
+/// The results table: ImageJ's columns, then cm² and circulation where known, then the slice
+/// where a stack was counted, then the image.
 pub fn results_csv(items: &[Counted]) -> String {
     let cm = items.iter().any(|c| c.meta.is_some());
+    let stack = items.iter().any(|c| c.slice.is_some());
     let circ = items.iter().any(|c| c.circulation.is_some());
     let mut s = String::from(" ,Area,X,Y,Perim.,Circ.");
     if cm {
@@ -188,6 +209,9 @@ pub fn results_csv(items: &[Counted]) -> String {
     }
     if circ {
         s.push_str(",Circulation,Circulation_over_kappa");
+    }
+    if stack {
+        s.push_str(",Slice");
     }
     s.push_str(",Label\n");
     let mut n = 0;
@@ -221,13 +245,21 @@ pub fn results_csv(items: &[Counted]) -> String {
                     None => s.push_str(",,"),
                 }
             }
+            if stack {
+                match c.slice {
+                    Some(k) => {
+                        let _ = write!(s, ",{k}");
+                    }
+                    None => s.push(','),
+                }
+            }
             let _ = writeln!(s, ",{}", csv_field(&c.label));
         }
     }
     s
 }
 
-/// The summary table: one row per image.
+/// The summary table: one row per image, or per slice of a stack (labelled `FILE:SLICE`).
 pub fn summary_csv(items: &[Counted], method: Method, dark: bool) -> String {
     let mut s =
         String::from("Slice,Count,Total Area,Average Size,%Area,Threshold,Level,Total_Area_cm2,Total_Circulation\n");
@@ -326,7 +358,10 @@ pub fn run_count(a: &CountArgs) -> Result<()> {
         .images
         .iter()
         .map(|p| count_file(p, &a.opts, circ.as_ref()))
-        .collect::<Result<Vec<_>>>()?;
+        .collect::<Result<Vec<_>>>()?
+        .into_iter()
+        .flatten()
+        .collect::<Vec<_>>();
     let results = results_csv(&items);
     let summary = summary_csv(&items, a.opts.method, a.opts.dark);
     match &a.results {
