@@ -63,6 +63,37 @@ fn fixture(dir: &Path) {
     std::fs::write(dir.join("trunc.png"), &png[..30]).unwrap();
     std::fs::write(dir.join("empty.png"), b"").unwrap();
     std::fs::write(dir.join("fake.png"), b"GIF89a").unwrap();
+    // TIFF and JPEG: cut short, a TIFF whose header claims 65535×65535 pixels, text as BMP
+    let tif = tiff_bytes();
+    std::fs::write(dir.join("trunc.tif"), &tif[..tif.len() - 20]).unwrap();
+    let mut bomb = tif.clone();
+    let at = u32::from_le_bytes(bomb[4..8].try_into().unwrap()) as usize;
+    let n = u16::from_le_bytes([bomb[at], bomb[at + 1]]) as usize;
+    for e in 0..n {
+        let t = at + 2 + 12 * e;
+        if matches!(u16::from_le_bytes([bomb[t], bomb[t + 1]]), 256 | 257) {
+            bomb[t + 8..t + 12].copy_from_slice(&[0xff, 0xff, 0, 0]);
+        }
+    }
+    std::fs::write(dir.join("bomb.tif"), bomb).unwrap();
+    let mut jpg = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new(&mut jpg)
+        .encode(&[128u8; 64], 8, 8, image::ExtendedColorType::L8)
+        .unwrap();
+    std::fs::write(dir.join("trunc.jpg"), &jpg[..jpg.len() / 3]).unwrap();
+    std::fs::write(dir.join("text.bmp"), b"not a bitmap").unwrap();
+}
+
+/// A small little-endian grey TIFF of two pages.
+fn tiff_bytes() -> Vec<u8> {
+    use tiff::encoder::{colortype, TiffEncoder};
+    let mut out = std::io::Cursor::new(Vec::new());
+    let mut enc = TiffEncoder::new(&mut out).unwrap();
+    for _ in 0..2 {
+        enc.write_image::<colortype::Gray8>(8, 8, &[200u8; 64])
+            .unwrap();
+    }
+    out.into_inner()
 }
 
 struct Case {
@@ -414,7 +445,36 @@ fn other_cases() -> Vec<Case> {
             &["count", "trunc.png"],
             &["trunc.png"],
         ),
-        case("count a GIF", &["count", "fake.png"], &["fake.png"]),
+        case(
+            "count a GIF",
+            &["count", "fake.png"],
+            &["fake.png", "not a readable PNG", "looks like GIF"],
+        ),
+        case(
+            "count a truncated TIFF stack (issue 18)",
+            &["count", "trunc.tif"],
+            &["trunc.tif", "TIFF"],
+        ),
+        case(
+            "count a TIFF bomb (issue 18)",
+            &["count", "bomb.tif"],
+            &["bomb.tif", "65535×65535", "more than the counter takes"],
+        ),
+        case(
+            "count a truncated JPEG (issue 18)",
+            &["count", "trunc.jpg"],
+            &["trunc.jpg"],
+        ),
+        case(
+            "count text named .bmp (issue 18)",
+            &["count", "text.bmp"],
+            &["text.bmp", "not a readable BMP"],
+        ),
+        case(
+            "count a file of no image format (issue 18)",
+            &["count", "notes.txt"],
+            &["notes.txt", "PNG, TIFF, JPEG, BMP or GIF"],
+        ),
         case("count a directory", &["count", "R"], &["R"]),
         case("count no image", &["count"], &["<IMAGES>"]),
         case(

@@ -251,3 +251,65 @@ fn video_without_ffmpeg_says_how_to_install_it() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("apt-get install -y ffmpeg"));
     assert!(!dir.path().join("species.mp4").exists());
 }
+
+/// A TIFF stack is counted slice by slice (issue 18): page k holds k bright 3×3 squares, and the
+/// tables carry a `Slice` column (results) and one `FILE:SLICE` row per slice (summary).
+#[test]
+fn count_analyses_a_tiff_stack_slice_by_slice() {
+    use tiff::encoder::{colortype, TiffEncoder};
+    let dir = tempfile::tempdir().unwrap();
+    let stack = dir.path().join("stack.tif");
+    let (w, h) = (40u32, 10u32);
+    {
+        let f = std::io::BufWriter::new(std::fs::File::create(&stack).unwrap());
+        let mut enc = TiffEncoder::new(f).unwrap();
+        for k in 1..=3u32 {
+            let mut px = vec![100u16; (w * h) as usize];
+            for s in 0..k {
+                for y in 3..6 {
+                    for x in 2 + 8 * s..5 + 8 * s {
+                        px[(y * w + x) as usize] = 900 + 100 * k as u16;
+                    }
+                }
+            }
+            enc.write_image::<colortype::Gray16>(w, h, &px).unwrap();
+        }
+    }
+    let results = dir.path().join("r.csv");
+    let summary = dir.path().join("s.csv");
+    let out = he4sph()
+        .arg("count")
+        .arg(&stack)
+        .args(["--dark", "--results"])
+        .arg(&results)
+        .arg("--summary")
+        .arg(&summary)
+        .output()
+        .unwrap();
+    assert_success(&out);
+    let text = std::fs::read_to_string(&results).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next().unwrap(), " ,Area,X,Y,Perim.,Circ.,Slice,Label");
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 1 + 2 + 3);
+    let slices: Vec<&str> = rows.iter().map(|r| r[6]).collect();
+    assert_eq!(slices, ["1", "2", "2", "3", "3", "3"]);
+    assert!(rows.iter().all(|r| r[1] == "9" && r[7] == "stack.tif"));
+    let sum = std::fs::read_to_string(&summary).unwrap();
+    let labels: Vec<(&str, &str)> = sum
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[0], f[1])
+        })
+        .collect();
+    assert_eq!(
+        labels,
+        [
+            ("stack.tif:1", "1"),
+            ("stack.tif:2", "2"),
+            ("stack.tif:3", "3")
+        ]
+    );
+}

@@ -196,17 +196,17 @@ pub fn decode_tiff<R: Read + Seek>(r: R) -> std::result::Result<Vec<GreyImage>, 
     loop {
         let k = pages.len() + 1;
         if k > MAX_PAGES {
-            return Err(format!("more than {MAX_PAGES} pages"));
+            return Err(format!("a TIFF of more than {MAX_PAGES} pages"));
         }
         let (w, h) = dec
             .dimensions()
-            .map_err(|e| format!("page {k} is not readable ({e})"))?;
+            .map_err(|e| format!("TIFF page {k} is not readable ({e})"))?;
         let (w, h) = (w as usize, h as usize);
         check_size(w, h, pixels)?;
         pixels += w * h;
         let ct = dec
             .colortype()
-            .map_err(|e| format!("page {k} is not readable ({e})"))?;
+            .map_err(|e| format!("TIFF page {k} is not readable ({e})"))?;
         let (channels, depth) = match ct {
             C::Gray(d) => (1, d),
             C::GrayA(d) => (2, d),
@@ -214,20 +214,22 @@ pub fn decode_tiff<R: Read + Seek>(r: R) -> std::result::Result<Vec<GreyImage>, 
             C::RGBA(d) => (4, d),
             other => {
                 return Err(format!(
-                    "page {k}: {other:?} pixels are not read (grey or RGB)"
+                    "TIFF page {k}: {other:?} pixels are not read (grey or RGB)"
                 ))
             }
         };
-        if channels > 1 && depth != 8 && !(channels <= 2 && depth == 16) {
-            return Err(format!("page {k}: {depth}-bit RGB is not read (8-bit RGB)"));
+        if channels >= 3 && depth != 8 {
+            return Err(format!(
+                "TIFF page {k}: {depth}-bit RGB is not read (8-bit RGB)"
+            ));
         }
         let data = dec
             .read_image()
-            .map_err(|e| format!("the pixel data of page {k} cannot be decoded ({e})"))?;
+            .map_err(|e| format!("the pixel data of TIFF page {k} cannot be decoded ({e})"))?;
         let n = w * h;
         let pick = |len: usize| -> std::result::Result<(), String> {
             if len < n * channels {
-                Err(format!("page {k} holds fewer samples than its size"))
+                Err(format!("TIFF page {k} holds fewer samples than its size"))
             } else {
                 Ok(())
             }
@@ -258,7 +260,7 @@ pub fn decode_tiff<R: Read + Seek>(r: R) -> std::result::Result<Vec<GreyImage>, 
             }
             _ => {
                 return Err(format!(
-                "page {k}: {depth}-bit samples of this kind are not read (8, 16 or 32-bit float)"
+                "TIFF page {k}: {depth}-bit samples of this kind are not read (8, 16 or 32-bit float)"
             ))
             }
         };
@@ -267,7 +269,7 @@ pub fn decode_tiff<R: Read + Seek>(r: R) -> std::result::Result<Vec<GreyImage>, 
             break;
         }
         dec.next_image()
-            .map_err(|e| format!("page {} is not readable ({e})", k + 1))?;
+            .map_err(|e| format!("TIFF page {} is not readable ({e})", k + 1))?;
     }
     let mut min16 = u16::MAX;
     let mut max16 = 0u16;

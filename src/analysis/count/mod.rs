@@ -182,11 +182,7 @@ pub fn count_file(
                 None => None,
             };
             Ok(Counted {
-                label: if stack {
-                    format!("{name}:{}", k + 1)
-                } else {
-                    name.clone()
-                },
+                label: name.clone(),
                 slice: stack.then_some(k + 1),
                 kappa: circulation.and_then(|c| c.meta.kappa),
                 analysis,
@@ -279,10 +275,14 @@ pub fn summary_csv(items: &[Counted], method: Method, dark: bool) -> String {
             .as_ref()
             .map(|g| format!("{:.6e}", g.iter().sum::<f64>()))
             .unwrap_or_default();
+        let label = match c.slice {
+            Some(k) => format!("{}:{k}", c.label),
+            None => c.label.clone(),
+        };
         let _ = writeln!(
             s,
             "{},{n},{total},{avg:.3},{pct:.3},{}{},{},{cm2},{g}",
-            csv_field(&c.label),
+            csv_field(&label),
             method.name(),
             if dark { " dark" } else { "" },
             a.level
