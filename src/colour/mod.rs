@@ -70,24 +70,26 @@ pub const NORMAL: [u8; 3] = [255, 190, 40];
 pub const SUPERFLUID: [u8; 3] = [30, 70, 115];
 pub const WALL: [u8; 3] = [90, 90, 90];
 
-/// Distinct colours for cluster ids (0 = not in a cluster).
+/// Distinct colours for cluster ids (0 = not in a cluster): Oklch hues at golden-angle steps
+/// (137.5°), so consecutive ids sit far apart on the hue circle in a perceptual space, with the
+/// lightness cycling over three levels so that ids whose hues come close again (8, 13, 21 … steps
+/// apart) still differ. All are light (Oklab L ≥ 0.68), well apart from the dark superfluid, and
+/// no hue comes within 45° of the amber of the normal particles outside clusters.
 pub fn cluster_colour(id: usize) -> [u8; 3] {
+    use palette::{FromColor, Oklch, Srgb};
     if id == 0 {
         return SUPERFLUID;
     }
-    // Golden-ratio hues at full value, so neighbouring ids differ.
-    let h = (id as f64 * 0.618_033_988_75).fract() * 6.0;
-    let x = 1.0 - (h % 2.0 - 1.0).abs();
-    let (r, g, b) = match h as u32 {
-        0 => (1.0, x, 0.0),
-        1 => (x, 1.0, 0.0),
-        2 => (0.0, 1.0, x),
-        3 => (0.0, x, 1.0),
-        4 => (x, 0.0, 1.0),
-        _ => (1.0, 0.0, x),
-    };
-    let f = |v: f64| (80.0 + 175.0 * v) as u8;
-    [f(r), f(g), f(b)]
+    const GOLDEN_ANGLE: f64 = 137.507_764_050_037_85;
+    // the hue circle less ±45° about the unclustered normal fluid's amber, stepped by the golden
+    // angle's share of it
+    let amber: Oklch<f64> = Oklch::from_color(Srgb::from(NORMAL).into_format::<f64>());
+    let step = (id as f64 * GOLDEN_ANGLE / 360.0).fract();
+    let hue = amber.hue.into_positive_degrees() + 45.0 + 270.0 * step;
+    let lightness = [0.68, 0.78, 0.88][id % 3];
+    let c = Srgb::from_color(Oklch::new(lightness, 0.14, hue));
+    let byte = |v: f64| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+    [byte(c.red), byte(c.green), byte(c.blue)]
 }
 
 #[cfg(test)]
@@ -110,5 +112,22 @@ mod tests {
             assert_eq!(ColourMap::parse(name).map(ColourMap::name), Some(*name));
         }
         assert_eq!(ColourMap::parse("jet"), None);
+    }
+
+    /// Consecutive cluster ids differ clearly in Oklab (ΔE > 0.1, a difference seen at a glance),
+    /// every cluster colour is lighter than the superfluid's and apart from the unclustered amber.
+    #[test]
+    fn cluster_colours_are_apart_and_light() {
+        use palette::{FromColor, Oklab, Srgb};
+        let lab = |c: [u8; 3]| Oklab::from_color(Srgb::new(c[0], c[1], c[2]).into_linear::<f64>());
+        for id in 1..300 {
+            let (a, b) = (lab(cluster_colour(id)), lab(cluster_colour(id + 1)));
+            let d = ((a.l - b.l).powi(2) + (a.a - b.a).powi(2) + (a.b - b.b).powi(2)).sqrt();
+            assert!(d > 0.1, "ids {id} and {}: ΔE {d}", id + 1);
+            assert!(a.l > lab(SUPERFLUID).l + 0.2, "id {id}");
+            let n = lab(NORMAL);
+            let dn = ((a.l - n.l).powi(2) + (a.a - n.a).powi(2) + (a.b - n.b).powi(2)).sqrt();
+            assert!(dn > 0.08, "id {id}: ΔE {dn} from the unclustered amber");
+        }
     }
 }
