@@ -1,6 +1,7 @@
 //! The counter against ImageJ itself (Debian's `imagej`, run headless under xvfb): on generated
-//! images of known discs, clean and anti-aliased with noise, grey and RGB, and on frames the tool
-//! rendered, the same threshold level, the same particles in the same order, areas within 1 px
+//! images of known discs (PNG clean and anti-aliased with noise, grey and RGB; a 16-bit and a
+//! 32-bit TIFF, a 3-slice 16-bit TIFF stack slice by slice, a grey JPEG and an RGB BMP, written
+//! by the `tiff` and `image` encoders) and on frames the tool rendered, the same threshold level, the same particles in the same order, areas within 1 px
 //! and centroids within 0.5 px, for the Default, Otsu and IsoData thresholds. Skipped with a message
 //! where ImageJ is not installed, unless CI is set (CI installs it).
 
@@ -98,20 +99,6 @@ fn imagej(
         .collect()
 }
 
-/// How close the counter must come to ImageJ.
-#[derive(Clone, Copy)]
-struct Tolerance {
-    /// Grey levels the threshold may differ by (0 where both decode the same pixels).
-    level: f64,
-    /// Pixels an area may differ by.
-    area: f64,
-}
-
-const EXACT: Tolerance = Tolerance {
-    level: 0.0,
-    area: 1.0,
-};
-
 /// What one comparison found: per slice, (our level, ImageJ's level, particles, largest area
 /// difference, largest centroid difference).
 type Agreement = Vec<(f64, f64, usize, f64, f64)>;
@@ -119,19 +106,13 @@ type Agreement = Vec<(f64, f64, usize, f64, f64)>;
 /// Compares the counter with ImageJ on one image, slice by slice; returns the number of
 /// particles (all slices).
 fn compare(jar: &Path, image: &Path, method: Method, dark: bool) -> usize {
-    compare_within(jar, image, method, dark, EXACT)
+    compare_slices(jar, image, method, dark)
         .iter()
         .map(|s| s.2)
         .sum()
 }
 
-fn compare_within(
-    jar: &Path,
-    image: &Path,
-    method: Method,
-    dark: bool,
-    tol: Tolerance,
-) -> Agreement {
+fn compare_slices(jar: &Path, image: &Path, method: Method, dark: bool) -> Agreement {
     let name = match method {
         Method::Default => "Default",
         Method::Otsu => "Otsu",
@@ -163,18 +144,14 @@ fn compare_within(
         } else {
             upper
         };
-        assert!(
-            (ours.level as f64 - theirs).abs() <= tol.level,
-            "{what}: threshold {} vs {theirs}",
-            ours.level
-        );
+        assert_eq!(ours.level as f64, theirs, "{what}: threshold");
         assert_eq!(ours.blobs.len(), ij.len(), "{what}: particle count");
         let (mut da, mut dc) = (0.0f64, 0.0f64);
         for (k, (a, b)) in ours.blobs.iter().zip(&ij).enumerate() {
             da = da.max((a.area as f64 - b.area).abs());
             dc = dc.max((a.x - b.x).abs().max((a.y - b.y).abs()));
             assert!(
-                (a.area as f64 - b.area).abs() <= tol.area,
+                (a.area as f64 - b.area).abs() <= 1.0,
                 "{what} #{}: area {} vs {}",
                 k + 1,
                 a.area,
@@ -185,15 +162,13 @@ fn compare_within(
                 "{what} #{}: centroid",
                 k + 1
             );
-            if tol.level == 0.0 {
-                assert!(
-                    (a.perimeter - b.perim).abs() <= 1e-3 * b.perim.max(1.0),
-                    "{what} #{}: perimeter {} vs {}",
-                    k + 1,
-                    a.perimeter,
-                    b.perim
-                );
-            }
+            assert!(
+                (a.perimeter - b.perim).abs() <= 1e-3 * b.perim.max(1.0),
+                "{what} #{}: perimeter {} vs {}",
+                k + 1,
+                a.perimeter,
+                b.perim
+            );
         }
         agreement.push((ours.level as f64, theirs, ours.blobs.len(), da, dc));
     }
@@ -432,7 +407,7 @@ fn counter_matches_imagej_on_tiff_stacks_jpeg_and_bmp() {
         .unwrap();
     for p in [&t16, &t32, &stack, &jpeg, &bmp] {
         for method in [Method::Default, Method::Otsu, Method::IsoData] {
-            let a = compare_within(&jar, p, method, true, EXACT);
+            let a = compare_slices(&jar, p, method, true);
             for (k, (ours, theirs, n, da, dc)) in a.iter().enumerate() {
                 eprintln!(
                     "{} slice {} {method:?}: level {ours} (ImageJ {theirs}), {n} particles, \

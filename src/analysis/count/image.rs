@@ -44,8 +44,8 @@ pub fn scale16(v: &[u16]) -> Vec<u8> {
     scale16_range(v, min, max)
 }
 
-/// ImageJ's 16-bit to 8-bit conversion over a given display range (a stack's first slice's min..max):
-/// round((v − min)·256/(max − min + 1)), clamped to 0..255.
+/// ImageJ's 16-bit to 8-bit conversion over a given display range (in a stack, the first
+/// slice's min..max): round((v − min)·256/(max − min + 1)), clamped to 0..255.
 pub fn scale16_range(v: &[u16], min: u16, max: u16) -> Vec<u8> {
     let (min, max) = (min as f64, max as f64);
     let scale = 256.0 / (max - min + 1.0);
@@ -575,5 +575,27 @@ mod tests {
         assert_eq!(Format::of_extension(Path::new("b.txt")), None);
         assert_eq!(Format::of_content(b"GIF89a......"), Some(Format::Gif));
         assert_eq!(Format::of_content(b"BM\0\0\0\0"), Some(Format::Bmp));
+    }
+
+    #[test]
+    fn bmp_and_gif_decode_to_imagej_grey() {
+        let rgb =
+            image::RgbImage::from_fn(5, 3, |x, y| image::Rgb([40 * x as u8, 90, 60 * y as u8]));
+        let want: Vec<u8> = rgb
+            .pixels()
+            .map(|p| rgb_to_grey(p[0], p[1], p[2]))
+            .collect();
+        for (format, f) in [
+            (Format::Bmp, image::ImageFormat::Bmp),
+            (Format::Gif, image::ImageFormat::Gif),
+        ] {
+            let mut bytes = std::io::Cursor::new(Vec::new());
+            image::DynamicImage::ImageRgb8(rgb.clone())
+                .write_to(&mut bytes, f)
+                .unwrap();
+            let s = decode(std::io::Cursor::new(bytes.into_inner()), format).unwrap();
+            assert_eq!((s.len(), s[0].width, s[0].height), (1, 5, 3));
+            assert_eq!(s[0].grey, want, "{format:?}");
+        }
     }
 }

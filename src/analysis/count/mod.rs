@@ -1,7 +1,8 @@
-//! The image-based vortex counter (SPEC §7): ImageJ's "Analyze Particles" on PNG, TIFF (stacks slice by slice), JPEG, BMP or GIF — grey
-//! conversion, automatic or fixed threshold, 8-connected particles with area, centroid, perimeter
-//! and circularity, a size and circularity filter, a summary — and, with a frame's sidecar, areas
-//! in cm² and circulations integrated over a circulation-density frame.
+//! The image-based vortex counter (SPEC §7): ImageJ's "Analyze Particles" on PNG, TIFF (stacks
+//! slice by slice), JPEG, BMP or GIF — grey conversion, automatic or fixed threshold, 8-connected
+//! particles with area, centroid, perimeter and circularity, a size and circularity filter, a
+//! summary — and, with a frame's sidecar, areas in cm² and circulations integrated over a
+//! circulation-density frame.
 
 pub mod image;
 pub mod particles;
