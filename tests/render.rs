@@ -297,7 +297,7 @@ fn discs_have_their_true_size_at_any_width() {
             (area_cm2 / want - 1.0).abs() < tol,
             "width {width}: {area_cm2} vs {want} ({px:.1} px per dp)"
         );
-        let (cx, cy) = view.to_px(0.0, 0.0);
+        let (cx, cy) = view.to_px(0.0, 0.0).into();
         assert!(
             (a.blobs[0].x - cx).abs() < 0.75 && (a.blobs[0].y - cy).abs() < 0.75,
             "width {width}: centroid"
@@ -351,7 +351,7 @@ fn circulation_frame_integrates_to_the_solver_sum() {
         if s.kind[k] != Kind::Normal {
             continue;
         }
-        let (px, py) = view.to_px(s.x[k], s.y[k]);
+        let (px, py) = view.to_px(s.x[k], s.y[k]).into();
         let b = owner[(py as u32 * view.width + px as u32) as usize];
         assert!(b != usize::MAX, "normal particle {k} is not in any blob");
         solver[b] += g;

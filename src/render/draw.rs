@@ -1,6 +1,8 @@
 //! Host-side drawing on a read-back frame: arrows, the colour bar and its labels (a 3×5 pixel
 //! font, scaled). Only a few hundred primitives per frame, so the CPU draws them.
 
+use glam::DVec2;
+
 use crate::colour::ColourMap;
 
 /// An RGB image, row-major from the top-left.
@@ -58,32 +60,33 @@ impl Canvas {
         }
     }
 
-    /// A straight line of the given thickness (px).
-    pub fn line(&mut self, a: (f64, f64), b: (f64, f64), thick: f64, c: [u8; 3]) {
-        let len = (b.0 - a.0).hypot(b.1 - a.1);
+    /// A straight line of the given thickness (px) from `a` to `b` (pixel coordinates).
+    pub fn line(&mut self, a: DVec2, b: DVec2, thick: f64, c: [u8; 3]) {
+        let d = b - a;
+        let len = d.x.hypot(d.y);
         let n = (len * 2.0).ceil().max(1.0) as usize;
         let half = ((thick - 1.0) / 2.0).max(0.0);
         for k in 0..=n {
-            let t = k as f64 / n as f64;
-            self.dot(a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1), half, c);
+            let p = a + k as f64 / n as f64 * d;
+            self.dot(p.x, p.y, half, c);
         }
     }
 
     /// An arrow from `tail` to `head` with a two-stroke head.
-    pub fn arrow(&mut self, tail: (f64, f64), head: (f64, f64), thick: f64, c: [u8; 3]) {
-        let (dx, dy) = (head.0 - tail.0, head.1 - tail.1);
-        let len = dx.hypot(dy);
+    pub fn arrow(&mut self, tail: DVec2, head: DVec2, thick: f64, c: [u8; 3]) {
+        let d = head - tail;
+        let len = d.x.hypot(d.y);
         if len < 0.5 {
-            self.dot(tail.0, tail.1, thick / 2.0, c);
+            self.dot(tail.x, tail.y, thick / 2.0, c);
             return;
         }
         self.line(tail, head, thick, c);
         let hl = (0.35 * len).clamp(2.0 + thick, 12.0 * thick);
-        let (ux, uy) = (dx / len, dy / len);
+        let u = d / len;
         for s in [-1.0, 1.0] {
             let (ca, sa) = (0.906_307_787, 0.422_618_262 * s); // ±25°
-            let (bx, by) = (-(ux * ca - uy * sa), -(ux * sa + uy * ca));
-            self.line(head, (head.0 + hl * bx, head.1 + hl * by), thick, c);
+            let back = -DVec2::new(u.x * ca - u.y * sa, u.x * sa + u.y * ca);
+            self.line(head, head + hl * back, thick, c);
         }
     }
 
@@ -178,7 +181,12 @@ mod tests {
     #[test]
     fn arrow_marks_pixels_along_its_shaft() {
         let mut c = Canvas::new(40, 40, [0, 0, 0]);
-        c.arrow((5.0, 20.0), (35.0, 20.0), 1.0, [255, 0, 0]);
+        c.arrow(
+            DVec2::new(5.0, 20.0),
+            DVec2::new(35.0, 20.0),
+            1.0,
+            [255, 0, 0],
+        );
         assert_eq!(c.get(20, 20), [255, 0, 0]);
         assert_eq!(c.get(20, 5), [0, 0, 0]);
     }

@@ -1,6 +1,8 @@
 //! One frame of one field: the particles of a snapshot turned into splat inputs, drawn on the
 //! device, then finished on the host (colour bar, arrows) and encoded as PNG with its sidecar.
 
+use glam::DVec2;
+
 use crate::analysis::diagnostics::{self, CellGrid, Diagnostics};
 use crate::colour::{self, ColourMap};
 pub use crate::config::Field;
@@ -120,8 +122,8 @@ impl View {
         }
     }
 
-    pub fn to_px(&self, x: f64, y: f64) -> (f64, f64) {
-        (
+    pub fn to_px(&self, x: f64, y: f64) -> DVec2 {
+        DVec2::new(
             (x - self.origin_x) / self.cm_per_pixel,
             (self.origin_y - y) / self.cm_per_pixel,
         )
@@ -204,7 +206,7 @@ pub fn draw(
     let make = |value: &dyn Fn(usize) -> f32| -> Vec<GpuParticle> {
         (0..n)
             .map(|k| {
-                let (x, y) = view.to_px(s.x[k], s.y[k]);
+                let DVec2 { x, y } = view.to_px(s.x[k], s.y[k]);
                 GpuParticle {
                     x: x as f32,
                     y: y as f32,
@@ -447,13 +449,13 @@ fn velocity_arrows(c: &mut Canvas, ctx: &FrameContext, view: &View, settings: &F
         let speed = vx.hypot(vy);
         let centre = view.to_px(x, y);
         let len = cell_px * 0.9 * (speed / vref).min(1.5);
-        let (ux, uy) = if speed > 0.0 {
-            (vx / speed, -vy / speed)
+        let u = if speed > 0.0 {
+            DVec2::new(vx / speed, -vy / speed)
         } else {
-            (0.0, 0.0)
+            DVec2::ZERO
         };
-        let tail = (centre.0 - 0.5 * len * ux, centre.1 - 0.5 * len * uy);
-        let head = (centre.0 + 0.5 * len * ux, centre.1 + 0.5 * len * uy);
+        let tail = centre - 0.5 * len * u;
+        let head = centre + 0.5 * len * u;
         c.arrow(
             tail,
             head,
@@ -490,11 +492,11 @@ fn force_arrows(c: &mut Canvas, diag: &Diagnostics, view: &View) {
             let (ax, ay) = acc[k];
             let a = ax.hypot(ay);
             let len = 1.5 * px_per_dp * (a / p95).min(1.5);
-            let (cx, cy) = view.to_px(s.x[k], s.y[k]);
-            let (ux, uy) = (ax / a.max(1e-300), -ay / a.max(1e-300));
+            let centre = view.to_px(s.x[k], s.y[k]);
+            let u = DVec2::new(ax / a.max(1e-300), -ay / a.max(1e-300));
             c.arrow(
-                (cx, cy),
-                (cx + len * ux, cy + len * uy),
+                centre,
+                centre + len * u,
                 thin,
                 ColourMap::Magma.at(0.3 + 0.7 * (a / p95).min(1.0)),
             );
@@ -519,12 +521,12 @@ fn force_arrows(c: &mut Canvas, diag: &Diagnostics, view: &View) {
     }
     let thick = (px_per_dp / 3.0).clamp(2.0, 6.0).round();
     for e in &sum[1..] {
-        let (cx, cy) = view.to_px(e.0 / e.2, e.1 / e.2);
+        let centre = view.to_px(e.0 / e.2, e.1 / e.2);
         let f = e.3.hypot(e.4);
         let len = 4.0 * px_per_dp * f / fmax;
-        let (ux, uy) = (e.3 / f.max(1e-300), -e.4 / f.max(1e-300));
+        let u = DVec2::new(e.3 / f.max(1e-300), -e.4 / f.max(1e-300));
         let colour = ColourMap::Viridis.at(0.4 + 0.6 * f / fmax);
-        c.arrow((cx, cy), (cx + len * ux, cy + len * uy), thick, colour);
+        c.arrow(centre, centre + len * u, thick, colour);
     }
 }
 
