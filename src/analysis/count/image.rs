@@ -179,10 +179,27 @@ enum Samples {
     F32(Vec<f32>),
 }
 
-/// Every page of a TIFF. 16- and 32-bit grey pages are scaled to 8 bits over the first page's
-/// min..max, for every page: ImageJ (1.53t) sets a stack's display range to its first slice's
-/// min..max when it opens it, and "8-bit" converts every slice with that range (pixels outside
-/// it clamp to 0 or 255). A single image: its own min..max.
+/// The display range an ImageJ TIFF carries in its ImageDescription ("ImageJ=…" with "min=" and
+/// "max=" lines), which ImageJ applies when it opens the file.
+fn imagej_display_range(description: &str) -> Option<(f64, f64)> {
+    if !description.starts_with("ImageJ=") {
+        return None;
+    }
+    let value = |key: &str| {
+        description
+            .lines()
+            .find_map(|l| l.strip_prefix(key))
+            .and_then(|v| v.trim().parse::<f64>().ok())
+            .filter(|v| v.is_finite())
+    };
+    let (min, max) = (value("min=")?, value("max=")?);
+    (max > min).then_some((min, max))
+}
+
+/// Every page of a TIFF. 16- and 32-bit grey pages are scaled to 8 bits over one display range
+/// for every page, as ImageJ (1.53t) does when it opens the file and converts it with "8-bit"
+/// (pixels outside the range clamp to 0 or 255): the range an ImageJ TIFF records in its
+/// description (`min=`, `max=`), else the first page's min..max (a single image: its own).
 pub fn decode_tiff<R: Read + Seek>(r: R) -> std::result::Result<Vec<GreyImage>, String> {
     use tiff::decoder::{Decoder, DecodingResult, Limits};
     use tiff::ColorType as C;
@@ -191,6 +208,10 @@ pub fn decode_tiff<R: Read + Seek>(r: R) -> std::result::Result<Vec<GreyImage>, 
     let mut dec = Decoder::new(r)
         .map_err(|e| format!("not a readable TIFF ({e})"))?
         .with_limits(limits);
+    let recorded = dec
+        .get_tag_ascii_string(tiff::tags::Tag::ImageDescription)
+        .ok()
+        .and_then(|d| imagej_display_range(&d));
     let mut pages: Vec<(usize, usize, usize, Samples)> = Vec::new();
     let mut pixels = 0usize;
     loop {
@@ -294,6 +315,13 @@ pub fn decode_tiff<R: Read + Seek>(r: R) -> std::result::Result<Vec<GreyImage>, 
     }
     if min32 > max32 {
         (min32, max32) = (0.0, 0.0);
+    }
+    if let Some((lo, hi)) = recorded {
+        (min16, max16) = (
+            lo.round().clamp(0.0, 65535.0) as u16,
+            hi.round().clamp(0.0, 65535.0) as u16,
+        );
+        (min32, max32) = (lo as f32, hi as f32);
     }
     Ok(pages
         .into_iter()
@@ -528,6 +556,38 @@ mod tests {
             assert_eq!((img.width, img.height), (4, 3));
             assert_eq!(img.grey, pages[k]);
         }
+    }
+
+    /// An ImageJ TIFF's recorded display range (its description's min= and max=) is the range
+    /// of the 8-bit conversion, as ImageJ applies it; without it, the image's own min..max.
+    #[test]
+    fn an_imagej_tiff_converts_over_its_recorded_display_range() {
+        use tiff::encoder::{colortype, TiffEncoder};
+        let tiff16 = |description: Option<&str>| {
+            let mut out = std::io::Cursor::new(Vec::new());
+            let mut enc = TiffEncoder::new(&mut out).unwrap();
+            let mut img = enc.new_image::<colortype::Gray16>(3, 1).unwrap();
+            if let Some(d) = description {
+                img.encoder()
+                    .write_tag(tiff::tags::Tag::ImageDescription, d)
+                    .unwrap();
+            }
+            img.write_data(&[1000u16, 2000, 3000]).unwrap();
+            out.into_inner()
+        };
+        let grey = |bytes: Vec<u8>| {
+            decode(std::io::Cursor::new(bytes), Format::Tiff).unwrap()[0]
+                .grey
+                .clone()
+        };
+        let imagej = "ImageJ=1.53t\nimages=1\nmin=0.0\nmax=65535.0\n";
+        assert_eq!(grey(tiff16(Some(imagej))), vec![4, 8, 12]);
+        assert_eq!(grey(tiff16(None)), vec![0, 128, 255]);
+        assert_eq!(
+            grey(tiff16(Some("made by hand\nmin=0\nmax=65535"))),
+            vec![0, 128, 255]
+        );
+        assert_eq!(imagej_display_range("ImageJ=1.53t\nmin=5\nmax=5\n"), None);
     }
 
     #[test]
