@@ -34,6 +34,22 @@ struct Buffers<T> {
     accel: Vec<Accel<T>>,
 }
 
+/// Bytes the CPU backend holds per particle with about `candidates` neighbour candidates each:
+/// the state, the candidate lists, the pass buffers and the rotating wall's reference positions
+/// (the surface-stress buffer of `hu_adams_csf` scenes, 3 T more, left out).
+pub fn bytes_per_particle<T: Real>(candidates: usize) -> usize {
+    use std::mem::size_of;
+    Particles::<T>::bytes_per_particle()
+        + Neighbours::<T>::bytes_estimate(1, candidates)
+        + size_of::<DensityOut<T>>()
+        + size_of::<T>()
+        + size_of::<PressureOut<T>>()
+        + size_of::<WallOut<T>>()
+        + size_of::<(T, T)>()
+        + size_of::<Accel<T>>()
+        + size_of::<(f64, f64)>()
+}
+
 /// Maps a pass over every particle with rayon, into `out` (one entry per particle).
 fn gather_into<T: Real, G: Gather<T>>(pass: &G, v: &View<'_, T>, out: &mut Vec<G::Out>) {
     out.resize(v.p.len(), G::Out::default());

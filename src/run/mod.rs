@@ -23,7 +23,6 @@ use crate::output::metrics::{CsvWriter, METRICS_COLUMNS, TIMING_COLUMNS};
 use crate::output::{write_atomic, write_json};
 use crate::render::{FrameSettings, Renderer};
 use crate::scenes;
-use crate::sph::grid::Neighbours;
 use crate::sph::real::Real;
 use crate::sph::state::{Particles, Snapshot};
 use crate::telemetry::available_memory;
@@ -64,15 +63,12 @@ pub struct RunSummary {
 pub fn memory_estimate(scene: &Scene) -> u64 {
     let n = scenes::particle_count(scene) as u64;
     let per = match scene.run.precision {
-        Precision::F64 => {
-            Particles::<f64>::bytes_per_particle() + Neighbours::<f64>::bytes_estimate(1, 32)
-        }
-        Precision::F32 => {
-            Particles::<f32>::bytes_per_particle() + Neighbours::<f32>::bytes_estimate(1, 32)
-        }
+        Precision::F64 => crate::backend::cpu::bytes_per_particle::<f64>(32),
+        Precision::F32 => crate::backend::cpu::bytes_per_particle::<f32>(32),
     } as u64;
-    // scratch arrays, snapshots and sort buffers: about twice the state again
-    n * (per + 3 * Particles::<f64>::bytes_per_particle() as u64)
+    // the output snapshot and the scene's initial state (f64), sort buffers: about twice the
+    // f64 state again
+    n * (per + 2 * Particles::<f64>::bytes_per_particle() as u64)
 }
 
 /// Refuses a scene whose memory estimate exceeds what the machine has available.
