@@ -20,5 +20,6 @@ pub mod scenes;
 pub mod sph;
 pub mod telemetry;
 pub mod validation;
+pub mod vortex;
 
 pub use error::{Error, Result};

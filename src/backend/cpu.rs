@@ -19,6 +19,8 @@ use crate::sph::state::{Kind, Particles, Snapshot};
 use crate::sph::terms::mutual_friction_tsuzuki2021::friction_coefficient;
 use crate::sph::terms::surface_tension_hu_adams2006::Stress;
 use crate::sph::terms::tait::Tait;
+use crate::vortex::sample::{Sample, SamplePass};
+use crate::vortex::{Dynamics, VortexState};
 
 /// Per-pass outputs, kept between steps so that no step allocates.
 #[derive(Default)]
@@ -32,6 +34,9 @@ struct Buffers<T> {
     ghost_n: Vec<(T, T)>,
     stress: Vec<Stress<T>>,
     accel: Vec<Accel<T>>,
+    /// Vortex stage: particle id → internal index, and the members' samples.
+    id_index: Vec<u32>,
+    samples: Vec<Sample>,
 }
 
 /// Bytes the CPU backend holds per particle with about `candidates` neighbour candidates each:
@@ -78,6 +83,8 @@ pub struct CpuBackend<T: Real> {
     /// Wall particles' initial positions (original order by id), for rotating walls.
     wall_origin: Vec<(f64, f64)>,
     buf: Buffers<T>,
+    /// The clusters and their forces, when the scene has vortex dynamics.
+    vortex: Option<VortexState>,
     time: f64,
     steps: u64,
     dt: f64,
@@ -93,6 +100,10 @@ impl<T: Real> CpuBackend<T> {
         let wall_origin = (0..particles.len())
             .map(|k| (particles.x[k].f64(), particles.y[k].f64()))
             .collect();
+        let vortex = params.vortex.as_ref().map(|v| VortexState {
+            xi_h: v.xi_h,
+            ..Default::default()
+        });
         let mut b = CpuBackend {
             params,
             kernel,
@@ -102,6 +113,7 @@ impl<T: Real> CpuBackend<T> {
             nb: Neighbours::default(),
             wall_origin,
             buf: Buffers::default(),
+            vortex,
             time: 0.0,
             steps: 0,
             dt: 0.0,
@@ -118,15 +130,23 @@ impl<T: Real> CpuBackend<T> {
     /// Continues from a checkpointed state (internal order, accelerations of the step that wrote it)
     /// without re-sorting or re-evaluating, so the next step is the one the original run would
     /// have taken. `initial` is the scene's initial state, for the rotating wall's reference
-    /// positions.
+    /// positions; `vortex` the checkpoint's vortex state (a fresh one if it has none).
+    #[allow(clippy::too_many_arguments)]
     pub fn restore(
         params: SolverParams,
         initial: &Particles<T>,
         saved: Particles<T>,
+        vortex: Option<VortexState>,
         time: f64,
         steps: u64,
         dt: f64,
     ) -> Self {
+        let vortex = params.vortex.as_ref().map(|v| {
+            vortex.unwrap_or(VortexState {
+                xi_h: v.xi_h,
+                ..Default::default()
+            })
+        });
         let mut origin = vec![(0.0, 0.0); initial.len()];
         for k in 0..initial.len() {
             origin[initial.id[k] as usize] = (initial.x[k].f64(), initial.y[k].f64());
@@ -138,6 +158,7 @@ impl<T: Real> CpuBackend<T> {
             params,
             particles: saved,
             nb: Neighbours::default(),
+            vortex,
             wall_origin: origin,
             buf: Buffers::default(),
             time,
@@ -270,6 +291,45 @@ impl<T: Real> CpuBackend<T> {
                 params.transport_pressure > 0.0,
             );
         });
+        if let (Some(vp), Some(state)) = (params.vortex.as_ref(), self.vortex.as_mut()) {
+            let d = Dynamics { params: vp };
+            let p = &mut self.particles;
+            if d.detects_at(self.steps) {
+                t.time("vortex_detect", || d.detect(p, self.steps, state));
+            }
+            t.time("vortex_forces", || {
+                b.id_index.resize(p.len(), 0);
+                for (i, &id) in p.id.iter().enumerate() {
+                    b.id_index[id as usize] = i as u32;
+                }
+                let members = d.members(state, &b.id_index);
+                let pass = SamplePass {
+                    curl: vp.circulation == crate::vortex::Circulation::Vorticity,
+                };
+                let v = View {
+                    p,
+                    nb: &self.nb,
+                    kernel,
+                };
+                b.samples.clear();
+                members
+                    .index
+                    .par_iter()
+                    .with_min_len(64)
+                    .map(|&i| pass.gather(&v, i))
+                    .collect_into_vec(&mut b.samples);
+                d.forces(p, &members, &b.samples, state);
+                // F/M spread evenly over each cluster's members, inside the force evaluation
+                for (k, c) in state.clusters.iter().enumerate() {
+                    let (ax, ay) = c.acceleration();
+                    let (ax, ay) = (T::c(ax), T::c(ay));
+                    for &i in &members.index[members.offset[k]..members.offset[k + 1]] {
+                        p.ax[i] += ax;
+                        p.ay[i] += ay;
+                    }
+                }
+            });
+        }
     }
 
     /// The time step from the fluid's largest speed and acceleration, and the first fluid
@@ -678,6 +738,14 @@ impl<T: Real> Backend for CpuBackend<T> {
     }
 
     fn encode_state(&self) -> Vec<u8> {
-        self.particles.encode()
+        let mut out = self.particles.encode();
+        if let Some(v) = &self.vortex {
+            out.extend_from_slice(&v.encode());
+        }
+        out
+    }
+
+    fn vortices(&self) -> Option<&VortexState> {
+        self.vortex.as_ref()
     }
 }

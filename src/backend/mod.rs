@@ -76,6 +76,10 @@ pub trait Backend: Send {
     fn terms(&self) -> Vec<&'static str> {
         crate::sph::passes::terms(self.params())
     }
+    /// The clusters of the last detection with their forces, when the scene has vortex dynamics.
+    fn vortices(&self) -> Option<&crate::vortex::VortexState> {
+        None
+    }
     /// The solver parameters the backend runs with.
     fn params(&self) -> &crate::sph::params::SolverParams;
 }
@@ -93,20 +97,22 @@ pub fn open<T: crate::sph::real::Real>(
 }
 
 /// Rebuilds the backend `kind` from a checkpoint: `saved` is the particle state as written (in
-/// the backend's internal order), `initial` the scene's initial state, and time, step and dt
+/// the backend's internal order), `vortex` its vortex state, `initial` the scene's initial state, and time, step and dt
 /// those of the checkpoint, so that the next step is the one the original run would have taken.
+#[allow(clippy::too_many_arguments)]
 pub fn restore<T: crate::sph::real::Real>(
     kind: crate::config::BackendKind,
     params: crate::sph::params::SolverParams,
     initial: &crate::sph::state::Particles<T>,
     saved: crate::sph::state::Particles<T>,
+    vortex: Option<crate::vortex::VortexState>,
     time: f64,
     step: u64,
     dt: f64,
 ) -> Box<dyn Backend> {
     match kind {
         crate::config::BackendKind::Cpu => Box::new(cpu::CpuBackend::restore(
-            params, initial, saved, time, step, dt,
+            params, initial, saved, vortex, time, step, dt,
         )),
     }
 }

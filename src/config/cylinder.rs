@@ -115,6 +115,9 @@ pub struct CylinderConfig {
     pub ghost_velocity: GhostVelocity,
     /// `[two_fluid] beta_v`: Vinen decay coefficient βv (cm²/s). Default 3e-4.
     pub beta_v: f64,
+    /// `[two_fluid] eta`: η = ηr (poise); default 0.566 κ ρn (paper §5.1). A scene that raises κ
+    /// to scale the vortex count sets it to keep the physical viscosity.
+    pub eta_override: Option<f64>,
     /// `[two_fluid] line_density`: initial vortex line density L(0) (cm⁻²). Default 2Ω/κ.
     pub line_density: f64,
     /// `[spin] c_omega`: Cω, spin ω0 = Cω ΩR/(0.5 dp). Default 0.01.
@@ -245,6 +248,7 @@ pub fn read(r: &mut Reader, rotating: bool) -> Result<CylinderConfig, ConfigErro
         _ => GhostVelocity::Normal,
     };
     let beta_v = r.f64("two_fluid.beta_v", 3e-4, Range::closed(0.0, 1.0, "cm²/s"))?;
+    let eta_override = r.opt_f64("two_fluid.eta", Range::left_open(0.0, 1e3, "P"))?;
     let line_density = r
         .opt_f64("two_fluid.line_density", Range::closed(0.0, 1e12, "cm⁻²"))?
         .unwrap_or(2.0 * omega / kappa);
@@ -270,6 +274,7 @@ pub fn read(r: &mut Reader, rotating: bool) -> Result<CylinderConfig, ConfigErro
         wall_friction,
         ghost_velocity,
         beta_v,
+        eta_override,
         line_density,
         c_omega,
         mutual_friction,
@@ -298,9 +303,10 @@ impl CylinderConfig {
     pub fn rho_n(&self) -> f64 {
         self.helium.rho_n_fraction * self.helium.density
     }
-    /// η = ηr = 0.566 κ ρn (paper §5.1) (poise).
+    /// η = ηr = 0.566 κ ρn (paper §5.1), or `two_fluid.eta` (poise).
     pub fn eta(&self) -> f64 {
-        0.566 * self.kappa * self.rho_n()
+        self.eta_override
+            .unwrap_or(0.566 * self.kappa * self.rho_n())
     }
     /// Entropy σ = Ce σ0 (erg/(g K)).
     pub fn entropy(&self) -> f64 {

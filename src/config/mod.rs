@@ -5,6 +5,7 @@
 pub mod cylinder;
 pub mod frames;
 pub mod reader;
+pub mod vortex;
 
 use std::path::Path;
 
@@ -299,6 +300,7 @@ pub struct Scene {
     pub cavity: CavitySection,
     pub taylor_green: TaylorGreenSection,
     pub cylinder: cylinder::CylinderConfig,
+    pub vortex: vortex::VortexConfig,
     /// The scene as TOML after `--set`, written into the run directory so that `resume` reads
     /// exactly what the run used.
     #[serde(skip)]
@@ -546,6 +548,7 @@ impl Scene {
             )?,
         };
         let cylinder = cylinder::read(&mut r, kind == SceneKind::RotatingCylinder)?;
+        let vortex = vortex::read(&mut r)?;
         r.finish()?;
 
         let scene = Scene {
@@ -561,6 +564,7 @@ impl Scene {
             cavity,
             taylor_green,
             cylinder,
+            vortex,
             resolved_toml: resolved,
         };
         scene.check_consistency()?;
@@ -569,6 +573,16 @@ impl Scene {
 
     /// Checks between fields.
     fn check_consistency(&self) -> Result<(), ConfigError> {
+        if self.vortex.enabled && self.kind != SceneKind::RotatingCylinder {
+            return Err(ConfigError::new(
+                &self.file,
+                "vortex.enabled",
+                format!(
+                    "`vortex.enabled` = true needs the two-fluid model of a rotating_cylinder scene (normal-fluid clusters in a superfluid); this scene is {}",
+                    match self.kind { SceneKind::Cavity => "a cavity", _ => "taylor_green" }
+                ),
+            ));
+        }
         if self.kind != SceneKind::RotatingCylinder {
             if let Some(f) = self.output.fields.iter().find(|f| f.needs_two_fluid()) {
                 return Err(ConfigError::new(

@@ -2,7 +2,8 @@
 //! written atomically (temporary file, fsync, rename) into `checkpoints/`, the newest K kept.
 //!
 //! Layout: `HE4SPHCK` | u32 version | u64 header length | header (JSON) | payload | SHA-256 of all
-//! that precedes it. The payload holds every particle array in internal order.
+//! that precedes it. The payload holds every particle array in internal order, then, for a scene
+//! with vortex dynamics, the vortex state (`vortex::VortexState`, JSON).
 //!
 //! Test hook: with `HE4SPH_ABORT_IN_CHECKPOINT=STAGE@STEP` set (STAGE one of `partial`,
 //! `written`, `synced`, `renamed`; see [`Stage`]), the process aborts (`std::process::abort`) at
@@ -21,7 +22,8 @@ use crate::sph::state::Particles;
 
 const MAGIC: &[u8; 8] = b"HE4SPHCK";
 /// Format version; a reader refuses other versions.
-pub const VERSION: u32 = 1;
+/// 2: the payload ends with the vortex state (JSON) when the scene has vortex dynamics.
+pub const VERSION: u32 = 2;
 
 /// What a checkpoint says about itself.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]

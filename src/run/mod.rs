@@ -28,6 +28,7 @@ use crate::sph::state::{Particles, Snapshot};
 use crate::telemetry::available_memory;
 use crate::telemetry::rerun_sink::Target as RerunTarget;
 use crate::validation;
+use crate::vortex::VortexState;
 use driver::{Carried, Driver};
 use schedule::Schedule;
 
@@ -122,13 +123,33 @@ fn open_backend(
         let Some((h, payload)) = saved else {
             return Ok(backend::open(kind, setup.params, setup.particles)?);
         };
-        let state = checkpoint::decode::<T>(payload, h.particles as usize)
+        let n = h.particles as usize;
+        let (particles, rest) = payload.split_at(Particles::<T>::encoded_len(n).min(payload.len()));
+        let state = checkpoint::decode::<T>(particles, n)
             .map_err(|e| Error::Refused(format!("checkpoint payload: {e}")))?;
+        let vortex = match (setup.params.vortex.is_some(), rest.is_empty()) {
+            (true, false) => Some(
+                VortexState::decode(rest)
+                    .map_err(|e| Error::Refused(format!("checkpoint payload: {e}")))?,
+            ),
+            (true, true) => {
+                return Err(Error::Refused(
+                    "the checkpoint holds no vortex state, but the scene has vortex dynamics (`vortex.enabled = true`); resume it with the scene it was written with".into(),
+                ))
+            }
+            (false, false) => {
+                return Err(Error::Refused(
+                    "the checkpoint holds a vortex state, but the scene has no vortex dynamics; resume it with the scene it was written with".into(),
+                ))
+            }
+            (false, true) => None,
+        };
         Ok(backend::restore(
             kind,
             setup.params,
             &setup.particles,
             state,
+            vortex,
             h.time,
             h.step,
             h.dt,

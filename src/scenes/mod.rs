@@ -64,5 +64,6 @@ pub fn base_params(
         wall_motion: crate::sph::params::WallMotion::Fixed,
         c_max: c0,
         two_fluid: None,
+        vortex: None,
     }
 }

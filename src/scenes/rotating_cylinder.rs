@@ -13,6 +13,7 @@ use crate::sph::params::{MutualFriction, TwoFluid, WallMotion};
 use crate::sph::real::Real;
 use crate::sph::rng::SplitMix64;
 use crate::sph::state::{Kind, Particles};
+use crate::vortex::VortexParams;
 
 /// Fluid sites: the lattice points of the bounding square inside R (`layout = "lattice"`, the
 /// paper's), or concentric rings at (k + ½) dp, each evenly spaced at about dp (`"rings"`, which
@@ -138,6 +139,28 @@ pub fn build<T: Real>(scene: &Scene) -> Setup<T> {
     });
     if !c.viscosity {
         params.nu = 0.0;
+    }
+    let v = &scene.vortex;
+    if v.enabled {
+        let spin = c.spin();
+        let d = params.domain;
+        params.vortex = Some(VortexParams {
+            q: v.q,
+            kappa: c.kappa,
+            xi_h: v
+                .xi_h
+                .unwrap_or_else(|| VortexParams::default_xi_h(v.q, c.kappa, spin)),
+            detect_every: v.detect_every,
+            circulation: v.circulation,
+            magnus: v.magnus,
+            interaction: v.interaction,
+            rho_s: c.rho_s(),
+            spin,
+            dp,
+            origin: (d.x0, d.y0),
+            extent: d.width().max(d.height()),
+            method: v.method,
+        });
     }
     let mut rng = SplitMix64::new(scene.seed);
     let mut p = Particles::<T>::default();

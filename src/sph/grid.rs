@@ -104,7 +104,7 @@ fn visit_candidates<T: Real>(
     let (px, py) = (grid.domain.periodic_x, grid.domain.periodic_y);
     let lx = T::c(grid.domain.width());
     let ly = T::c(grid.domain.height());
-    let (cx, cy) = decode(keys[i]);
+    let (cx, cy) = demorton(keys[i]);
     let (xi, yi) = (x[i], y[i]);
     for oy in -1i64..=1 {
         let mut ny = cy as i64 + oy;
@@ -153,7 +153,7 @@ fn min_image<T: Real>(d: T, l: T, periodic: bool) -> T {
 }
 
 /// Inverse of [`morton`].
-fn decode(key: u32) -> (u32, u32) {
+pub fn demorton(key: u32) -> (u32, u32) {
     fn compact(v: u32) -> u32 {
         let mut x = v & 0x5555_5555;
         x = (x | (x >> 1)) & 0x3333_3333;
@@ -384,7 +384,7 @@ mod tests {
     #[test]
     fn morton_round_trip() {
         for (x, y) in [(0, 0), (5, 9), (1023, 77)] {
-            assert_eq!(decode(morton(x, y)), (x, y));
+            assert_eq!(demorton(morton(x, y)), (x, y));
         }
     }
 

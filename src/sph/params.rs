@@ -108,6 +108,8 @@ pub struct SolverParams {
     pub c_max: f64,
     /// The two-fluid model, for the rotating cylinder.
     pub two_fluid: Option<TwoFluid>,
+    /// Vortex dynamics (Tsuzuki 2021 §3–4), when the scene turns it on.
+    pub vortex: Option<crate::vortex::VortexParams>,
 }
 
 impl SolverParams {

@@ -136,9 +136,14 @@ impl<T: Real> Particles<T> {
         out
     }
 
+    /// Bytes [`Particles::encode`] writes for `n` particles.
+    pub fn encoded_len(n: usize) -> usize {
+        n * (4 + 1 + 14 * T::BYTES)
+    }
+
     /// Decodes what [`Particles::encode`] wrote for `n` particles.
     pub fn decode(bytes: &[u8], n: usize) -> Result<Particles<T>, String> {
-        let need = n * (4 + 1 + 14 * T::BYTES);
+        let need = Self::encoded_len(n);
         if bytes.len() != need {
             return Err(format!(
                 "payload holds {} bytes, {need} expected for {n} particles in {}",

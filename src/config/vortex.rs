@@ -1,0 +1,74 @@
+//! `[vortex]` and its `[physics]` switches (SPEC §4–5): vortex detection and the vortex forces
+//! of Tsuzuki (2021) §3–4, for rotating-cylinder scenes.
+
+use serde::Serialize;
+
+use super::reader::{ConfigError, Range, Reader};
+use crate::vortex::detect::Method;
+use crate::vortex::Circulation;
+
+/// What a scene asks of the vortex dynamics.
+#[derive(Clone, Debug, Serialize)]
+pub struct VortexConfig {
+    /// `[vortex] enabled`: detect clusters and apply the vortex forces. Default false (the
+    /// previous model).
+    pub enabled: bool,
+    /// `[vortex] detect_every`: detect every this many steps (≥ 1; the paper: 1). Between
+    /// detections the membership is kept by particle id. Default 1.
+    pub detect_every: u64,
+    /// `[vortex] q`: a cluster with Γ ≥ qκ is a vortex. Default 1.
+    pub q: f64,
+    /// `[vortex] xi_h`: ξh (cm); default √(qκ/(2π ω0)).
+    pub xi_h: Option<f64>,
+    /// `[vortex] circulation`: `"spin"` (Eq. 18, default) or `"vorticity"` (Eq. 17, SPH curl).
+    pub circulation: Circulation,
+    /// `[vortex] method`: `"mesh"` (default, counts per dp cell) or `"quadtree"` (the paper's
+    /// explicit tree): the same leaves.
+    #[serde(serialize_with = "method_name")]
+    pub method: Method,
+    /// `[physics] magnus`: the Magnus force (Eq. 20). Default true.
+    pub magnus: bool,
+    /// `[physics] vortex_interaction`: the repulsion (Eqs. 24–26). Default true.
+    pub interaction: bool,
+}
+
+fn method_name<S: serde::Serializer>(m: &Method, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(match m {
+        Method::Mesh => "mesh",
+        Method::Quadtree => "quadtree",
+    })
+}
+
+/// Reads `[vortex]` and the vortex switches of `[physics]` (always, so unknown keys are caught).
+pub fn read(r: &mut Reader) -> Result<VortexConfig, ConfigError> {
+    let enabled = r.bool("vortex.enabled", false)?;
+    let detect_every = r.u64("vortex.detect_every", 1, 1, 1_000_000)?;
+    let q = r.f64("vortex.q", 1.0, Range::left_open(0.0, 100.0, ""))?;
+    let xi_h = r.opt_f64("vortex.xi_h", Range::closed(0.0, 100.0, "cm"))?;
+    let circulation = match r
+        .choice("vortex.circulation", "spin", Circulation::NAMES)?
+        .as_str()
+    {
+        "vorticity" => Circulation::Vorticity,
+        _ => Circulation::Spin,
+    };
+    let method = match r
+        .choice("vortex.method", "mesh", &["mesh", "quadtree"])?
+        .as_str()
+    {
+        "quadtree" => Method::Quadtree,
+        _ => Method::Mesh,
+    };
+    let magnus = r.bool("physics.magnus", true)?;
+    let interaction = r.bool("physics.vortex_interaction", true)?;
+    Ok(VortexConfig {
+        enabled,
+        detect_every,
+        q,
+        xi_h,
+        circulation,
+        method,
+        magnus,
+        interaction,
+    })
+}

@@ -1,0 +1,109 @@
+//! The repulsion between clusters (Tsuzuki 2021 Eqs. 24–26, SPEC §4): f = Γk Γl ρs / (2π (d − ξh))
+//! along the line between the real centres, equal and opposite, zero where both circulations are
+//! below qκ (the quantisation gate, Eq. 25), with no cut-off; the guard keeps d − ξh ≥ dp.
+
+/// The constants of the repulsion.
+#[derive(Clone, Copy, Debug)]
+pub struct Interaction {
+    /// ρs (g/cm³).
+    pub rho_s: f64,
+    /// qκ (cm²/s): the gate.
+    pub q_kappa: f64,
+    /// ξh (cm).
+    pub xi_h: f64,
+    /// The guard: d − ξh is held at dp or more (cm).
+    pub min_gap: f64,
+}
+
+impl Interaction {
+    /// The force per unit length (dyn/cm) on cluster k at `ck` from cluster l at `cl`, with
+    /// circulations `gk`, `gl` (cm²/s): repulsive, zero when both are below qκ.
+    pub fn pair(&self, ck: (f64, f64), gk: f64, cl: (f64, f64), gl: f64) -> (f64, f64) {
+        if gk < self.q_kappa && gl < self.q_kappa {
+            return (0.0, 0.0);
+        }
+        let (dx, dy) = (ck.0 - cl.0, ck.1 - cl.1);
+        let d = (dx * dx + dy * dy).sqrt();
+        if d <= 0.0 {
+            return (0.0, 0.0); // coincident centres: no direction
+        }
+        let gap = (d - self.xi_h).max(self.min_gap);
+        let f = gk * gl * self.rho_s / (2.0 * std::f64::consts::PI * gap);
+        (f * dx / d, f * dy / d)
+    }
+
+    /// The total repulsion (Eq. 26) on every cluster from every other, summed in index order.
+    pub fn forces(&self, centres: &[(f64, f64)], gammas: &[f64]) -> Vec<(f64, f64)> {
+        let n = centres.len();
+        let mut out = vec![(0.0, 0.0); n];
+        for k in 0..n {
+            let (mut fx, mut fy) = (0.0, 0.0);
+            for l in 0..n {
+                if l != k {
+                    let (a, b) = self.pair(centres[k], gammas[k], centres[l], gammas[l]);
+                    fx += a;
+                    fy += b;
+                }
+            }
+            out[k] = (fx, fy);
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model() -> Interaction {
+        Interaction {
+            rho_s: 0.12,
+            q_kappa: 1e-3,
+            xi_h: 0.004,
+            min_gap: 0.0004,
+        }
+    }
+
+    #[test]
+    fn antisymmetric_and_repulsive() {
+        let m = model();
+        let (a, b) = ((0.01, 0.02), (0.03, -0.01));
+        let f = m.pair(a, 1.2e-3, b, 0.7e-3);
+        let g = m.pair(b, 0.7e-3, a, 1.2e-3);
+        assert_eq!((f.0, f.1), (-g.0, -g.1));
+        // along a − b
+        assert!(f.0 * (a.0 - b.0) + f.1 * (a.1 - b.1) > 0.0);
+    }
+
+    #[test]
+    fn falls_as_one_over_d_minus_xi() {
+        let m = model();
+        let mag = |d: f64| {
+            let f = m.pair((0.0, 0.0), 1e-3, (d, 0.0), 1e-3);
+            (f.0 * f.0 + f.1 * f.1).sqrt()
+        };
+        for &d in &[0.006, 0.01, 0.02, 0.05] {
+            let expect = 1e-6 * 0.12 / (2.0 * std::f64::consts::PI * (d - 0.004));
+            assert!((mag(d) - expect).abs() < 1e-12 * expect);
+        }
+        // the guard: closer than ξh + dp gives the force at ξh + dp
+        let guard = 1e-6 * 0.12 / (2.0 * std::f64::consts::PI * 0.0004);
+        assert!((mag(0.0041) - guard).abs() < 1e-12 * guard);
+        assert!((mag(0.0044) - guard).abs() < 1e-12 * guard);
+    }
+
+    #[test]
+    fn gate_zero_between_two_sub_quantum_clusters() {
+        let m = model();
+        assert_eq!(m.pair((0.0, 0.0), 0.9e-3, (0.01, 0.0), 0.99e-3), (0.0, 0.0));
+        // one vortex is enough
+        assert_ne!(m.pair((0.0, 0.0), 0.9e-3, (0.01, 0.0), 1e-3), (0.0, 0.0));
+        let f = m.forces(
+            &[(0.0, 0.0), (0.01, 0.0), (0.0, 0.01)],
+            &[2e-3, 0.5e-3, 0.5e-3],
+        );
+        // momentum: the forces sum to zero
+        assert!((f[0].0 + f[1].0 + f[2].0).abs() < 1e-15);
+        assert!((f[0].1 + f[1].1 + f[2].1).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,336 @@
+//! Vortex dynamics of Tsuzuki (2021) §3–4 (SPEC §4–5): clusters of normal particles found by
+//! [`detect`], their circulation Γ, the Magnus force ([`magnus_tsuzuki2021`]) and the gated
+//! repulsion ([`interaction_tsuzuki2021`]) between them, spread as accelerations over each
+//! cluster's members inside the force evaluation; [`track`] keeps ids across detections and
+//! [`lattice`] measures the order of the vortex centres.
+//!
+//! A backend calls [`Dynamics::members`] for the member list, maps [`sample::SamplePass`] over
+//! it, and hands the samples to [`Dynamics::forces`], which returns one acceleration per cluster.
+//! Between detections (`detect_every` > 1) the membership is kept by particle id; Γ, the centres
+//! and the forces are recomputed every step from it.
+
+pub mod detect;
+pub mod interaction_tsuzuki2021;
+pub mod lattice;
+pub mod magnus_tsuzuki2021;
+pub mod sample;
+pub mod track;
+
+use serde::{Deserialize, Serialize};
+
+use crate::sph::real::Real;
+use crate::sph::state::{Kind, Particles};
+use interaction_tsuzuki2021::Interaction;
+use sample::Sample;
+
+/// Which reading of Γ (SPEC §2 `vortex.circulation`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Circulation {
+    /// Eq. 18 as printed: Σ 2|ω| m/ρ over the members.
+    Spin,
+    /// Eq. 17 with the SPH curl of the velocity at each member: Σ (∇×v) m/ρ.
+    Vorticity,
+}
+
+impl Circulation {
+    pub const NAMES: &'static [&'static str] = &["spin", "vorticity"];
+    pub fn name(self) -> &'static str {
+        match self {
+            Circulation::Spin => "spin",
+            Circulation::Vorticity => "vorticity",
+        }
+    }
+}
+
+/// The vortex model's constants, resolved from a scene.
+#[derive(Clone, Debug)]
+pub struct VortexParams {
+    /// q: Γ ≥ qκ makes a cluster a vortex.
+    pub q: f64,
+    /// κ (cm²/s).
+    pub kappa: f64,
+    /// ξh (cm).
+    pub xi_h: f64,
+    /// Detect every this many steps (≥ 1).
+    pub detect_every: u64,
+    pub circulation: Circulation,
+    /// Apply the Magnus force.
+    pub magnus: bool,
+    /// Apply the repulsion.
+    pub interaction: bool,
+    /// ρs (g/cm³).
+    pub rho_s: f64,
+    /// Spin ω0 of normal particles (rad/s).
+    pub spin: f64,
+    /// dp (cm).
+    pub dp: f64,
+    /// Lower-left corner and side of the region the quadtree's root square covers (cm).
+    pub origin: (f64, f64),
+    pub extent: f64,
+    /// How the deepest leaves are found.
+    pub method: detect::Method,
+}
+
+impl VortexParams {
+    /// ξh = √(qκ/(2π ω0)): the radius of a disc whose Eq. 18 circulation is qκ (SPEC §4).
+    pub fn default_xi_h(q: f64, kappa: f64, spin: f64) -> f64 {
+        if spin > 0.0 {
+            (q * kappa / (2.0 * std::f64::consts::PI * spin)).sqrt()
+        } else {
+            0.0
+        }
+    }
+
+    pub fn q_kappa(&self) -> f64 {
+        self.q * self.kappa
+    }
+
+    fn interaction(&self) -> Interaction {
+        Interaction {
+            rho_s: self.rho_s,
+            q_kappa: self.q_kappa(),
+            xi_h: self.xi_h,
+            min_gap: self.dp,
+        }
+    }
+}
+
+/// One cluster as the last evaluation left it.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Cluster {
+    /// Tracking id, kept across detections while the cluster is matched.
+    pub id: u64,
+    /// Member particle ids, ascending.
+    pub ids: Vec<u32>,
+    /// Σ m of the members (g/cm).
+    pub mass: f64,
+    /// Σ m/ρ of the members (cm²).
+    pub area: f64,
+    /// Mass-weighted centre (cm).
+    pub centre: (f64, f64),
+    /// Γ (cm²/s).
+    pub gamma: f64,
+    /// V: the mean superfluid velocity around the cluster (cm/s); zero when no member has a
+    /// superfluid neighbour.
+    pub velocity: (f64, f64),
+    /// Magnus force and repulsion on the cluster (dyn/cm).
+    pub magnus: (f64, f64),
+    pub interaction: (f64, f64),
+}
+
+impl Cluster {
+    /// A vortex: Γ ≥ qκ.
+    pub fn is_vortex(&self, q_kappa: f64) -> bool {
+        self.gamma >= q_kappa
+    }
+    /// The acceleration of every member (cm/s²).
+    pub fn acceleration(&self) -> (f64, f64) {
+        if self.mass > 0.0 {
+            (
+                (self.magnus.0 + self.interaction.0) / self.mass,
+                (self.magnus.1 + self.interaction.1) / self.mass,
+            )
+        } else {
+            (0.0, 0.0)
+        }
+    }
+}
+
+/// The vortex state a run carries (into its checkpoints).
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct VortexState {
+    /// ξh in use (cm).
+    pub xi_h: f64,
+    /// The clusters of the last detection, with the last evaluation's quantities.
+    pub clusters: Vec<Cluster>,
+    /// Step of the last detection.
+    pub detected_at: u64,
+    /// Detections so far.
+    pub detections: u64,
+    /// The next tracking id.
+    pub next_id: u64,
+}
+
+impl VortexState {
+    /// Number of vortices (Γ ≥ qκ).
+    pub fn vortex_count(&self, q_kappa: f64) -> usize {
+        self.clusters
+            .iter()
+            .filter(|c| c.is_vortex(q_kappa))
+            .count()
+    }
+
+    /// Bytes for a checkpoint (JSON: f64 values round-trip exactly).
+    pub fn encode(&self) -> Vec<u8> {
+        serde_json::to_vec(self).unwrap_or_default()
+    }
+
+    pub fn decode(bytes: &[u8]) -> Result<VortexState, String> {
+        serde_json::from_slice(bytes).map_err(|e| format!("vortex state: {e}"))
+    }
+}
+
+/// The members of every cluster as internal particle indices, flattened, in id order within
+/// each cluster: `index[offset[k]..offset[k + 1]]` are cluster k's.
+#[derive(Clone, Debug, Default)]
+pub struct Members {
+    pub index: Vec<usize>,
+    pub offset: Vec<usize>,
+}
+
+/// The vortex stage of a step, over one backend's particle state.
+pub struct Dynamics<'a> {
+    pub params: &'a VortexParams,
+}
+
+impl Dynamics<'_> {
+    /// Whether the step `step` detects.
+    pub fn detects_at(&self, step: u64) -> bool {
+        step.is_multiple_of(self.params.detect_every.max(1))
+    }
+
+    /// Detects the clusters of the current state and replaces the membership, keeping tracking
+    /// ids of clusters whose centre moved less than the tracking reach.
+    pub fn detect<T: Real>(&self, p: &Particles<T>, step: u64, state: &mut VortexState) {
+        let vp = self.params;
+        let normal: Vec<usize> = (0..p.len())
+            .filter(|&i| p.kind[i] == Kind::Normal)
+            .collect();
+        // points in id order, so that the detection does not depend on the particle layout
+        let mut normal = normal;
+        normal.sort_unstable_by_key(|&i| p.id[i]);
+        let points: Vec<(f64, f64)> = normal
+            .iter()
+            .map(|&i| (p.x[i].f64(), p.y[i].f64()))
+            .collect();
+        let det = detect::detect(
+            &detect::Input {
+                points: &points,
+                dp: vp.dp,
+                origin: vp.origin,
+                extent: vp.extent,
+            },
+            vp.method,
+        );
+        let mut clusters: Vec<Cluster> = det
+            .bundles
+            .iter()
+            .filter(|b| !b.members.is_empty())
+            .map(|b| {
+                let mut ids: Vec<u32> = b.members.iter().map(|&m| p.id[normal[m]]).collect();
+                ids.sort_unstable();
+                let (mut m, mut sx, mut sy) = (0.0, 0.0, 0.0);
+                for &k in &b.members {
+                    let i = normal[k];
+                    let mi = p.mass[i].f64();
+                    m += mi;
+                    sx += mi * p.x[i].f64();
+                    sy += mi * p.y[i].f64();
+                }
+                Cluster {
+                    ids,
+                    mass: m,
+                    centre: (sx / m, sy / m),
+                    ..Default::default()
+                }
+            })
+            .collect();
+        let reach = vp.xi_h.max(3.0 * vp.dp);
+        track::assign(&state.clusters, &mut clusters, reach, &mut state.next_id);
+        state.clusters = clusters;
+        state.detected_at = step;
+        state.detections += 1;
+    }
+
+    /// The members of every cluster as internal indices (`id_to_index` maps particle ids).
+    pub fn members(&self, state: &VortexState, id_to_index: &[u32]) -> Members {
+        let mut m = Members {
+            index: Vec::with_capacity(state.clusters.iter().map(|c| c.ids.len()).sum()),
+            offset: Vec::with_capacity(state.clusters.len() + 1),
+        };
+        m.offset.push(0);
+        for c in &state.clusters {
+            m.index
+                .extend(c.ids.iter().map(|&id| id_to_index[id as usize] as usize));
+            m.offset.push(m.index.len());
+        }
+        m
+    }
+
+    /// Γ, V, the centres and the forces of every cluster from its members' state and samples
+    /// (`samples[k]` belongs to `members.index[k]`), stored in `state`.
+    pub fn forces<T: Real>(
+        &self,
+        p: &Particles<T>,
+        members: &Members,
+        samples: &[Sample],
+        state: &mut VortexState,
+    ) {
+        let vp = self.params;
+        for (k, c) in state.clusters.iter_mut().enumerate() {
+            let range = members.offset[k]..members.offset[k + 1];
+            let (mut m, mut area, mut sx, mut sy, mut gamma) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            let (mut vx, mut vy, mut sampled) = (0.0, 0.0, 0usize);
+            for a in range {
+                let i = members.index[a];
+                let (mi, vol) = (p.mass[i].f64(), p.mass[i].f64() / p.rho[i].f64());
+                m += mi;
+                area += vol;
+                sx += mi * p.x[i].f64();
+                sy += mi * p.y[i].f64();
+                gamma += match vp.circulation {
+                    Circulation::Spin => 2.0 * vp.spin.abs() * vol,
+                    Circulation::Vorticity => samples[a].curl * vol,
+                };
+                let s = &samples[a];
+                if s.count > 0 {
+                    vx += s.svx / s.count as f64;
+                    vy += s.svy / s.count as f64;
+                    sampled += 1;
+                }
+            }
+            c.mass = m;
+            c.area = area;
+            c.centre = if m > 0.0 { (sx / m, sy / m) } else { c.centre };
+            c.gamma = gamma;
+            c.velocity = if sampled > 0 {
+                (vx / sampled as f64, vy / sampled as f64)
+            } else {
+                (0.0, 0.0)
+            };
+            c.magnus = if vp.magnus {
+                magnus_tsuzuki2021::magnus_force(vp.rho_s, c.velocity, c.gamma, vp.q_kappa())
+            } else {
+                (0.0, 0.0)
+            };
+        }
+        let f = if vp.interaction {
+            let centres: Vec<(f64, f64)> = state.clusters.iter().map(|c| c.centre).collect();
+            let gammas: Vec<f64> = state.clusters.iter().map(|c| c.gamma).collect();
+            vp.interaction().forces(&centres, &gammas)
+        } else {
+            vec![(0.0, 0.0); state.clusters.len()]
+        };
+        for (c, f) in state.clusters.iter_mut().zip(f) {
+            c.interaction = f;
+        }
+    }
+}
+
+/// The circulation budget ΣΓ/κ of all normal (non-wall) particles under Eq. 18: the most
+/// vortices of Γ ≥ qκ the normal fluid can hold is this over q (SPEC §2).
+pub fn circulation_budget<T: Real>(p: &Particles<T>, spin: f64, kappa: f64) -> f64 {
+    let mut s = 0.0;
+    for i in 0..p.len() {
+        if p.kind[i] == Kind::Normal {
+            s += 2.0 * spin.abs() * p.mass[i].f64() / p.rho[i].f64();
+        }
+    }
+    s / kappa
+}
+
+/// Feynman's count 2Ω/κ times the fluid area.
+pub fn feynman_target(omega: f64, kappa: f64, fluid_area: f64) -> f64 {
+    2.0 * omega.abs() / kappa * fluid_area
+}

@@ -1,0 +1,344 @@
+//! Vortex detection and vortex forces against known answers (SPEC §4–5), and the point-vortex
+//! model that shows why the forces give Feynman's rule.
+
+use he4sph::sph::state::{Kind, Particles};
+use he4sph::vortex::detect::{detect, Detection, Input, Method};
+use he4sph::vortex::interaction_tsuzuki2021::Interaction;
+use he4sph::vortex::lattice;
+use he4sph::vortex::magnus_tsuzuki2021::magnus_force;
+use he4sph::vortex::sample::Sample;
+use he4sph::vortex::{detect::Bundle, Circulation, Dynamics, VortexParams, VortexState};
+
+const DP: f64 = 0.001;
+
+/// Lattice sites ((i + ½) dp, (j + ½) dp) of a square of `n` cells, split by `normal`.
+fn sites(n: u32, normal: impl Fn(f64, f64) -> bool) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+    let (mut nrm, mut sup) = (vec![], vec![]);
+    for j in 0..n {
+        for i in 0..n {
+            let p = ((i as f64 + 0.5) * DP, (j as f64 + 0.5) * DP);
+            if normal(p.0, p.1) {
+                nrm.push(p)
+            } else {
+                sup.push(p)
+            }
+        }
+    }
+    (nrm, sup)
+}
+
+fn in_disc(p: (f64, f64), c: (f64, f64), r: f64) -> bool {
+    (p.0 - c.0).powi(2) + (p.1 - c.1).powi(2) <= r * r
+}
+
+fn run(points: &[(f64, f64)], method: Method) -> Detection {
+    detect(
+        &Input {
+            points,
+            dp: DP,
+            origin: (0.0, 0.0),
+            extent: 128.0 * DP,
+        },
+        method,
+    )
+}
+
+/// Both ways of finding the leaves give the same detection.
+fn both(points: &[(f64, f64)]) -> Vec<Bundle> {
+    let a = run(points, Method::Mesh);
+    let b = run(points, Method::Quadtree);
+    assert_eq!(a.bundles, b.bundles, "mesh and quadtree disagree");
+    assert_eq!(a.deepest_leaves, b.deepest_leaves);
+    a.bundles
+}
+
+const DISCS: [(f64, f64, f64); 4] = [
+    (0.030, 0.030, 6.0),
+    (0.090, 0.032, 5.0),
+    (0.031, 0.095, 7.5),
+    (0.094, 0.090, 4.0),
+];
+
+#[test]
+fn k_discs_give_k_clusters_with_their_members() {
+    let disc_of = |x: f64, y: f64| {
+        DISCS
+            .iter()
+            .position(|&(cx, cy, r)| in_disc((x, y), (cx, cy), r * DP))
+    };
+    let (pts, _) = sites(128, |x, y| disc_of(x, y).is_some());
+    let bundles = both(&pts);
+    assert_eq!(bundles.len(), DISCS.len());
+    for b in &bundles {
+        let k = disc_of(pts[b.members[0]].0, pts[b.members[0]].1).expect("a member of a disc");
+        let (cx, cy, r) = DISCS[k];
+        // every member is in that disc, and most of the disc is members (only leaves of the
+        // 2 dp blocks that hold a single disc particle are lost at the rim)
+        assert!(b
+            .members
+            .iter()
+            .all(|&m| disc_of(pts[m].0, pts[m].1) == Some(k)));
+        let disc = pts.iter().filter(|p| disc_of(p.0, p.1) == Some(k)).count();
+        assert!(
+            b.members.len() as f64 >= 0.8 * disc as f64,
+            "disc {k}: {} of {disc}",
+            b.members.len()
+        );
+        // the temporary centre sits within a cell of the disc's centre
+        assert!(
+            (b.centre.0 - cx).abs() < DP && (b.centre.1 - cy).abs() < DP,
+            "{:?} vs {:?} (r = {r} dp)",
+            b.centre,
+            (cx, cy)
+        );
+    }
+}
+
+#[test]
+fn a_one_particle_bridge_is_cut_by_the_thinning() {
+    let (a, b) = ((0.040, 0.060), (0.058, 0.060));
+    let (pts, _) = sites(128, |x, y| {
+        in_disc((x, y), a, 6.0 * DP)
+            || in_disc((x, y), b, 6.0 * DP)
+            || ((y - 0.0605).abs() < 0.5 * DP && x > a.0 && x < b.0)
+    });
+    // before thinning the two discs and the bridge are one connected set of deepest leaves
+    let bundles = both(&pts);
+    assert_eq!(
+        bundles.len(),
+        2,
+        "{:?}",
+        bundles.iter().map(|b| b.centre).collect::<Vec<_>>()
+    );
+    assert!(
+        bundles[0].centre.0 < 0.049 && bundles[1].centre.0 > 0.049
+            || bundles[1].centre.0 < 0.049 && bundles[0].centre.0 > 0.049
+    );
+}
+
+#[test]
+fn scattered_single_normal_particles_are_not_clusters() {
+    // every third site: no 2 dp block holds two normal particles
+    let (pts, _) = sites(128, |x, y| {
+        let (i, j) = ((x / DP) as i64, (y / DP) as i64);
+        i % 3 == 0 && j % 3 == 0
+    });
+    assert!(pts.len() > 1500);
+    assert!(both(&pts).is_empty());
+    // nor are pairs and lines two leaves wide
+    let (pts, _) = sites(128, |x, y| {
+        let (i, j) = ((x / DP) as i64, (y / DP) as i64);
+        (i % 8 < 2 && j % 8 == 0) || (j == 60 && i > 10 && i < 100)
+    });
+    assert!(both(&pts).is_empty());
+}
+
+#[test]
+fn voronoi_membership_keeps_each_member_in_its_own_region() {
+    // a large disc beside a small one: the large one's rim on the small one's side lies in the
+    // small one's Voronoi region, so it is clipped; every member lies in its own region
+    let (big, small) = ((0.045, 0.060, 12.0), (0.0655, 0.060, 5.0));
+    let (pts, _) = sites(128, |x, y| {
+        in_disc((x, y), (big.0, big.1), big.2 * DP)
+            || in_disc((x, y), (small.0, small.1), small.2 * DP)
+    });
+    let bundles = both(&pts);
+    assert_eq!(bundles.len(), 2);
+    let d2 = |p: (f64, f64), c: (f64, f64)| (p.0 - c.0).powi(2) + (p.1 - c.1).powi(2);
+    let mut clipped = 0;
+    for (k, b) in bundles.iter().enumerate() {
+        let other = &bundles[1 - k];
+        for &m in &b.members {
+            assert!(d2(pts[m], b.centre) <= d2(pts[m], other.centre));
+        }
+        if k == 0 {
+            // the big disc's particles nearer the small centre are not its members
+            clipped = pts
+                .iter()
+                .enumerate()
+                .filter(|(i, p)| {
+                    in_disc(**p, (big.0, big.1), big.2 * DP)
+                        && d2(**p, other.centre) < d2(**p, b.centre)
+                        && !b.members.contains(i)
+                })
+                .count();
+        }
+    }
+    assert!(clipped > 0, "the Voronoi clip removed nothing");
+    // and members on the far rim of the big disc (the grown-back layer) are there
+    let far = pts
+        .iter()
+        .position(|p| {
+            (p.0 - (big.0 - 11.5 * DP)).abs() < 0.5 * DP && (p.1 - 0.0605).abs() < 0.5 * DP
+        })
+        .expect("a far rim site");
+    assert!(bundles[0].members.contains(&far) || bundles[1].members.contains(&far));
+}
+
+#[test]
+fn mesh_and_quadtree_agree_on_random_states() {
+    let mut rng = he4sph::sph::rng::SplitMix64::new(7);
+    for frac in [0.17, 0.3, 0.5] {
+        let pts: Vec<(f64, f64)> = (0..120 * 120)
+            .filter_map(|k| {
+                let (i, j) = (k % 120, k / 120);
+                let jitter = (rng.next_f64() - 0.5) * 0.6 * DP;
+                let p = (
+                    (i as f64 + 0.5) * DP + jitter,
+                    (j as f64 + 0.5) * DP - jitter,
+                );
+                (rng.next_f64() < frac).then_some(p)
+            })
+            .collect();
+        both(&pts);
+    }
+}
+
+/// A particle state of the discs above (normal in the discs, superfluid elsewhere) for the
+/// dynamics' own quantities.
+fn disc_state() -> Particles<f64> {
+    let mut p = Particles::default();
+    let rho = 0.145;
+    for j in 0..128 {
+        for i in 0..128 {
+            let (x, y) = ((i as f64 + 0.5) * DP, (j as f64 + 0.5) * DP);
+            let inside = DISCS
+                .iter()
+                .any(|&(cx, cy, r)| in_disc((x, y), (cx, cy), r * DP));
+            let kind = if inside {
+                Kind::Normal
+            } else {
+                Kind::Superfluid
+            };
+            p.push(kind, x, y, 0.0, 0.0, rho * DP * DP, rho);
+        }
+    }
+    p
+}
+
+fn params(spin: f64) -> VortexParams {
+    VortexParams {
+        q: 1.0,
+        kappa: 1e-3,
+        xi_h: VortexParams::default_xi_h(1.0, 1e-3, spin),
+        detect_every: 1,
+        circulation: Circulation::Spin,
+        magnus: true,
+        interaction: true,
+        rho_s: 0.12,
+        spin,
+        dp: DP,
+        origin: (0.0, 0.0),
+        extent: 128.0 * DP,
+        method: Method::Mesh,
+    }
+}
+
+#[test]
+fn cluster_circulation_area_and_centre() {
+    let p = disc_state();
+    let vp = params(20.0);
+    let d = Dynamics { params: &vp };
+    let mut st = VortexState::default();
+    d.detect(&p, 0, &mut st);
+    assert_eq!(st.clusters.len(), 4);
+    let index: Vec<u32> = (0..p.len() as u32).collect();
+    let m = d.members(&st, &index);
+    let samples = vec![Sample::default(); m.index.len()];
+    d.forces(&p, &m, &samples, &mut st);
+    for c in &st.clusters {
+        let n = c.ids.len() as f64;
+        assert!((c.area - n * DP * DP).abs() < 1e-12 * c.area);
+        // Eq. 18: Γ = Σ 2 ω0 m/ρ
+        assert!((c.gamma - 2.0 * 20.0 * n * DP * DP).abs() < 1e-12 * c.gamma);
+        let disc = DISCS
+            .iter()
+            .find(|&&(cx, cy, r)| in_disc(c.centre, (cx, cy), r * DP))
+            .expect("centre inside a disc");
+        assert!((c.centre.0 - disc.0).abs() < DP && (c.centre.1 - disc.1).abs() < DP);
+        // no superfluid sample: no Magnus force; the repulsion acts (Γ ≥ qκ for the larger discs)
+        assert_eq!(c.magnus, (0.0, 0.0));
+    }
+    let vortices = st.vortex_count(1e-3);
+    let expect = st.clusters.iter().filter(|c| c.gamma >= 1e-3).count();
+    assert_eq!(vortices, expect);
+    assert!(vortices >= 1);
+    // the repulsion conserves momentum
+    let (sx, sy) = st.clusters.iter().fold((0.0, 0.0), |a, c| {
+        (a.0 + c.interaction.0, a.1 + c.interaction.1)
+    });
+    let scale = st
+        .clusters
+        .iter()
+        .map(|c| c.interaction.0.abs())
+        .fold(0.0, f64::max);
+    assert!(sx.abs() < 1e-12 * scale && sy.abs() < 1e-12 * scale);
+    // ids stay when the same state is detected again
+    let ids: Vec<u64> = st.clusters.iter().map(|c| c.id).collect();
+    d.detect(&p, 1, &mut st);
+    assert_eq!(ids, st.clusters.iter().map(|c| c.id).collect::<Vec<_>>());
+}
+
+/// N point vortices of Γ = κ under the Magnus force of a rigidly rotating superfluid and their
+/// repulsion, overdamped, relax to a triangular lattice at Feynman's density (SPEC §4).
+#[test]
+fn point_vortices_relax_to_a_feynman_lattice() {
+    let (kappa, omega, rho_s) = (1e-3, 5.0, 0.12);
+    let n = 200;
+    let feynman = 2.0 * omega / kappa;
+    let inter = Interaction {
+        rho_s,
+        q_kappa: kappa,
+        xi_h: 0.0,
+        min_gap: 1e-6,
+    };
+    let mut rng = he4sph::sph::rng::SplitMix64::new(11);
+    let r0 = 1.3 * (n as f64 / (std::f64::consts::PI * feynman)).sqrt();
+    let mut x: Vec<(f64, f64)> = (0..n)
+        .map(|_| {
+            let (a, b) = (rng.next_f64(), rng.next_f64());
+            let (r, t) = (r0 * a.sqrt(), 2.0 * std::f64::consts::PI * b);
+            (r * t.cos(), r * t.sin())
+        })
+        .collect();
+    let gammas = vec![kappa; n];
+    let b = lattice::triangular_spacing(omega, kappa);
+    let steps = 20000;
+    for step in 0..steps {
+        let rep = inter.forces(&x, &gammas);
+        let f: Vec<(f64, f64)> = x
+            .iter()
+            .zip(&rep)
+            .map(|(&(px, py), r)| {
+                let m = magnus_force(rho_s, (-omega * py, omega * px), kappa, kappa);
+                (m.0 + r.0, m.1 + r.1)
+            })
+            .collect();
+        let fmax = f.iter().map(|f| f.0.hypot(f.1)).fold(0.0, f64::max);
+        // overdamped: each vortex moves along its force, at most 2 % of a spacing per step at
+        // first, 0.2 % at the end
+        let frac = 0.02 * (1.0 - 0.9 * step as f64 / steps as f64);
+        let s = frac * b / fmax.max(1e-300);
+        for (p, f) in x.iter_mut().zip(&f) {
+            p.0 += s * f.0;
+            p.1 += s * f.1;
+        }
+    }
+    let mut r: Vec<f64> = x.iter().map(|p| p.0.hypot(p.1)).collect();
+    r.sort_by(f64::total_cmp);
+    let rh = r[n / 2 - 1];
+    let density = (n / 2) as f64 / (std::f64::consts::PI * rh * rh);
+    // the order of the central half (a finite lattice turns into rings at its edge)
+    let l = lattice::measure_within(&x, (0.0, 0.0), rh);
+    eprintln!("central density {:.4} × 2Ω/κ, {l:?}", density / feynman);
+    assert!(
+        (density / feynman - 1.0).abs() < 0.10,
+        "central density {density:.1} against 2Ω/κ = {feynman}"
+    );
+    assert!(l.psi6 >= 0.8, "{l:?}");
+    assert!(
+        (l.spacing / b - 1.0).abs() < 0.1,
+        "spacing {} against {b}",
+        l.spacing
+    );
+}
