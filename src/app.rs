@@ -26,6 +26,17 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         }
         Command::Scenes { dir } => cmd_scenes(&dir),
         Command::Sweep(a) => cmd_sweep(a),
+        Command::Calibrate(a) => {
+            crate::run::calibrate::calibrate(&crate::run::calibrate::CalibrateOptions {
+                scene: a.scene,
+                c_omega: a.c_omega,
+                until: None,
+                sets: a.overrides.assignments(),
+                out: a.out,
+                force: a.overrides.force,
+            })?;
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Count(a) => {
             if let Some(max) = a.max_area {
                 if max < a.min_area {

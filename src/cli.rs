@@ -31,6 +31,23 @@ pub enum Command {
     Video(VideoArgs),
     /// Render frames of a run's newest checkpoint (other fields or sizes, after the run).
     Render(RenderArgs),
+    /// Calibrate Cω to Feynman's vortex count (the paper's procedure): run two values, take the
+    /// plateau counts, extrapolate linearly, check with a third run.
+    Calibrate(CalibrateArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct CalibrateArgs {
+    /// Scene file (TOML) with vortex dynamics.
+    pub scene: PathBuf,
+    /// The two values of Cω to start from, e.g. --c-omega 0.05,0.09.
+    #[arg(long = "c-omega", value_name = "A,B", value_delimiter = ',', required = true)]
+    pub c_omega: Vec<f64>,
+    /// Calibration directory (default runs/calibrate-<scene name>).
+    #[arg(short, long)]
+    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub overrides: Overrides,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]

@@ -37,6 +37,9 @@ pub struct Params {
 pub struct Diagnostics<'a> {
     pub snapshot: &'a Snapshot,
     pub params: Params,
+    /// The solver's own clusters and their forces with qκ (scenes with vortex dynamics); the
+    /// snapshot is in id order, so a member id is its snapshot index.
+    pub vortices: Option<(&'a crate::vortex::VortexState, f64)>,
     clusters: OnceCell<Vec<usize>>,
     circulation: OnceCell<Vec<f64>>,
     rotational: OnceCell<Option<Vec<(f64, f64)>>>,
@@ -47,10 +50,17 @@ impl<'a> Diagnostics<'a> {
         Diagnostics {
             snapshot,
             params,
+            vortices: None,
             clusters: OnceCell::new(),
             circulation: OnceCell::new(),
             rotational: OnceCell::new(),
         }
+    }
+
+    /// With the solver's vortex state and qκ.
+    pub fn with_vortices(mut self, v: Option<(&'a crate::vortex::VortexState, f64)>) -> Self {
+        self.vortices = v;
+        self
     }
 
     /// [`cluster_ids`] with the scene's link and smallest size.

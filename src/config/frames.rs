@@ -25,6 +25,10 @@ pub enum Field {
     Velocity,
     /// Species underlay with one arrow per cluster: the rotational force.
     Forces,
+    /// The detected clusters (vortex dynamics): each vortex in its own colour by tracking id,
+    /// sub-quantum clusters dimmed, centres marked, the Magnus force and the repulsion as two
+    /// arrows per cluster.
+    Vortex,
 }
 
 impl Field {
@@ -38,6 +42,7 @@ impl Field {
         "circulation",
         "velocity",
         "forces",
+        "vortex",
     ];
 
     pub fn parse(s: &str) -> Option<Field> {
@@ -50,6 +55,7 @@ impl Field {
             "circulation" => Field::Circulation,
             "velocity" => Field::Velocity,
             "forces" => Field::Forces,
+            "vortex" => Field::Vortex,
             _ => return None,
         })
     }
@@ -62,7 +68,7 @@ impl Field {
     pub fn needs_two_fluid(self) -> bool {
         matches!(
             self,
-            Field::Spin | Field::Cluster | Field::Circulation | Field::Forces
+            Field::Spin | Field::Cluster | Field::Circulation | Field::Forces | Field::Vortex
         )
     }
 }

@@ -41,6 +41,9 @@ pub struct Header {
     /// Data rows of metrics.csv and timing.csv written when the checkpoint was taken.
     pub metrics_rows: u64,
     pub timing_rows: u64,
+    /// Lines of vortices.csv (scenes with vortex dynamics).
+    #[serde(default)]
+    pub vortex_rows: u64,
     /// Driver state: the next output time, the step of the last metrics row, and the
     /// (time, kinetic energy) history the steady-state test reads.
     pub next_output: f64,

@@ -112,12 +112,12 @@ impl CsvWriter {
         })
     }
 
-    /// Appends one line (ending in a newline).
+    /// Appends one line or several (each ending in a newline), whole or not at all.
     pub fn write_line(&mut self, line: &str) -> Result<()> {
         match guarded_write(&mut self.file, line.as_bytes()) {
             Ok(()) => {
                 self.len += line.len() as u64;
-                self.rows += 1;
+                self.rows += line.bytes().filter(|&b| b == b'\n').count() as u64;
                 Ok(())
             }
             Err(e) => {

@@ -222,6 +222,48 @@ pub fn draw(
     let mut units = String::new();
     let (vmin, vmax, map_name, image, scale, offset);
     match field {
+        Field::Vortex => {
+            // member → (colour slot, vortex?) by tracking id; slot 0 superfluid, 1 wall, 255
+            // normal particles outside every cluster
+            let mut slot = vec![255u8; n];
+            if let Some((v, qk)) = diag.vortices {
+                for c in &v.clusters {
+                    let code = 2 + (c.id % 126) as u8 * 2 + u8::from(!c.is_vortex(qk));
+                    for &id in &c.ids {
+                        if (id as usize) < n {
+                            slot[id as usize] = code;
+                        }
+                    }
+                }
+            }
+            let mut colours = vec![colour::SUPERFLUID, colour::WALL];
+            for k in 0..126 {
+                let full = colour::cluster_colour(k + 1);
+                let dim = full.map(|c| ((c as u16 + 2 * colour::SUPERFLUID[0] as u16) / 3) as u8);
+                colours.push(full);
+                colours.push(dim);
+            }
+            let parts = make(&|k| match s.kind[k] {
+                Kind::Wall => 1.0,
+                Kind::Superfluid => 0.0,
+                Kind::Normal => slot[k] as f32,
+            });
+            let mut lut = lut_of(&colours);
+            lut[255] = colormap::pack(colour::NORMAL);
+            let words = gpu.draw(view.width, view.height, &parts, Shade::Categorical, &lut, bg)?;
+            let mut c = canvas_of(view, &words, 0);
+            c.dim(0.7);
+            if let Some((v, qk)) = diag.vortices {
+                vortex_marks(&mut c, v, qk, diag.params.dp, view);
+                overlays.push("vortex_centres".to_string());
+                overlays.push("magnus_arrows".to_string());
+                overlays.push("interaction_arrows".to_string());
+            }
+            (vmin, vmax) = (0.0, 2.0);
+            map_name = "vortex-ids";
+            image = Image::Rgb(c);
+            (scale, offset) = (None, None);
+        }
         Field::Species | Field::Velocity | Field::Forces | Field::Cluster => {
             let (parts, lut) = if field == Field::Cluster {
                 let ids = diag.cluster_ids();
@@ -527,6 +569,39 @@ fn force_arrows(c: &mut Canvas, diag: &Diagnostics, view: &View) {
         let u = DVec2::new(e.3 / f.max(1e-300), -e.4 / f.max(1e-300));
         let colour = ColourMap::Viridis.at(0.4 + 0.6 * f / fmax);
         c.arrow(centre, centre + len * u, thick, colour);
+    }
+}
+
+/// Vortex centres (a white cross on vortices, grey on sub-quantum clusters) and per cluster two
+/// arrows from the centre: the Magnus force (orange) and the repulsion (cyan), both scaled so
+/// that the largest force of either kind spans 6 dp.
+fn vortex_marks(c: &mut Canvas, v: &crate::vortex::VortexState, qk: f64, dp: f64, view: &View) {
+    let px = dp / view.cm_per_pixel;
+    let fmax = v
+        .clusters
+        .iter()
+        .flat_map(|c| [c.magnus.0.hypot(c.magnus.1), c.interaction.0.hypot(c.interaction.1)])
+        .fold(0.0, f64::max);
+    let thick = (px / 4.0).clamp(1.5, 5.0).round();
+    for cl in &v.clusters {
+        let p = view.to_px(cl.centre.0, cl.centre.1);
+        if fmax > 0.0 {
+            for (f, colour) in [(cl.magnus, [255, 150, 40]), (cl.interaction, [60, 220, 255])] {
+                let m = f.0.hypot(f.1);
+                if m > 0.0 {
+                    let u = DVec2::new(f.0 / m, -f.1 / m);
+                    c.arrow(p, p + 6.0 * px * (m / fmax) * u, thick, colour);
+                }
+            }
+        }
+        let arm = (1.2 * px).max(3.0);
+        let colour = if cl.is_vortex(qk) {
+            [255, 255, 255]
+        } else {
+            [150, 150, 150]
+        };
+        c.line(p - DVec2::new(arm, 0.0), p + DVec2::new(arm, 0.0), thick, colour);
+        c.line(p - DVec2::new(0.0, arm), p + DVec2::new(0.0, arm), thick, colour);
     }
 }
 

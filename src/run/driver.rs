@@ -43,6 +43,8 @@ pub struct Driver<'a> {
     pub b: Box<dyn Backend>,
     pub metrics: CsvWriter,
     pub timing: CsvWriter,
+    /// `vortices.csv`, for scenes with vortex dynamics.
+    pub vortices: Option<CsvWriter>,
     pub carried: Carried,
     pub observers: Vec<Box<dyn Observer>>,
     pub start: Instant,
@@ -93,7 +95,11 @@ impl Driver<'_> {
             return Ok(None);
         }
         let s = self.b.snapshot();
-        let diag = Diagnostics::new(&s, self.diagnostics_params());
+        let qk = self.b.params().vortex.as_ref().map(|v| v.q_kappa());
+        // a copy: the observers borrow the driver mutably
+        let vortices = self.b.vortices().cloned();
+        let diag = Diagnostics::new(&s, self.diagnostics_params())
+            .with_vortices(vortices.as_ref().zip(qk));
         if due.row {
             self.write_row(&diag)?;
             if steady_test {
@@ -133,6 +139,20 @@ impl Driver<'_> {
             max_density_error: density_error(s, self.validation.rest_density(self.scene)),
             extra: self.validation.row_values(self.scene, s, self.b.steps()),
         };
+        let mut row = row;
+        if let (Some(vp), Some(state)) = (self.b.params().vortex.as_ref(), self.b.vortices()) {
+            row.extra.extend(crate::vortex::report::values(
+                state,
+                vp,
+                s,
+                self.scene.cylinder.omega,
+            ));
+            if let Some(w) = self.vortices.as_mut() {
+                w.write_line(&crate::vortex::report::table_lines(
+                    state, vp, row.step, row.time,
+                ))?;
+            }
+        }
         self.metrics.write_line(&row.line())?;
         let columns = metrics_columns(self.scene);
         let at = Moment {
@@ -167,6 +187,7 @@ impl Driver<'_> {
             dt: self.b.dt(),
             metrics_rows: self.metrics.rows,
             timing_rows: self.timing.rows,
+            vortex_rows: self.vortices.as_ref().map_or(0, |w| w.rows),
             next_output: c.next_output,
             last_row_step: c.last_row_step,
             history: c.history.clone(),

@@ -4,6 +4,7 @@
 //! `observers` (frames and Rerun), `manifest`, `signals`; the scene kinds' own parts are
 //! `crate::validation`'s.
 
+pub mod calibrate;
 mod driver;
 mod manifest;
 mod observers;
@@ -161,6 +162,31 @@ fn open_backend(
     }
 }
 
+/// The circulation budget against Feynman's count at the start of a run with vortex dynamics
+/// (SPEC §2): a warning, with the Cω that would reach it, when the normal fluid cannot hold
+/// Feynman's count of vortices.
+fn warn_budget(scene: &Scene, b: &dyn Backend) {
+    let (Some(vp), Some(_)) = (b.params().vortex.as_ref(), b.vortices()) else {
+        return;
+    };
+    let s = b.snapshot();
+    let budget = crate::vortex::report::budget(&s, vp.spin, vp.kappa) / vp.q;
+    let dp = vp.dp;
+    let target = crate::vortex::feynman_target(
+        scene.cylinder.omega,
+        vp.kappa,
+        crate::vortex::report::fluid_area(&s, dp),
+    );
+    if budget < target {
+        let c = scene.cylinder.c_omega * target / budget.max(1e-300);
+        eprintln!(
+            "warning: the circulation budget ΣΓ/(qκ) = {budget:.1} is below Feynman's count {target:.1}: at most {} vortices can form; `spin.c_omega` ≥ {c:.4} would reach it (now {})",
+            budget.floor(),
+            scene.cylinder.c_omega
+        );
+    }
+}
+
 /// A rayon pool with `threads` workers (0 = one per core).
 pub fn thread_pool(threads: u64) -> Result<rayon::ThreadPool> {
     rayon::ThreadPoolBuilder::new()
@@ -203,6 +229,15 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
         };
         let metrics = CsvWriter::create(&dir.join("metrics.csv"), &metrics_columns(&scene))?;
         let timing = CsvWriter::create(&dir.join("timing.csv"), TIMING_COLUMNS)?;
+        let vortices = if scene.vortex.enabled {
+            Some(CsvWriter::create(
+                &dir.join("vortices.csv"),
+                crate::vortex::report::TABLE_COLUMNS,
+            )?)
+        } else {
+            None
+        };
+        warn_budget(&scene, b.as_ref());
         let schedule = Schedule::of(&scene.output);
         let mut d = Driver {
             scene: &scene,
@@ -213,6 +248,7 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
             b,
             metrics,
             timing,
+            vortices,
             carried: Carried {
                 next_output: scene.output.interval,
                 ..Carried::default()
@@ -278,6 +314,15 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
         )?;
         let timing =
             CsvWriter::resume(&dir.join("timing.csv"), TIMING_COLUMNS, header.timing_rows)?;
+        let vortices = if scene.vortex.enabled {
+            Some(CsvWriter::resume(
+                &dir.join("vortices.csv"),
+                crate::vortex::report::TABLE_COLUMNS,
+                header.vortex_rows,
+            )?)
+        } else {
+            None
+        };
         let schedule = Schedule::of(&scene.output);
         schedule.cut_back(dir, header.step)?;
         let wall_before = std::fs::read_to_string(dir.join("manifest.json"))
@@ -294,6 +339,7 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
             b,
             metrics,
             timing,
+            vortices,
             carried: Carried {
                 next_output: header.next_output,
                 last_row_step: header.last_row_step,
@@ -311,6 +357,9 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
 pub fn metrics_columns(scene: &Scene) -> Vec<&'static str> {
     let mut c = METRICS_COLUMNS.to_vec();
     c.extend(validation::of(scene.kind).metrics_columns());
+    if scene.vortex.enabled {
+        c.extend(crate::vortex::report::COLUMNS);
+    }
     c
 }
 
@@ -409,7 +458,8 @@ pub fn render_checkpoint(
     r.set_view(observers::initial_view(&scene));
     let s = b.snapshot();
     let params = driver::diagnostics_params(&scene, validation::of(scene.kind), b.as_ref());
-    let diag = Diagnostics::new(&s, params);
+    let qk = b.params().vortex.as_ref().map(|v| v.q_kappa());
+    let diag = Diagnostics::new(&s, params).with_vortices(b.vortices().zip(qk));
     let ctx = observers::frame_context(&scene, &diag, b.steps(), b.time());
     let written = r.write_all(&ctx, &diag, dir)?.map_err(Error::Other)?;
     Ok(written.into_iter().map(|w| w.path).collect())

@@ -13,6 +13,7 @@ pub mod detect;
 pub mod interaction_tsuzuki2021;
 pub mod lattice;
 pub mod magnus_tsuzuki2021;
+pub mod report;
 pub mod sample;
 pub mod track;
 

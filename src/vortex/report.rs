@@ -1,0 +1,103 @@
+//! What a run records of its vortices: the metrics columns (counts, the circulation budget
+//! against Feynman's count, the lattice order of the vortex centres) and `vortices.csv`, one
+//! line per cluster at every metrics row.
+
+use super::{lattice, VortexParams, VortexState};
+use crate::sph::state::{Kind, Snapshot};
+
+/// The metrics columns a scene with vortex dynamics adds.
+pub const COLUMNS: &[&str] = &[
+    "n_vortices",
+    "n_clusters",
+    "circulation_budget",
+    "feynman_target",
+    "psi6",
+    "lattice_defects",
+    "lattice_spacing",
+];
+
+/// Columns of `vortices.csv`.
+pub const TABLE_COLUMNS: &[&str] = &[
+    "step",
+    "time",
+    "id",
+    "x",
+    "y",
+    "gamma_over_kappa",
+    "vortex",
+    "members",
+    "area",
+    "vx",
+    "vy",
+    "magnus_x",
+    "magnus_y",
+    "interaction_x",
+    "interaction_y",
+];
+
+/// ΣΓ/κ over every normal (non-wall) particle under Eq. 18 (SPEC §2), from a snapshot.
+pub fn budget(s: &Snapshot, spin: f64, kappa: f64) -> f64 {
+    let mut b = 0.0;
+    for k in 0..s.kind.len() {
+        if s.kind[k] == Kind::Normal {
+            b += 2.0 * spin.abs() * s.mass[k] / s.rho[k];
+        }
+    }
+    b / kappa
+}
+
+/// The fluid area N_fluid dp² (cm²).
+pub fn fluid_area(s: &Snapshot, dp: f64) -> f64 {
+    s.kind.iter().filter(|k| k.is_fluid()).count() as f64 * dp * dp
+}
+
+/// The lattice of the vortex centres (clusters with Γ ≥ qκ).
+pub fn vortex_lattice(state: &VortexState, q_kappa: f64) -> lattice::Lattice {
+    let pts: Vec<(f64, f64)> = state
+        .clusters
+        .iter()
+        .filter(|c| c.is_vortex(q_kappa))
+        .map(|c| c.centre)
+        .collect();
+    lattice::measure(&pts)
+}
+
+/// The metrics values of [`COLUMNS`].
+pub fn values(state: &VortexState, vp: &VortexParams, s: &Snapshot, omega: f64) -> Vec<f64> {
+    let qk = vp.q_kappa();
+    let l = vortex_lattice(state, qk);
+    vec![
+        state.vortex_count(qk) as f64,
+        state.clusters.len() as f64,
+        budget(s, vp.spin, vp.kappa),
+        super::feynman_target(omega, vp.kappa, fluid_area(s, vp.dp)),
+        l.psi6,
+        l.defects as f64,
+        l.spacing,
+    ]
+}
+
+/// The `vortices.csv` lines of one step.
+pub fn table_lines(state: &VortexState, vp: &VortexParams, step: u64, time: f64) -> String {
+    let qk = vp.q_kappa();
+    let mut s = String::new();
+    for c in &state.clusters {
+        s.push_str(&format!(
+            "{step},{time:.9e},{},{:.9e},{:.9e},{:.6e},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e}\n",
+            c.id,
+            c.centre.0,
+            c.centre.1,
+            c.gamma / vp.kappa,
+            u8::from(c.is_vortex(qk)),
+            c.ids.len(),
+            c.area,
+            c.velocity.0,
+            c.velocity.1,
+            c.magnus.0,
+            c.magnus.1,
+            c.interaction.0,
+            c.interaction.1,
+        ));
+    }
+    s
+}
