@@ -41,7 +41,12 @@ pub struct CalibrateArgs {
     /// Scene file (TOML) with vortex dynamics.
     pub scene: PathBuf,
     /// The two values of Cω to start from, e.g. --c-omega 0.05,0.09.
-    #[arg(long = "c-omega", value_name = "A,B", value_delimiter = ',', required = true)]
+    #[arg(
+        long = "c-omega",
+        value_name = "A,B",
+        value_delimiter = ',',
+        required = true
+    )]
     pub c_omega: Vec<f64>,
     /// Calibration directory (default runs/calibrate-<scene name>).
     #[arg(short, long)]

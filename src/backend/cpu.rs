@@ -398,6 +398,21 @@ impl<T: Real> CpuBackend<T> {
                 )
             }
         };
+        let mut what = what;
+        if let (Some(v), Some(vp)) = (&self.vortex, &self.params.vortex) {
+            let id = p.id[i];
+            if let Some(c) = v.clusters.iter().find(|c| c.ids.binary_search(&id).is_ok()) {
+                let (ax, ay) = c.acceleration();
+                what.push_str(&format!(
+                    "; it belongs to cluster {} (Γ = {:.3} κ, {} members), whose Magnus force and repulsion give each member {:.3e} cm/s²: the vortex forces grow as Γ² (lower `spin.c_omega`, or raise `vortex.xi_h` = {:.3e} cm)",
+                    c.id,
+                    c.gamma / vp.kappa,
+                    c.ids.len(),
+                    ax.hypot(ay),
+                    vp.xi_h
+                ));
+            }
+        }
         Err(BlowUp {
             step: self.steps,
             time: self.time,

@@ -193,6 +193,21 @@ pub fn read(r: &mut Reader, rotating: bool) -> Result<CylinderConfig, ConfigErro
         }
         (None, None) => {}
     }
+    if rotating && (he.rho_s_fraction >= 1.0 || he.rho_n_fraction >= 1.0) {
+        let (key, v) = if rs.is_some() || rn.is_none() {
+            ("helium.rho_s_fraction", he.rho_s_fraction)
+        } else {
+            ("helium.rho_n_fraction", he.rho_n_fraction)
+        };
+        return Err(ConfigError::new(
+            &file,
+            key,
+            format!(
+                "`{key}` = {v} leaves no {} fluid: the two-fluid model divides by both ρs and ρn (mutual friction, the normal fluid's viscosity); use a fraction in (0, 1)",
+                if he.rho_s_fraction >= 1.0 { "normal" } else { "superfluid" }
+            ),
+        ));
+    }
     if let Some(a) = r.opt_f64("helium.alpha", Range::closed(0.0, 10.0, ""))? {
         he.alpha = a;
     }

@@ -250,7 +250,14 @@ pub fn draw(
             });
             let mut lut = lut_of(&colours);
             lut[255] = colormap::pack(colour::NORMAL);
-            let words = gpu.draw(view.width, view.height, &parts, Shade::Categorical, &lut, bg)?;
+            let words = gpu.draw(
+                view.width,
+                view.height,
+                &parts,
+                Shade::Categorical,
+                &lut,
+                bg,
+            )?;
             let mut c = canvas_of(view, &words, 0);
             c.dim(0.7);
             if let Some((v, qk)) = diag.vortices {
@@ -580,13 +587,21 @@ fn vortex_marks(c: &mut Canvas, v: &crate::vortex::VortexState, qk: f64, dp: f64
     let fmax = v
         .clusters
         .iter()
-        .flat_map(|c| [c.magnus.0.hypot(c.magnus.1), c.interaction.0.hypot(c.interaction.1)])
+        .flat_map(|c| {
+            [
+                c.magnus.0.hypot(c.magnus.1),
+                c.interaction.0.hypot(c.interaction.1),
+            ]
+        })
         .fold(0.0, f64::max);
     let thick = (px / 4.0).clamp(1.5, 5.0).round();
     for cl in &v.clusters {
         let p = view.to_px(cl.centre.0, cl.centre.1);
         if fmax > 0.0 {
-            for (f, colour) in [(cl.magnus, [255, 150, 40]), (cl.interaction, [60, 220, 255])] {
+            for (f, colour) in [
+                (cl.magnus, [255, 150, 40]),
+                (cl.interaction, [60, 220, 255]),
+            ] {
                 let m = f.0.hypot(f.1);
                 if m > 0.0 {
                     let u = DVec2::new(f.0 / m, -f.1 / m);
@@ -600,8 +615,18 @@ fn vortex_marks(c: &mut Canvas, v: &crate::vortex::VortexState, qk: f64, dp: f64
         } else {
             [150, 150, 150]
         };
-        c.line(p - DVec2::new(arm, 0.0), p + DVec2::new(arm, 0.0), thick, colour);
-        c.line(p - DVec2::new(0.0, arm), p + DVec2::new(0.0, arm), thick, colour);
+        c.line(
+            p - DVec2::new(arm, 0.0),
+            p + DVec2::new(arm, 0.0),
+            thick,
+            colour,
+        );
+        c.line(
+            p - DVec2::new(0.0, arm),
+            p + DVec2::new(0.0, arm),
+            thick,
+            colour,
+        );
     }
 }
 

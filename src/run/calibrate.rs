@@ -60,7 +60,11 @@ pub fn plateau(dir: &Path) -> Result<(f64, f64, f64)> {
         col("circulation_budget")?,
     );
     let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect())
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
         .collect();
     let end = rows.last().map(|r| r[t]).unwrap_or(0.0);
     let last: Vec<&Vec<f64>> = rows.iter().filter(|r| r[t] >= 0.75 * end).collect();

@@ -1,0 +1,334 @@
+//! Runs with vortex dynamics end to end: a resumed run matches the uninterrupted one bit for bit
+//! (the vortex state rides in the checkpoint), the thread count does not change the result, the
+//! extremes run without NaN or are refused with a reason, and bad input exits 2 writing nothing.
+
+mod common;
+use common::*;
+
+use std::path::Path;
+
+/// A small cylinder whose normal fluid is half the particles, so that clusters and vortices
+/// exist from the first detection; detection every 3 steps, so that a checkpoint falls between
+/// detections.
+const SCENE: &str = r#"
+[scene]
+kind = "rotating_cylinder"
+[cylinder]
+diameter = 0.2
+omega = 5.0
+resolution = 40
+initial_state = "rigid"
+[helium]
+rho_s_fraction = 0.5
+kappa = 0.01
+[two_fluid]
+eta = 1.364e-5
+[spin]
+c_omega = 0.09
+[vortex]
+enabled = true
+detect_every = 3
+[output]
+interval = 0.004
+checkpoint_every = 100
+"#;
+
+fn write_scene(dir: &Path) {
+    std::fs::write(dir.join("v.toml"), SCENE).unwrap();
+}
+
+fn run(dir: &Path, args: &[&str]) -> std::process::Output {
+    let out = run_in(dir, args);
+    assert_success(&out);
+    out
+}
+
+#[test]
+fn resume_with_vortex_dynamics_is_bit_for_bit() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    write_scene(d);
+    run(
+        d,
+        &["run", "v.toml", "-o", "full", "--quiet", "--steps", "250"],
+    );
+    // stopped at 200 (a checkpoint between detections: 200 is not a multiple of 3), resumed
+    run(
+        d,
+        &["run", "v.toml", "-o", "part", "--quiet", "--steps", "200"],
+    );
+    run(d, &["resume", "part", "--quiet", "--steps", "250"]);
+    let (a, b) = (
+        json(d.join("full/manifest.json")),
+        json(d.join("part/manifest.json")),
+    );
+    assert_eq!(a["final_state_sha256"], b["final_state_sha256"]);
+    for f in ["metrics.csv", "vortices.csv"] {
+        let (x, y) = (
+            std::fs::read_to_string(d.join("full").join(f)).unwrap(),
+            std::fs::read_to_string(d.join("part").join(f)).unwrap(),
+        );
+        assert_eq!(x, y, "{f} differs after resume");
+    }
+    // the run had vortices and clusters, and applied their forces
+    let table = std::fs::read_to_string(d.join("full/vortices.csv")).unwrap();
+    let vortices = table
+        .lines()
+        .skip(1)
+        .filter(|l| l.split(',').nth(6) == Some("1"))
+        .count();
+    assert!(vortices > 0, "no vortex in the test scene:\n{table}");
+    let terms = a["stage_seconds"].as_object().unwrap();
+    assert!(terms.contains_key("vortex_detect") && terms.contains_key("vortex_forces"));
+}
+
+#[test]
+fn thread_count_does_not_change_the_result() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    write_scene(d);
+    run(
+        d,
+        &[
+            "run",
+            "v.toml",
+            "-o",
+            "one",
+            "--quiet",
+            "--steps",
+            "60",
+            "--threads",
+            "1",
+        ],
+    );
+    run(
+        d,
+        &[
+            "run",
+            "v.toml",
+            "-o",
+            "two",
+            "--quiet",
+            "--steps",
+            "60",
+            "--threads",
+            "2",
+        ],
+    );
+    let (a, b) = (
+        json(d.join("one/manifest.json")),
+        json(d.join("two/manifest.json")),
+    );
+    assert_eq!(a["final_state_sha256"], b["final_state_sha256"]);
+    assert_eq!(
+        std::fs::read_to_string(d.join("one/vortices.csv")).unwrap(),
+        std::fs::read_to_string(d.join("two/vortices.csv")).unwrap()
+    );
+}
+
+#[test]
+fn quadtree_and_mesh_runs_agree() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    write_scene(d);
+    run(
+        d,
+        &["run", "v.toml", "-o", "mesh", "--quiet", "--steps", "30"],
+    );
+    run(
+        d,
+        &[
+            "run",
+            "v.toml",
+            "-o",
+            "tree",
+            "--quiet",
+            "--steps",
+            "30",
+            "--set",
+            "vortex.method=\"quadtree\"",
+        ],
+    );
+    let (a, b) = (
+        json(d.join("mesh/manifest.json")),
+        json(d.join("tree/manifest.json")),
+    );
+    assert_eq!(a["final_state_sha256"], b["final_state_sha256"]);
+}
+
+/// The extremes of SPEC §4: each runs without NaN (exit 0) or is refused with a reason (exit 2).
+#[test]
+fn extremes_run_or_are_refused() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    write_scene(d);
+    let runs: &[(&str, &[&str])] = &[
+        ("a budget far above Feynman's count", &["spin.c_omega=3.0"]),
+        (
+            "the same at the paper's fractions",
+            &["spin.c_omega=3.0", "helium.rho_s_fraction=0.834"],
+        ),
+        (
+            "no rotation",
+            &["cylinder.omega=0.0", "cylinder.initial_state=\"rest\""],
+        ),
+        (
+            "the paper's normal fraction, so few clusters",
+            &["helium.rho_s_fraction=0.834"],
+        ),
+        (
+            "two vortices closer than ξh + dp (a huge ξh)",
+            &["vortex.xi_h=0.1"],
+        ),
+        ("almost all normal fluid", &["helium.rho_s_fraction=0.02"]),
+        ("almost all superfluid", &["helium.rho_s_fraction=0.98"]),
+        ("detection every 100 steps", &["vortex.detect_every=100"]),
+        (
+            "the vorticity reading of Γ",
+            &["vortex.circulation=\"vorticity\""],
+        ),
+    ];
+    for (k, (what, sets)) in runs.iter().enumerate() {
+        let out_dir = format!("x{k}");
+        let mut args = vec!["run", "v.toml", "-o", &out_dir, "--quiet", "--steps", "120"];
+        for s in *sets {
+            args.push("--set");
+            args.push(s);
+        }
+        let out = run_in(d, &args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !err.contains("NaN") && !err.contains("panicked"),
+            "{what}: {err}"
+        );
+        // a run that the vortex forces drive past the sound speed stops at once and says why
+        assert!(
+            out.status.success()
+                || (out.status.code() == Some(3)
+                    && err.contains("vortex forces")
+                    && err.contains("spin.c_omega")),
+            "{what}: {err}"
+        );
+    }
+    for (what, set, key) in [(
+        "no normal fluid",
+        "helium.rho_s_fraction=1.0",
+        "helium.rho_s_fraction",
+    )] {
+        let out = run_in(
+            d,
+            &["run", "v.toml", "-o", "refused", "--quiet", "--set", set],
+        );
+        assert_eq!(out.status.code(), Some(2), "{what}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains(key), "{what}");
+        assert!(!d.join("refused").exists());
+    }
+}
+
+#[test]
+fn bad_vortex_input_exits_2_and_writes_nothing() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    write_scene(d);
+    std::fs::write(
+        d.join("cavity.toml"),
+        "[scene]\nkind = \"cavity\"\n[vortex]\nenabled = true\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("off.toml"),
+        SCENE.replace("enabled = true", "enabled = false"),
+    )
+    .unwrap();
+    let before = tree(d);
+    let cases: &[(&[&str], &[&str])] = &[
+        (
+            &["run", "v.toml", "--set", "vortex.q=0"],
+            &["vortex.q", "0"],
+        ),
+        (&["run", "v.toml", "--set", "vortex.q=1000"], &["vortex.q"]),
+        (
+            &["run", "v.toml", "--set", "vortex.detect_every=0"],
+            &["vortex.detect_every"],
+        ),
+        (
+            &["run", "v.toml", "--set", "vortex.xi_h=-1"],
+            &["vortex.xi_h"],
+        ),
+        (
+            &["run", "v.toml", "--set", "vortex.circulation=\"curl\""],
+            &["vortex.circulation", "spin", "vorticity"],
+        ),
+        (
+            &["run", "v.toml", "--set", "vortex.enable=true"],
+            &["vortex.enable"],
+        ),
+        (
+            &["run", "cavity.toml"],
+            &["vortex.enabled", "rotating_cylinder"],
+        ),
+        (
+            &["calibrate", "v.toml", "--c-omega", "0.05"],
+            &["--c-omega", "two values"],
+        ),
+        (
+            &["calibrate", "v.toml", "--c-omega", "0.05,0.05"],
+            &["must differ"],
+        ),
+        (&["calibrate", "v.toml", "--c-omega", "0.05,-1"], &["-1"]),
+        (
+            &["calibrate", "off.toml", "--c-omega", "0.05,0.09"],
+            &["vortex.enabled"],
+        ),
+    ];
+    let mut failed = vec![];
+    for (args, want) in cases {
+        let out = run_in(d, args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        if out.status.code() != Some(2)
+            || !want.iter().all(|w| err.contains(w))
+            || err.contains("panicked")
+        {
+            failed.push(format!("{args:?}: exit {:?}: {err}", out.status.code()));
+        }
+    }
+    assert!(failed.is_empty(), "{}", failed.join("\n"));
+    assert_eq!(before, tree(d), "a refused command wrote something");
+}
+
+/// Calibration with the same plateau at both values is refused after the runs, naming why.
+#[test]
+fn calibrate_with_equal_counts_is_refused() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    // no clusters at all in 20 steps of the paper's fractions from rest: both plateaus are 0
+    std::fs::write(
+        d.join("z.toml"),
+        SCENE
+            .replace("rho_s_fraction = 0.5", "rho_s_fraction = 0.834")
+            .replace("\"rigid\"", "\"rest\""),
+    )
+    .unwrap();
+    let out = run_in(
+        d,
+        &[
+            "calibrate",
+            "z.toml",
+            "--c-omega",
+            "0.05,0.09",
+            "--steps",
+            "20",
+            "-o",
+            "cal",
+        ],
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("same plateau"));
+    let cal = std::fs::read_to_string(d.join("cal/calibration.csv")).unwrap();
+    assert_eq!(cal.lines().count(), 3, "{cal}");
+}
