@@ -230,3 +230,61 @@ fn rerun_flags_need_the_feature() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--features rerun"));
     assert!(!run.exists(), "left a run directory");
 }
+
+/// A run with vortex dynamics records the solver's vortices: centres labelled with id and Γ/κ,
+/// the Magnus and repulsion arrows, and the lattice scalars.
+#[cfg(feature = "rerun")]
+#[test]
+fn recording_holds_the_vortices() {
+    use std::process::Command;
+    if !rerun_cli() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("v.rrd");
+    let scene = dir.path().join("v.toml");
+    std::fs::write(
+        &scene,
+        "[scene]\nkind = \"rotating_cylinder\"\n[cylinder]\nresolution = 40\ninitial_state = \"rigid\"\n\
+         [helium]\nrho_s_fraction = 0.5\nkappa = 0.01\n[two_fluid]\neta = 1.364e-5\n[spin]\nc_omega = 0.09\n\
+         [vortex]\nenabled = true\n[output]\ninterval = 0.004\n",
+    )
+    .unwrap();
+    let out = common::he4sph()
+        .arg("run")
+        .arg(&scene)
+        .arg("-o")
+        .arg(dir.path().join("run"))
+        .args(["--quiet", "--steps", "40", "--rerun-save"])
+        .arg(&rrd)
+        .output()
+        .unwrap();
+    common::assert_success(&out);
+    let v = Command::new("rerun")
+        .args(["rrd", "verify"])
+        .arg(&rrd)
+        .output()
+        .unwrap();
+    assert!(v.status.success(), "{}", String::from_utf8_lossy(&v.stderr));
+    let p = Command::new("rerun")
+        .args(["rrd", "print"])
+        .arg(&rrd)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&p.stdout);
+    for path in [
+        "/vortices/centres",
+        "/vortices/magnus",
+        "/vortices/interaction",
+        "/scalars/n_vortices",
+        "/scalars/n_clusters",
+        "/scalars/circulation_budget",
+        "/scalars/feynman_target",
+        "/scalars/psi6",
+    ] {
+        assert!(
+            text.contains(&format!("{path} ")),
+            "`rerun rrd print` lacks {path}:\n{text}"
+        );
+    }
+}

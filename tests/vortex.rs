@@ -228,6 +228,7 @@ fn params(spin: f64) -> VortexParams {
         rho_s: 0.12,
         spin,
         dp: DP,
+        h: 1.2 * DP,
         origin: (0.0, 0.0),
         extent: 128.0 * DP,
         method: Method::Mesh,

@@ -20,7 +20,8 @@ pub struct VortexConfig {
     pub q: f64,
     /// `[vortex] xi_h`: ξh (cm); default √(qκ/(2π ω0)).
     pub xi_h: Option<f64>,
-    /// `[vortex] circulation`: `"spin"` (Eq. 18, default) or `"vorticity"` (Eq. 17, SPH curl).
+    /// `[vortex] circulation`: `"spin"` (Eq. 18, default), `"vorticity"` (Eq. 17, SPH curl) or
+    /// `"contour"` (Eq. 16, ∮ v_s·dl around the cluster's Voronoi cell).
     pub circulation: Circulation,
     /// `[vortex] method`: `"mesh"` (default, counts per dp cell) or `"quadtree"` (the paper's
     /// explicit tree): the same leaves.
@@ -50,6 +51,7 @@ pub fn read(r: &mut Reader) -> Result<VortexConfig, ConfigError> {
         .as_str()
     {
         "vorticity" => Circulation::Vorticity,
+        "contour" => Circulation::Contour,
         _ => Circulation::Spin,
     };
     let method = match r

@@ -157,6 +157,7 @@ pub fn build<T: Real>(scene: &Scene) -> Setup<T> {
             rho_s: c.rho_s(),
             spin,
             dp,
+            h: params.h,
             origin: (d.x0, d.y0),
             extent: d.width().max(d.height()),
             method: v.method,

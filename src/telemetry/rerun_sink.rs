@@ -155,7 +155,74 @@ mod imp {
                     }
                 }
             }
+            self.vortices(diag);
             self.velocity(diag);
+        }
+
+        /// The solver's clusters: centres labelled with id and Γ/κ (vortices white, sub-quantum
+        /// clusters grey), and the Magnus force and the repulsion as arrows from the centres,
+        /// both scaled so that the largest force of either kind spans 6 dp.
+        fn vortices(&self, diag: &Diagnostics) {
+            let Some((v, qk)) = diag.vortices else {
+                return;
+            };
+            let fc = &diag.params;
+            let kappa = fc.kappa.unwrap_or(1.0);
+            let centres: Vec<(f32, f32)> = v
+                .clusters
+                .iter()
+                .map(|c| (c.centre.0 as f32, -c.centre.1 as f32))
+                .collect();
+            let labels = v
+                .clusters
+                .iter()
+                .map(|c| format!("{}: Γ/κ = {:.2}", c.id, c.gamma / kappa));
+            let cols = v.clusters.iter().map(|c| {
+                if c.is_vortex(qk) {
+                    rerun::Color::from_rgb(255, 255, 255)
+                } else {
+                    rerun::Color::from_rgb(150, 150, 150)
+                }
+            });
+            let _ = self.rec.log(
+                "vortices/centres",
+                &rerun::Points2D::new(centres.clone())
+                    .with_radii([(0.8 * fc.dp) as f32])
+                    .with_labels(labels)
+                    .with_colors(cols),
+            );
+            let fmax = v
+                .clusters
+                .iter()
+                .flat_map(|c| {
+                    [
+                        c.magnus.0.hypot(c.magnus.1),
+                        c.interaction.0.hypot(c.interaction.1),
+                    ]
+                })
+                .fold(0.0, f64::max);
+            if fmax > 0.0 {
+                let span = 6.0 * fc.dp / fmax;
+                for (path, pick, col) in [
+                    ("vortices/magnus", 0, rerun::Color::from_rgb(255, 150, 40)),
+                    (
+                        "vortices/interaction",
+                        1,
+                        rerun::Color::from_rgb(60, 220, 255),
+                    ),
+                ] {
+                    let vecs = v.clusters.iter().map(|c| {
+                        let f = if pick == 0 { c.magnus } else { c.interaction };
+                        ((f.0 * span) as f32, (-f.1 * span) as f32)
+                    });
+                    let _ = self.rec.log(
+                        path,
+                        &rerun::Arrows2D::from_vectors(vecs)
+                            .with_origins(centres.clone())
+                            .with_colors([col]),
+                    );
+                }
+            }
         }
 
         fn velocity(&self, diag: &Diagnostics) {

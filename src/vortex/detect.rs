@@ -318,6 +318,18 @@ pub fn voronoi(input: &Input, centres: &[(f64, f64)]) -> (u32, Vec<u32>) {
     (side, out)
 }
 
+/// Which dp cells of the root square hold at least one of `input.points`, row-major (y then x).
+pub fn occupied(input: &Input) -> (u32, Vec<bool>) {
+    let mesh = Mesh::new(input);
+    let side = mesh.side;
+    let mut out = vec![false; (side as usize) * (side as usize)];
+    for &p in input.points {
+        let (cx, cy) = mesh.cell(p);
+        out[(cy * side + cx) as usize] = true;
+    }
+    (side, out)
+}
+
 /// Nearest-site lookup on a bucket grid.
 struct Sites<'a> {
     centres: &'a [(f64, f64)],

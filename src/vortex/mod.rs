@@ -9,6 +9,7 @@
 //! Between detections (`detect_every` > 1) the membership is kept by particle id; Γ, the centres
 //! and the forces are recomputed every step from it.
 
+pub mod contour;
 pub mod detect;
 pub mod interaction_tsuzuki2021;
 pub mod lattice;
@@ -32,14 +33,17 @@ pub enum Circulation {
     Spin,
     /// Eq. 17 with the SPH curl of the velocity at each member: Σ (∇×v) m/ρ.
     Vorticity,
+    /// Eq. 16: ∮ v_s · dl around the cluster's Voronoi cell (see [`contour`]).
+    Contour,
 }
 
 impl Circulation {
-    pub const NAMES: &'static [&'static str] = &["spin", "vorticity"];
+    pub const NAMES: &'static [&'static str] = &["spin", "vorticity", "contour"];
     pub fn name(self) -> &'static str {
         match self {
             Circulation::Spin => "spin",
             Circulation::Vorticity => "vorticity",
+            Circulation::Contour => "contour",
         }
     }
 }
@@ -66,6 +70,8 @@ pub struct VortexParams {
     pub spin: f64,
     /// dp (cm).
     pub dp: f64,
+    /// h (cm), for the `contour` reading's interpolation.
+    pub h: f64,
     /// Lower-left corner and side of the region the quadtree's root square covers (cm).
     pub origin: (f64, f64),
     pub extent: f64,
@@ -118,6 +124,13 @@ pub struct Cluster {
     /// Magnus force and repulsion on the cluster (dyn/cm).
     pub magnus: (f64, f64),
     pub interaction: (f64, f64),
+    /// How fast the members turn about the centre, relative to the cluster's mean motion:
+    /// Σ m (r × (v − ū)) / Σ m r² (rad/s, counter-clockwise positive).
+    #[serde(default)]
+    pub spin_rate: f64,
+    /// The boundary of its Voronoi cell, for the `contour` reading of Γ (empty otherwise).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub edges: Vec<contour::Edge>,
 }
 
 impl Cluster {
@@ -214,11 +227,34 @@ impl Dynamics<'_> {
             },
             vp.method,
         );
-        let mut clusters: Vec<Cluster> = det
+        let kept: Vec<&detect::Bundle> = det
             .bundles
             .iter()
             .filter(|b| !b.members.is_empty())
-            .map(|b| {
+            .collect();
+        let mut edges = if vp.circulation == Circulation::Contour {
+            let fluid: Vec<(f64, f64)> = (0..p.len())
+                .filter(|&i| p.kind[i].is_fluid())
+                .map(|i| (p.x[i].f64(), p.y[i].f64()))
+                .collect();
+            let input = detect::Input {
+                points: &fluid,
+                dp: vp.dp,
+                origin: vp.origin,
+                extent: vp.extent,
+            };
+            let centres: Vec<(f64, f64)> = kept.iter().map(|b| b.centre).collect();
+            let (side, owner) = detect::voronoi(&input, &centres);
+            let (_, mask) = detect::occupied(&input);
+            contour::cell_edges(side, &owner, &mask, vp.origin, vp.dp, centres.len())
+        } else {
+            vec![vec![]; kept.len()]
+        };
+        let mut clusters: Vec<Cluster> = kept
+            .into_iter()
+            .enumerate()
+            .map(|(k, b)| (std::mem::take(&mut edges[k]), b))
+            .map(|(edges, b)| {
                 let mut ids: Vec<u32> = b.members.iter().map(|&m| p.id[normal[m]]).collect();
                 ids.sort_unstable();
                 let (mut m, mut sx, mut sy) = (0.0, 0.0, 0.0);
@@ -233,6 +269,7 @@ impl Dynamics<'_> {
                     ids,
                     mass: m,
                     centre: (sx / m, sy / m),
+                    edges,
                     ..Default::default()
                 }
             })
@@ -269,6 +306,21 @@ impl Dynamics<'_> {
         state: &mut VortexState,
     ) {
         let vp = self.params;
+        // the `contour` reading: the superfluid's velocity field, interpolated at cell edges
+        let superfluid: Vec<usize> = if vp.circulation == Circulation::Contour {
+            (0..p.len())
+                .filter(|&i| p.kind[i] == Kind::Superfluid)
+                .collect()
+        } else {
+            vec![]
+        };
+        let col = |a: &[T]| superfluid.iter().map(|&i| a[i].f64()).collect::<Vec<f64>>();
+        let (sx_, sy_, svx, svy) = (col(&p.x), col(&p.y), col(&p.vx), col(&p.vy));
+        let svol: Vec<f64> = superfluid
+            .iter()
+            .map(|&i| p.mass[i].f64() / p.rho[i].f64())
+            .collect();
+        let field = contour::Superfluid::new(&sx_, &sy_, &svx, &svy, &svol, vp.h);
         for (k, c) in state.clusters.iter_mut().enumerate() {
             let range = members.offset[k]..members.offset[k + 1];
             let (mut m, mut area, mut sx, mut sy, mut gamma) = (0.0, 0.0, 0.0, 0.0, 0.0);
@@ -283,6 +335,7 @@ impl Dynamics<'_> {
                 gamma += match vp.circulation {
                     Circulation::Spin => 2.0 * vp.spin.abs() * vol,
                     Circulation::Vorticity => samples[a].curl * vol,
+                    Circulation::Contour => 0.0,
                 };
                 let s = &samples[a];
                 if s.count > 0 {
@@ -294,7 +347,30 @@ impl Dynamics<'_> {
             c.mass = m;
             c.area = area;
             c.centre = if m > 0.0 { (sx / m, sy / m) } else { c.centre };
-            c.gamma = gamma;
+            let (mut px, mut py) = (0.0, 0.0);
+            for &i in &members.index[members.offset[k]..members.offset[k + 1]] {
+                px += p.mass[i].f64() * p.vx[i].f64();
+                py += p.mass[i].f64() * p.vy[i].f64();
+            }
+            let (ux, uy) = if m > 0.0 {
+                (px / m, py / m)
+            } else {
+                (0.0, 0.0)
+            };
+            let (mut l, mut i2) = (0.0, 0.0);
+            for &i in &members.index[members.offset[k]..members.offset[k + 1]] {
+                let (rx, ry) = (p.x[i].f64() - c.centre.0, p.y[i].f64() - c.centre.1);
+                let (wx, wy) = (p.vx[i].f64() - ux, p.vy[i].f64() - uy);
+                let mi = p.mass[i].f64();
+                l += mi * (rx * wy - ry * wx);
+                i2 += mi * (rx * rx + ry * ry);
+            }
+            c.spin_rate = if i2 > 0.0 { l / i2 } else { 0.0 };
+            c.gamma = if vp.circulation == Circulation::Contour {
+                field.circulation(&c.edges, vp.dp)
+            } else {
+                gamma
+            };
             c.velocity = if sampled > 0 {
                 (vx / sampled as f64, vy / sampled as f64)
             } else {

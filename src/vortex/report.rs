@@ -14,6 +14,7 @@ pub const COLUMNS: &[&str] = &[
     "psi6",
     "lattice_defects",
     "lattice_spacing",
+    "vortex_spin_rate",
 ];
 
 /// Columns of `vortices.csv`.
@@ -33,6 +34,7 @@ pub const TABLE_COLUMNS: &[&str] = &[
     "magnus_y",
     "interaction_x",
     "interaction_y",
+    "spin_rate",
 ];
 
 /// ΣΓ/κ over every normal (non-wall) particle under Eq. 18 (SPEC §2), from a snapshot.
@@ -62,6 +64,20 @@ pub fn vortex_lattice(state: &VortexState, q_kappa: f64) -> lattice::Lattice {
     lattice::measure(&pts)
 }
 
+/// The mass-weighted mean spin rate of the vortices about their centres (rad/s); 0 without any.
+pub fn mean_spin_rate(state: &VortexState, q_kappa: f64) -> f64 {
+    let (mut s, mut m) = (0.0, 0.0);
+    for c in state.clusters.iter().filter(|c| c.is_vortex(q_kappa)) {
+        s += c.mass * c.spin_rate;
+        m += c.mass;
+    }
+    if m > 0.0 {
+        s / m
+    } else {
+        0.0
+    }
+}
+
 /// The metrics values of [`COLUMNS`].
 pub fn values(state: &VortexState, vp: &VortexParams, s: &Snapshot, omega: f64) -> Vec<f64> {
     let qk = vp.q_kappa();
@@ -74,6 +90,7 @@ pub fn values(state: &VortexState, vp: &VortexParams, s: &Snapshot, omega: f64) 
         l.psi6,
         l.defects as f64,
         l.spacing,
+        mean_spin_rate(state, qk),
     ]
 }
 
@@ -83,7 +100,7 @@ pub fn table_lines(state: &VortexState, vp: &VortexParams, step: u64, time: f64)
     let mut s = String::new();
     for c in &state.clusters {
         s.push_str(&format!(
-            "{step},{time:.9e},{},{:.9e},{:.9e},{:.6e},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e}\n",
+            "{step},{time:.9e},{},{:.9e},{:.9e},{:.6e},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e}\n",
             c.id,
             c.centre.0,
             c.centre.1,
@@ -97,6 +114,7 @@ pub fn table_lines(state: &VortexState, vp: &VortexParams, step: u64, time: f64)
             c.magnus.1,
             c.interaction.0,
             c.interaction.1,
+            c.spin_rate,
         ));
     }
     s
