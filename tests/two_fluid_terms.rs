@@ -362,6 +362,7 @@ fn friction_follows_vinens_line_density_in_time() {
             initial.params.clone(),
             &initial.particles,
             saved,
+            None,
             time,
             0,
             1e-12,

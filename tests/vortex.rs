@@ -12,7 +12,9 @@ use he4sph::vortex::{detect::Bundle, Circulation, Dynamics, VortexParams, Vortex
 const DP: f64 = 0.001;
 
 /// Lattice sites ((i + ½) dp, (j + ½) dp) of a square of `n` cells, split by `normal`.
-fn sites(n: u32, normal: impl Fn(f64, f64) -> bool) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+type Points = Vec<(f64, f64)>;
+
+fn sites(n: u32, normal: impl Fn(f64, f64) -> bool) -> (Points, Points) {
     let (mut nrm, mut sup) = (vec![], vec![]);
     for j in 0..n {
         for i in 0..n {

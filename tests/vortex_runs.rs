@@ -45,18 +45,25 @@ fn run(dir: &Path, args: &[&str]) -> std::process::Output {
 
 #[test]
 fn resume_with_vortex_dynamics_is_bit_for_bit() {
+    resumes_bit_for_bit("spin");
+}
+
+#[test]
+fn resume_with_the_contour_reading_is_bit_for_bit() {
+    resumes_bit_for_bit("contour");
+}
+
+fn resumes_bit_for_bit(reading: &str) {
     let t = tempfile::tempdir().unwrap();
     let d = t.path();
     write_scene(d);
-    run(
-        d,
-        &["run", "v.toml", "-o", "full", "--quiet", "--steps", "250"],
-    );
+    let set = format!("vortex.circulation=\"{reading}\"");
+    let s = ["--set", set.as_str()];
+    let full = ["run", "v.toml", "-o", "full", "--quiet", "--steps", "250"];
+    run(d, &[&full[..], &s].concat());
     // stopped at 200 (a checkpoint between detections: 200 is not a multiple of 3), resumed
-    run(
-        d,
-        &["run", "v.toml", "-o", "part", "--quiet", "--steps", "200"],
-    );
+    let part = ["run", "v.toml", "-o", "part", "--quiet", "--steps", "200"];
+    run(d, &[&part[..], &s].concat());
     run(d, &["resume", "part", "--quiet", "--steps", "250"]);
     let (a, b) = (
         json(d.join("full/manifest.json")),
@@ -187,6 +194,10 @@ fn extremes_run_or_are_refused() {
             "the vorticity reading of Γ",
             &["vortex.circulation=\"vorticity\""],
         ),
+        (
+            "the contour reading of Γ",
+            &["vortex.circulation=\"contour\""],
+        ),
     ];
     for (k, (what, sets)) in runs.iter().enumerate() {
         let out_dir = format!("x{k}");
@@ -210,15 +221,26 @@ fn extremes_run_or_are_refused() {
             "{what}: {err}"
         );
     }
-    for (what, set, key) in [(
-        "no normal fluid",
-        "helium.rho_s_fraction=1.0",
-        "helium.rho_s_fraction",
-    )] {
-        let out = run_in(
-            d,
-            &["run", "v.toml", "-o", "refused", "--quiet", "--set", set],
-        );
+    std::fs::write(
+        d.join("n.toml"),
+        SCENE.replace("rho_s_fraction = 0.5\n", ""),
+    )
+    .unwrap();
+    for (what, file, set, key) in [
+        (
+            "no normal fluid",
+            "v.toml",
+            "helium.rho_s_fraction=1.0",
+            "helium.rho_s_fraction",
+        ),
+        (
+            "no superfluid",
+            "n.toml",
+            "helium.rho_n_fraction=1.0",
+            "helium.rho_n_fraction",
+        ),
+    ] {
+        let out = run_in(d, &["run", file, "-o", "refused", "--quiet", "--set", set]);
         assert_eq!(out.status.code(), Some(2), "{what}");
         assert!(String::from_utf8_lossy(&out.stderr).contains(key), "{what}");
         assert!(!d.join("refused").exists());

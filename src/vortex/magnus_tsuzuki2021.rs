@@ -22,7 +22,7 @@ mod tests {
         for &(x, y) in &[(0.03, 0.0), (0.0, -0.02), (-0.01, 0.04), (0.02, 0.02)] {
             let v = (-omega * y, omega * x);
             let f = magnus_force(0.12, v, 1e-3, 1e-3);
-            let r = (x * x + y * y as f64).sqrt();
+            let r: f64 = (x * x + y * y).sqrt();
             let fm = (f.0 * f.0 + f.1 * f.1).sqrt();
             // antiparallel to the position, magnitude ρs Ω r κ
             assert!(((f.0 * x + f.1 * y) / (fm * r) + 1.0).abs() < 1e-12);

@@ -12,6 +12,7 @@ pub const COLUMNS: &[&str] = &[
     "circulation_budget",
     "feynman_target",
     "psi6",
+    "psi6_random",
     "lattice_defects",
     "lattice_spacing",
     "vortex_spin_rate",
@@ -88,6 +89,13 @@ pub fn values(state: &VortexState, vp: &VortexParams, s: &Snapshot, omega: f64) 
         budget(s, vp.spin, vp.kappa),
         super::feynman_target(omega, vp.kappa, fluid_area(s, vp.dp)),
         l.psi6,
+        // the baseline: as many uniformly random points in a disc of the fluid's area
+        lattice::random_reference(
+            state.vortex_count(qk),
+            (fluid_area(s, vp.dp) / std::f64::consts::PI).sqrt(),
+            state.detections,
+        )
+        .psi6,
         l.defects as f64,
         l.spacing,
         mean_spin_rate(state, qk),
