@@ -345,3 +345,36 @@ fn point_vortices_relax_to_a_feynman_lattice() {
         l.spacing
     );
 }
+
+/// The Voronoi regions on the dp mesh equal a brute-force nearest-site search, also with a few
+/// sites far from most of the mesh (the case that once made the ring search crawl).
+#[test]
+fn voronoi_regions_match_brute_force() {
+    use he4sph::vortex::detect::voronoi;
+    let pts: Vec<(f64, f64)> = vec![];
+    let input = Input {
+        points: &pts,
+        dp: DP,
+        origin: (0.0, 0.0),
+        extent: 300.0 * DP,
+    };
+    let mut rng = he4sph::sph::rng::SplitMix64::new(5);
+    for n in [1usize, 2, 3, 17, 200] {
+        let sites: Vec<(f64, f64)> = (0..n)
+            .map(|_| (0.02 + 0.03 * rng.next_f64(), 0.25 * rng.next_f64()))
+            .collect();
+        let t0 = std::time::Instant::now();
+        let (side, owner) = voronoi(&input, &sites);
+        assert!(t0.elapsed().as_secs_f64() < 5.0, "{n} sites took {:?}", t0.elapsed());
+        assert_eq!(side, 512);
+        for cy in (0..side).step_by(7) {
+            for cx in (0..side).step_by(5) {
+                let c = ((cx as f64 + 0.5) * DP, (cy as f64 + 0.5) * DP);
+                let d = |s: (f64, f64)| (s.0 - c.0).powi(2) + (s.1 - c.1).powi(2);
+                let got = owner[(cy * side + cx) as usize] as usize;
+                let best = (0..n).map(|k| d(sites[k])).fold(f64::MAX, f64::min);
+                assert!(d(sites[got]) <= best * (1.0 + 1e-12), "cell ({cx}, {cy}) with {n} sites");
+            }
+        }
+    }
+}

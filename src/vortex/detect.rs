@@ -387,21 +387,22 @@ impl<'a> Sites<'a> {
         }
     }
 
-    /// Index of the site nearest to `q` (lowest index on ties); 0 when there is none.
+    /// Index of the site nearest to `q` (lowest index on ties); 0 when there is none. The
+    /// search starts from the bucket nearest to `q` inside the grid and widens ring by ring;
+    /// sites beyond ring r are at least r buckets away, so it stops once the best is nearer.
     fn nearest(&self, (qx, qy): (f64, f64)) -> usize {
-        let bx = ((qx - self.x0) / self.cell).floor() as i64;
-        let by = ((qy - self.y0) / self.cell).floor() as i64;
+        if self.centres.is_empty() {
+            return 0;
+        }
+        let bx = (((qx - self.x0) / self.cell).floor() as i64).clamp(0, self.nx - 1);
+        let by = (((qy - self.y0) / self.cell).floor() as i64).clamp(0, self.ny - 1);
         let mut best = (f64::MAX, usize::MAX);
         let mut ring = 0i64;
         loop {
-            for y in by - ring..=by + ring {
-                for x in bx - ring..=bx + ring {
-                    if (x - bx).abs() != ring && (y - by).abs() != ring {
-                        continue;
-                    }
-                    if x < 0 || y < 0 || x >= self.nx || y >= self.ny {
-                        continue;
-                    }
+            let (ylo, yhi) = ((by - ring).max(0), (by + ring).min(self.ny - 1));
+            let (xlo, xhi) = ((bx - ring).max(0), (bx + ring).min(self.nx - 1));
+            for y in ylo..=yhi {
+                let mut visit = |x: i64| {
                     let b = (y * self.nx + x) as usize;
                     for &i in &self.items[self.start[b] as usize..self.start[b + 1] as usize] {
                         let (cx, cy) = self.centres[i as usize];
@@ -411,19 +412,24 @@ impl<'a> Sites<'a> {
                             best = (d, i);
                         }
                     }
+                };
+                if (y - by).abs() == ring {
+                    (xlo..=xhi).for_each(&mut visit);
+                } else {
+                    // only the ring's two ends on this row
+                    if bx - ring >= xlo {
+                        visit(bx - ring);
+                    }
+                    if ring > 0 && bx + ring <= xhi {
+                        visit(bx + ring);
+                    }
                 }
             }
-            // every site within `ring` buckets has been seen; sites farther out are at least
-            // (ring) buckets from the query's bucket edge
-            let reach = ring as f64 * self.cell;
-            let outside = bx - ring <= 0
-                && by - ring <= 0
-                && bx + ring >= self.nx - 1
-                && by + ring >= self.ny - 1;
-            if best.1 != usize::MAX && (best.0.sqrt() <= reach || outside) {
+            let covered = xlo == 0 && ylo == 0 && xhi == self.nx - 1 && yhi == self.ny - 1;
+            if best.1 != usize::MAX && (best.0.sqrt() <= ring as f64 * self.cell || covered) {
                 return best.1;
             }
-            if outside && best.1 == usize::MAX {
+            if covered {
                 return 0;
             }
             ring += 1;
