@@ -365,7 +365,11 @@ fn voronoi_regions_match_brute_force() {
             .collect();
         let t0 = std::time::Instant::now();
         let (side, owner) = voronoi(&input, &sites);
-        assert!(t0.elapsed().as_secs_f64() < 5.0, "{n} sites took {:?}", t0.elapsed());
+        assert!(
+            t0.elapsed().as_secs_f64() < 5.0,
+            "{n} sites took {:?}",
+            t0.elapsed()
+        );
         assert_eq!(side, 512);
         for cy in (0..side).step_by(7) {
             for cx in (0..side).step_by(5) {
@@ -373,7 +377,10 @@ fn voronoi_regions_match_brute_force() {
                 let d = |s: (f64, f64)| (s.0 - c.0).powi(2) + (s.1 - c.1).powi(2);
                 let got = owner[(cy * side + cx) as usize] as usize;
                 let best = (0..n).map(|k| d(sites[k])).fold(f64::MAX, f64::min);
-                assert!(d(sites[got]) <= best * (1.0 + 1e-12), "cell ({cx}, {cy}) with {n} sites");
+                assert!(
+                    d(sites[got]) <= best * (1.0 + 1e-12),
+                    "cell ({cx}, {cy}) with {n} sites"
+                );
             }
         }
     }

@@ -15,14 +15,7 @@
 
 use std::collections::VecDeque;
 
-/// How the deepest leaves are found.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Method {
-    /// The paper's explicit quadtree.
-    Quadtree,
-    /// Counts per dp cell (same leaves).
-    Mesh,
-}
+pub use crate::sph::params::LeafMethod as Method;
 
 /// The detection's input: normal (non-wall) particles and the mesh they are binned on.
 #[derive(Clone, Debug)]

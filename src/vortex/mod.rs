@@ -20,86 +20,19 @@ pub mod track;
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::sph::params::{Circulation, VortexParams};
 use crate::sph::real::Real;
 use crate::sph::state::{Kind, Particles};
 use interaction_tsuzuki2021::Interaction;
 use sample::Sample;
 
-/// Which reading of Γ (SPEC §2 `vortex.circulation`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Circulation {
-    /// Eq. 18 as printed: Σ 2|ω| m/ρ over the members.
-    Spin,
-    /// Eq. 17 with the SPH curl of the velocity at each member: Σ (∇×v) m/ρ.
-    Vorticity,
-    /// Eq. 16: ∮ v_s · dl around the cluster's Voronoi cell (see [`contour`]).
-    Contour,
-}
-
-impl Circulation {
-    pub const NAMES: &'static [&'static str] = &["spin", "vorticity", "contour"];
-    pub fn name(self) -> &'static str {
-        match self {
-            Circulation::Spin => "spin",
-            Circulation::Vorticity => "vorticity",
-            Circulation::Contour => "contour",
-        }
-    }
-}
-
-/// The vortex model's constants, resolved from a scene.
-#[derive(Clone, Debug)]
-pub struct VortexParams {
-    /// q: Γ ≥ qκ makes a cluster a vortex.
-    pub q: f64,
-    /// κ (cm²/s).
-    pub kappa: f64,
-    /// ξh (cm).
-    pub xi_h: f64,
-    /// Detect every this many steps (≥ 1).
-    pub detect_every: u64,
-    pub circulation: Circulation,
-    /// Apply the Magnus force.
-    pub magnus: bool,
-    /// Apply the repulsion.
-    pub interaction: bool,
-    /// ρs (g/cm³).
-    pub rho_s: f64,
-    /// Spin ω0 of normal particles (rad/s).
-    pub spin: f64,
-    /// dp (cm).
-    pub dp: f64,
-    /// h (cm), for the `contour` reading's interpolation.
-    pub h: f64,
-    /// Lower-left corner and side of the region the quadtree's root square covers (cm).
-    pub origin: (f64, f64),
-    pub extent: f64,
-    /// How the deepest leaves are found.
-    pub method: detect::Method,
-}
-
-impl VortexParams {
-    /// ξh = √(qκ/(2π ω0)): the radius of a disc whose Eq. 18 circulation is qκ (SPEC §4).
-    pub fn default_xi_h(q: f64, kappa: f64, spin: f64) -> f64 {
-        if spin > 0.0 {
-            (q * kappa / (2.0 * std::f64::consts::PI * spin)).sqrt()
-        } else {
-            0.0
-        }
-    }
-
-    pub fn q_kappa(&self) -> f64 {
-        self.q * self.kappa
-    }
-
-    fn interaction(&self) -> Interaction {
-        Interaction {
-            rho_s: self.rho_s,
-            q_kappa: self.q_kappa(),
-            xi_h: self.xi_h,
-            min_gap: self.dp,
-        }
+/// The repulsion's constants for a scene.
+fn interaction(vp: &VortexParams) -> Interaction {
+    Interaction {
+        rho_s: vp.rho_s,
+        q_kappa: vp.q_kappa(),
+        xi_h: vp.xi_h,
+        min_gap: vp.dp,
     }
 }
 
@@ -385,7 +318,7 @@ impl Dynamics<'_> {
         let f = if vp.interaction {
             let centres: Vec<(f64, f64)> = state.clusters.iter().map(|c| c.centre).collect();
             let gammas: Vec<f64> = state.clusters.iter().map(|c| c.gamma).collect();
-            vp.interaction().forces(&centres, &gammas)
+            interaction(vp).forces(&centres, &gammas)
         } else {
             vec![(0.0, 0.0); state.clusters.len()]
         };
