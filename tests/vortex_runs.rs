@@ -85,8 +85,60 @@ fn resumes_bit_for_bit(reading: &str) {
         .filter(|l| l.split(',').nth(6) == Some("1"))
         .count();
     assert!(vortices > 0, "no vortex in the test scene:\n{table}");
-    let terms = a["stage_seconds"].as_object().unwrap();
-    assert!(terms.contains_key("vortex_detect") && terms.contains_key("vortex_forces"));
+    let stages = a["stage_seconds"].as_object().unwrap();
+    assert!(stages.contains_key("vortex_detect") && stages.contains_key("vortex_forces"));
+    let terms: Vec<&str> = a["terms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|t| t.as_str())
+        .collect();
+    for t in ["vortex_detection", "magnus", "vortex_interaction"] {
+        assert!(terms.contains(&t), "{terms:?}");
+    }
+}
+
+#[test]
+fn switched_off_forces_are_absent_from_the_step() {
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path();
+    write_scene(d);
+    let off = [
+        "run",
+        "v.toml",
+        "-o",
+        "off",
+        "--quiet",
+        "--steps",
+        "30",
+        "--set",
+        "physics.magnus=false",
+        "--set",
+        "physics.vortex_interaction=false",
+    ];
+    run(d, &off);
+    let m = json(d.join("off/manifest.json"));
+    let terms: Vec<&str> = m["terms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|t| t.as_str())
+        .collect();
+    assert!(terms.contains(&"vortex_detection"));
+    assert!(
+        !terms.contains(&"magnus") && !terms.contains(&"vortex_interaction"),
+        "{terms:?}"
+    );
+    let table = std::fs::read_to_string(d.join("off/vortices.csv")).unwrap();
+    for l in table.lines().skip(1) {
+        let f: Vec<f64> = l
+            .split(',')
+            .skip(11)
+            .take(4)
+            .map(|v| v.parse().unwrap())
+            .collect();
+        assert_eq!(f, vec![0.0; 4], "a force with both switched off: {l}");
+    }
 }
 
 #[test]

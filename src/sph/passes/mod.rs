@@ -101,6 +101,15 @@ pub fn terms(params: &super::params::SolverParams) -> Vec<&'static str> {
     if tf.is_some_and(|t| t.mutual_friction.is_some()) {
         t.push("mutual_friction");
     }
+    if let Some(v) = &params.vortex {
+        t.push("vortex_detection");
+        if v.magnus {
+            t.push("magnus");
+        }
+        if v.interaction {
+            t.push("vortex_interaction");
+        }
+    }
     t
 }
 
