@@ -584,16 +584,7 @@ fn force_arrows(c: &mut Canvas, diag: &Diagnostics, view: &View) {
 /// that the largest force of either kind spans 6 dp.
 fn vortex_marks(c: &mut Canvas, v: &crate::vortex::VortexState, qk: f64, dp: f64, view: &View) {
     let px = dp / view.cm_per_pixel;
-    let fmax = v
-        .clusters
-        .iter()
-        .flat_map(|c| {
-            [
-                c.magnus.0.hypot(c.magnus.1),
-                c.interaction.0.hypot(c.interaction.1),
-            ]
-        })
-        .fold(0.0, f64::max);
+    let fmax = v.largest_force();
     let thick = (px / 4.0).clamp(1.5, 5.0).round();
     for cl in &v.clusters {
         let p = view.to_px(cl.centre.0, cl.centre.1);

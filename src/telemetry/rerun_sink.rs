@@ -191,16 +191,7 @@ mod imp {
                     .with_labels(labels)
                     .with_colors(cols),
             );
-            let fmax = v
-                .clusters
-                .iter()
-                .flat_map(|c| {
-                    [
-                        c.magnus.0.hypot(c.magnus.1),
-                        c.interaction.0.hypot(c.interaction.1),
-                    ]
-                })
-                .fold(0.0, f64::max);
+            let fmax = v.largest_force();
             if fmax > 0.0 {
                 let span = 6.0 * fc.dp / fmax;
                 for (path, pick, col) in [

@@ -9,6 +9,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::buckets::Buckets;
 use crate::sph::kernel::CubicSpline;
 
 /// One edge of a cell boundary: midpoint (cm) and unit tangent along the counter-clockwise
@@ -79,13 +80,7 @@ pub struct Superfluid<'a> {
     vx: &'a [f64],
     vy: &'a [f64],
     vol: &'a [f64],
-    cell: f64,
-    x0: f64,
-    y0: f64,
-    nx: i64,
-    ny: i64,
-    start: Vec<u32>,
-    items: Vec<u32>,
+    grid: Buckets,
     kernel: CubicSpline<f64>,
 }
 
@@ -99,48 +94,13 @@ impl<'a> Superfluid<'a> {
         vol: &'a [f64],
         h: f64,
     ) -> Self {
-        let cell = 2.0 * h;
-        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
-        for k in 0..x.len() {
-            (x0, y0, x1, y1) = (x0.min(x[k]), y0.min(y[k]), x1.max(x[k]), y1.max(y[k]));
-        }
-        if x.is_empty() {
-            (x0, y0, x1, y1) = (0.0, 0.0, 0.0, 0.0);
-        }
-        let nx = ((x1 - x0) / cell).floor() as i64 + 1;
-        let ny = ((y1 - y0) / cell).floor() as i64 + 1;
-        let bucket = |k: usize| {
-            let bx = (((x[k] - x0) / cell).floor() as i64).clamp(0, nx - 1);
-            let by = (((y[k] - y0) / cell).floor() as i64).clamp(0, ny - 1);
-            (by * nx + bx) as usize
-        };
-        let mut start = vec![0u32; (nx * ny) as usize + 1];
-        for k in 0..x.len() {
-            start[bucket(k) + 1] += 1;
-        }
-        for k in 1..start.len() {
-            start[k] += start[k - 1];
-        }
-        let mut fill = start.clone();
-        let mut items = vec![0u32; x.len()];
-        for k in 0..x.len() {
-            let b = bucket(k);
-            items[fill[b] as usize] = k as u32;
-            fill[b] += 1;
-        }
         Superfluid {
             x,
             y,
             vx,
             vy,
             vol,
-            cell,
-            x0,
-            y0,
-            nx,
-            ny,
-            start,
-            items,
+            grid: Buckets::new(x.len(), |k| (x[k], y[k]), |_| 2.0 * h),
             kernel: CubicSpline::new(h),
         }
     }
@@ -148,13 +108,12 @@ impl<'a> Superfluid<'a> {
     /// The Shepard-interpolated superfluid velocity at (px, py); zero where no superfluid
     /// particle lies within 2h.
     pub fn velocity(&self, px: f64, py: f64) -> (f64, f64) {
-        let bx = ((px - self.x0) / self.cell).floor() as i64;
-        let by = ((py - self.y0) / self.cell).floor() as i64;
+        let g = &self.grid;
+        let (bx, by) = g.of(px, py);
         let (mut sw, mut sx, mut sy) = (0.0, 0.0, 0.0);
-        for y in (by - 1).max(0)..=(by + 1).min(self.ny - 1) {
-            for x in (bx - 1).max(0)..=(bx + 1).min(self.nx - 1) {
-                let b = (y * self.nx + x) as usize;
-                for &k in &self.items[self.start[b] as usize..self.start[b + 1] as usize] {
+        for y in (by - 1).max(0)..=(by + 1).min(g.ny - 1) {
+            for x in (bx - 1).max(0)..=(bx + 1).min(g.nx - 1) {
+                for &k in g.items(x, y) {
                     let k = k as usize;
                     let r = (self.x[k] - px).hypot(self.y[k] - py);
                     let w = self.kernel.w(r) * self.vol[k];

@@ -15,6 +15,8 @@
 
 use std::collections::VecDeque;
 
+use super::buckets::Buckets;
+
 pub use crate::sph::params::LeafMethod as Method;
 
 /// The detection's input: normal (non-wall) particles and the mesh they are binned on.
@@ -323,61 +325,24 @@ pub fn occupied(input: &Input) -> (u32, Vec<bool>) {
     (side, out)
 }
 
-/// Nearest-site lookup on a bucket grid.
+/// Nearest-site lookup on a bucket grid of about one site per bucket.
 struct Sites<'a> {
     centres: &'a [(f64, f64)],
-    cell: f64,
-    x0: f64,
-    y0: f64,
-    nx: i64,
-    ny: i64,
-    start: Vec<u32>,
-    items: Vec<u32>,
+    grid: Buckets,
 }
 
 impl<'a> Sites<'a> {
     fn new(centres: &'a [(f64, f64)], dp: f64) -> Self {
-        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
-        for &(x, y) in centres {
-            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
-        }
-        if centres.is_empty() {
-            (x0, y0, x1, y1) = (0.0, 0.0, 0.0, 0.0);
-        }
-        // about one site per bucket
-        let area = ((x1 - x0) * (y1 - y0)).max(dp * dp);
-        let cell = (area / centres.len().max(1) as f64).sqrt().max(dp);
-        let nx = ((x1 - x0) / cell).floor() as i64 + 1;
-        let ny = ((y1 - y0) / cell).floor() as i64 + 1;
-        let bucket = |&(x, y): &(f64, f64)| {
-            let bx = (((x - x0) / cell).floor() as i64).clamp(0, nx - 1);
-            let by = (((y - y0) / cell).floor() as i64).clamp(0, ny - 1);
-            (by * nx + bx) as usize
-        };
-        let mut count = vec![0u32; (nx * ny) as usize + 1];
-        for c in centres {
-            count[bucket(c) + 1] += 1;
-        }
-        for k in 1..count.len() {
-            count[k] += count[k - 1];
-        }
-        let mut fill = count.clone();
-        let mut items = vec![0u32; centres.len()];
-        for (i, c) in centres.iter().enumerate() {
-            let b = bucket(c);
-            items[fill[b] as usize] = i as u32;
-            fill[b] += 1;
-        }
-        Sites {
-            centres,
-            cell,
-            x0,
-            y0,
-            nx,
-            ny,
-            start: count,
-            items,
-        }
+        let n = centres.len();
+        let grid = Buckets::new(
+            n,
+            |k| centres[k],
+            |(x0, y0, x1, y1)| {
+                let area = ((x1 - x0) * (y1 - y0)).max(dp * dp);
+                (area / n.max(1) as f64).sqrt().max(dp)
+            },
+        );
+        Sites { centres, grid }
     }
 
     /// Index of the site nearest to `q` (lowest index on ties); 0 when there is none. The
@@ -387,17 +352,17 @@ impl<'a> Sites<'a> {
         if self.centres.is_empty() {
             return 0;
         }
-        let bx = (((qx - self.x0) / self.cell).floor() as i64).clamp(0, self.nx - 1);
-        let by = (((qy - self.y0) / self.cell).floor() as i64).clamp(0, self.ny - 1);
+        let g = &self.grid;
+        let (bx, by) = g.of(qx, qy);
+        let (bx, by) = (bx.clamp(0, g.nx - 1), by.clamp(0, g.ny - 1));
         let mut best = (f64::MAX, usize::MAX);
         let mut ring = 0i64;
         loop {
-            let (ylo, yhi) = ((by - ring).max(0), (by + ring).min(self.ny - 1));
-            let (xlo, xhi) = ((bx - ring).max(0), (bx + ring).min(self.nx - 1));
+            let (ylo, yhi) = ((by - ring).max(0), (by + ring).min(g.ny - 1));
+            let (xlo, xhi) = ((bx - ring).max(0), (bx + ring).min(g.nx - 1));
             for y in ylo..=yhi {
                 let mut visit = |x: i64| {
-                    let b = (y * self.nx + x) as usize;
-                    for &i in &self.items[self.start[b] as usize..self.start[b + 1] as usize] {
+                    for &i in g.items(x, y) {
                         let (cx, cy) = self.centres[i as usize];
                         let d = (cx - qx).powi(2) + (cy - qy).powi(2);
                         let i = i as usize;
@@ -418,8 +383,8 @@ impl<'a> Sites<'a> {
                     }
                 }
             }
-            let covered = xlo == 0 && ylo == 0 && xhi == self.nx - 1 && yhi == self.ny - 1;
-            if best.1 != usize::MAX && (best.0.sqrt() <= ring as f64 * self.cell || covered) {
+            let covered = xlo == 0 && ylo == 0 && xhi == g.nx - 1 && yhi == g.ny - 1;
+            if best.1 != usize::MAX && (best.0.sqrt() <= ring as f64 * g.cell || covered) {
                 return best.1;
             }
             if covered {

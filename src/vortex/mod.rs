@@ -9,6 +9,7 @@
 //! Between detections (`detect_every` > 1) the membership is kept by particle id; Γ, the centres
 //! and the forces are recomputed every step from it.
 
+pub mod buckets;
 pub mod contour;
 pub mod detect;
 pub mod interaction_tsuzuki2021;
@@ -106,6 +107,20 @@ impl VortexState {
             .iter()
             .filter(|c| c.is_vortex(q_kappa))
             .count()
+    }
+
+    /// The largest Magnus force or repulsion on any cluster (dyn/cm), the scale of the arrows
+    /// that frames and Rerun draw.
+    pub fn largest_force(&self) -> f64 {
+        self.clusters
+            .iter()
+            .flat_map(|c| {
+                [
+                    c.magnus.0.hypot(c.magnus.1),
+                    c.interaction.0.hypot(c.interaction.1),
+                ]
+            })
+            .fold(0.0, f64::max)
     }
 
     /// Bytes for a checkpoint (JSON: f64 values round-trip exactly).
