@@ -58,6 +58,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
                 results: a.results,
                 summary: a.summary,
                 circulation: a.circulation,
+                whole: a.whole_image,
             })?;
             Ok(ExitCode::SUCCESS)
         }

@@ -236,6 +236,10 @@ pub struct CountCliArgs {
     /// A 16-bit circulation-density frame (with its sidecar) to integrate over each particle.
     #[arg(long, value_name = "FRAME.png")]
     pub circulation: Option<PathBuf>,
+    /// Count the whole image. By default a he4sph frame is counted within its field of view,
+    /// the title and key margins its sidecar names left out (centroids stay in image pixels).
+    #[arg(long)]
+    pub whole_image: bool,
 }
 
 #[derive(Args, Debug)]

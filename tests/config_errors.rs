@@ -404,6 +404,29 @@ fn frame_keys() {
         &["--set", "output.colormap=\"jet\""],
         &["output.colormap", "viridis"],
     );
+    check(
+        "background",
+        OK,
+        &["--set", "output.background=\"grey\""],
+        &["output.background", "black", "white"],
+    );
+    check(
+        "annotate not a boolean",
+        OK,
+        &["--set", "output.annotate=\"yes\""],
+        &["output.annotate", "true or false"],
+    );
+    check(
+        "scale bar without annotations",
+        OK,
+        &[
+            "--set",
+            "output.scale_bar=true",
+            "--set",
+            "output.annotate=false",
+        ],
+        &["output.scale_bar", "output.annotate"],
+    );
 }
 
 /// `--steps 0` used to set `run.max_steps = 0`, which means "no limit", and so ran to the scene's

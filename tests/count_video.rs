@@ -313,3 +313,68 @@ fn count_analyses_a_tiff_stack_slice_by_slice() {
         ]
     );
 }
+
+/// Annotations change no count: `count` on an annotated frame (title and key in margins) gives
+/// the particles of the same frame drawn bare (`output.annotate = false`), with the same areas
+/// and circulations and centroids moved by the top margin, on a white background too; only
+/// `--whole-image` reads the margins' text and key.
+#[test]
+fn count_leaves_the_annotation_margins_out() {
+    let dir = tempfile::tempdir().unwrap();
+    let (annotated, bare) = (dir.path().join("annotated"), dir.path().join("bare"));
+    let fields = ["species", "circulation"];
+    if !common::run_with_frames(&annotated, 300, 300, 400, &fields, &["--set", "output.scale_bar=true"]) {
+        return;
+    }
+    assert!(common::run_with_frames(&bare, 300, 300, 400, &fields, &["--set", "output.annotate=false"]));
+    let table = |run: &std::path::Path, extra: &[&str]| -> Vec<Vec<f64>> {
+        let frames = run.join("frames");
+        let results = run.join(format!("results{}.csv", extra.len()));
+        let out = he4sph()
+            .arg("count")
+            .arg(frames.join("species_00000300.png"))
+            .args(["--dark", "--min-area", "2", "--results"])
+            .arg(&results)
+            .arg("--circulation")
+            .arg(frames.join("circulation_00000300.png"))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert_success(&out);
+        std::fs::read_to_string(&results)
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| {
+                l.split(',')
+                    .skip(1)
+                    .take(8)
+                    .map(|v| v.parse().unwrap())
+                    .collect()
+            })
+            .collect()
+    };
+    let meta = common::json(annotated.join("frames/species_00000300.json"));
+    let top = meta["margin_px"]["top"].as_f64().unwrap();
+    let right = meta["margin_px"]["right"].as_u64().unwrap();
+    assert!(top > 0.0 && right > 0, "{meta}");
+    let bare_meta = common::json(bare.join("frames/species_00000300.json"));
+    assert_eq!(
+        meta["width"].as_u64().unwrap(),
+        bare_meta["width"].as_u64().unwrap() + right
+    );
+    let a = table(&annotated, &[]);
+    let b = table(&bare, &[]);
+    assert!(a.len() > 50, "{} particles", a.len());
+    assert_eq!(a.len(), b.len());
+    for (ra, rb) in a.iter().zip(&b) {
+        // area, x, y, perimeter, circularity, cm², Γ, Γ/κ
+        assert_eq!(ra[0], rb[0]);
+        assert!((ra[1] - rb[1]).abs() < 1e-9 && (ra[2] - top - rb[2]).abs() < 1e-9);
+        assert_eq!(&ra[3..], &rb[3..]);
+    }
+    // the whole image holds the title's letters and the key as well, and its light text moves
+    // the automatic threshold above the normal fluid: another count altogether
+    let whole = table(&annotated, &["--whole-image"]);
+    assert!(whole.len() != a.len(), "{} vs {}", whole.len(), a.len());
+}

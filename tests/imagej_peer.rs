@@ -63,6 +63,7 @@ fn imagej(
     image: &Path,
     method: &str,
     dark: bool,
+    crop: Option<(u32, u32, u32, u32)>,
 ) -> Vec<(Vec<IjParticle>, (f64, f64))> {
     let csv = image.with_extension(format!("{method}{}.csv", if dark { "-dark" } else { "" }));
     let macro_path = common::root("tests/imagej/analyze.ijm");
@@ -72,10 +73,12 @@ fn imagej(
         .arg("-batch")
         .arg(&macro_path)
         .arg(format!(
-            "{} {} {method} {}",
+            "{} {} {method} {}{}",
             image.display(),
             csv.display(),
-            if dark { 1 } else { 0 }
+            if dark { 1 } else { 0 },
+            crop.map(|(x, y, w, h)| format!(" {x} {y} {w} {h}"))
+                .unwrap_or_default()
         ))
         .output()
         .expect("start ImageJ");
@@ -119,8 +122,16 @@ fn compare_slices(jar: &Path, image: &Path, method: Method, dark: bool) -> Agree
         Method::IsoData => "IsoData",
         Method::Level(_) => unreachable!(),
     };
-    let ij_slices = imagej(jar, image, name, dark);
-    let slices = load_image(image).unwrap();
+    // a he4sph frame is counted within its field of view, as `count` does: ImageJ crops the
+    // rectangle its sidecar gives
+    let meta = he4sph::output::frame_meta::FrameMeta::for_image(image).unwrap();
+    let crop = meta.as_ref().map(|m| m.field_rect());
+    let ij_slices = imagej(jar, image, name, dark, crop);
+    let slices: Vec<_> = load_image(image)
+        .unwrap()
+        .iter()
+        .map(|img| he4sph::analysis::count::field_of_view(img, meta.as_ref(), false).0)
+        .collect();
     assert_eq!(slices.len(), ij_slices.len(), "{}: slices", image.display());
     let mut agreement = Vec::new();
     for (s, (img, (ij, (lower, upper)))) in slices.iter().zip(ij_slices).enumerate() {

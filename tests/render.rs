@@ -177,6 +177,42 @@ fn golden_frames() {
         assert_eq!(f.meta.field, field.name());
         sidecar_matches_state(&f.meta, &scene, &s);
         golden(field.name(), &f.image);
+        // the annotations lie outside the field: its pixels are those of a bare frame
+        let bare = frame::render(
+            &gpu,
+            &ctx,
+            &view,
+            &FrameSettings {
+                annotate: false,
+                ..settings.clone()
+            },
+            field,
+        )
+        .unwrap();
+        assert_eq!(bare.meta.margin_px, Default::default());
+        assert_eq!((bare.meta.width, bare.meta.height), (view.width, view.height));
+        assert!(
+            rgb(&f.field_of_view()) == rgb(&bare.image),
+            "{}: the annotated frame's field of view differs from the bare frame",
+            field.name()
+        );
+        let m = f.meta.margin_px;
+        assert!(m.top > 0 && m.right > 0, "{m:?}");
+        assert_eq!(f.meta.field_rect(), (m.left, m.top, view.width, view.height));
+        // the sidecar's origin is the image's corner: the field's corner sits m.top pixels down
+        assert!((f.meta.origin_y_cm - m.top as f64 * view.cm_per_pixel - view.origin_y).abs() < 1e-12);
+        assert!((f.meta.origin_x_cm + m.left as f64 * view.cm_per_pixel - view.origin_x).abs() < 1e-12);
+    }
+    // the same frames on white, for print, with a scale bar
+    let white = FrameSettings {
+        background: he4sph::colour::Background::White,
+        scale_bar: true,
+        ..settings.clone()
+    };
+    for field in [Field::Speed, Field::Species] {
+        let f = frame::render(&gpu, &ctx, &view, &white, field).unwrap();
+        assert_eq!(f.meta.background, "white");
+        golden(&format!("{}-white", field.name()), &f.image);
     }
 }
 
@@ -194,7 +230,7 @@ fn sidecar_matches_state(
             let lo = fluid.iter().map(|&k| s.p[k]).fold(f64::MAX, f64::min);
             let hi = fluid.iter().map(|&k| s.p[k]).fold(f64::MIN, f64::max);
             assert!(close(m.value_min, lo) && close(m.value_max, hi), "{m:?}");
-            assert_eq!(m.units, "dyn/cm^2");
+            assert_eq!(m.units, "Ba");
         }
         "speed" => {
             // the default top of the scale: 1.2 ΩR
@@ -281,7 +317,7 @@ fn discs_have_their_true_size_at_any_width() {
         )
         .unwrap();
         let a = analyze(
-            &grey_of(&f.image),
+            &grey_of(&f.field_of_view()),
             &CountOptions {
                 method: Method::Level(150),
                 dark: true,
@@ -319,7 +355,8 @@ fn circulation_frame_integrates_to_the_solver_sum() {
     let view = View::fit(&s, ctx.dp, settings.width);
     let species = frame::render(&gpu, &ctx, &view, &settings, Field::Species).unwrap();
     let circ = frame::render(&gpu, &ctx, &view, &settings, Field::Circulation).unwrap();
-    let Image::Grey16 { data, .. } = &circ.image else {
+    let circ_field = circ.field_of_view();
+    let Image::Grey16 { data, .. } = &circ_field else {
         panic!("grey16 expected")
     };
     let scale = circ.meta.scale.unwrap();
@@ -333,7 +370,7 @@ fn circulation_frame_integrates_to_the_solver_sum() {
         "{image_total} vs {total}"
     );
     let a = analyze(
-        &grey_of(&species.image),
+        &grey_of(&species.field_of_view()),
         &CountOptions {
             dark: true,
             ..Default::default()
@@ -383,10 +420,15 @@ fn species_frame_count_matches_solver_clusters() {
         return;
     }
     let frame = run.join("frames/species_00001500.png");
-    let img = he4sph::analysis::count::load_png(&frame).unwrap();
     let meta = he4sph::output::frame_meta::FrameMeta::for_image(&frame)
         .unwrap()
         .unwrap();
+    // the field of view, as `count` reads it
+    let (img, _) = he4sph::analysis::count::field_of_view(
+        &he4sph::analysis::count::load_png(&frame).unwrap(),
+        Some(&meta),
+        false,
+    );
     let dp = 0.2 / 80.0;
     let single = dp * dp / meta.pixel_area();
     let a = analyze(

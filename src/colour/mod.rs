@@ -61,8 +61,72 @@ impl ColourMap {
     }
 }
 
-/// Background outside all particles.
+/// Background outside all particles (the default `output.background`).
 pub const BACKGROUND: [u8; 3] = [0, 0, 0];
+
+/// `output.background`: the colour outside the particles and of the annotation margins, and the
+/// ink that suits it. Black is the default and the one to count on: the species frame's normal
+/// fluid is then the brightest thing in it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Background {
+    #[default]
+    Black,
+    White,
+}
+
+impl Background {
+    pub const NAMES: &'static [&'static str] = &["black", "white"];
+
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "black" => Some(Self::Black),
+            "white" => Some(Self::White),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Black => "black",
+            Self::White => "white",
+        }
+    }
+
+    /// The fill colour.
+    pub fn fill(self) -> [u8; 3] {
+        match self {
+            Self::Black => BACKGROUND,
+            Self::White => [255, 255, 255],
+        }
+    }
+
+    /// Text and lines on it.
+    pub fn ink(self) -> [u8; 3] {
+        match self {
+            Self::Black => [235, 235, 235],
+            Self::White => [20, 20, 20],
+        }
+    }
+
+    /// Secondary marks on it (sub-quantum cluster centres, tick marks' faint kin).
+    pub fn faint(self) -> [u8; 3] {
+        match self {
+            Self::Black => [150, 150, 150],
+            Self::White => [120, 120, 120],
+        }
+    }
+
+    /// A sequential colour map's colour for an arrow of relative strength t ∈ [0, 1]: strong
+    /// arrows light on black, dark on white, and never the background's own end of the map.
+    pub fn arrow(self, map: ColourMap, t: f64) -> [u8; 3] {
+        let t = t.clamp(0.0, 1.0);
+        match self {
+            Self::Black => map.at(0.35 + 0.65 * t),
+            Self::White => map.at(0.7 * (1.0 - t)),
+        }
+    }
+}
 /// Species colours (paper Fig. 2 style): normal particles bright, superfluid dark blue, walls
 /// grey. Their grey levels (ImageJ's (R+G+B)/3: 162, 72, 90) put the normal fluid alone above any
 /// automatic threshold, so a species frame can be counted as it is.

@@ -11,7 +11,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::colour::ColourMap;
+use crate::colour::{Background, ColourMap};
 pub use frames::Field;
 use reader::{set_dotted, Reader};
 pub use reader::{ConfigError, Range};
@@ -124,6 +124,15 @@ pub struct OutputSection {
     pub cluster_link: f64,
     /// Smallest cluster (particles) drawn as one in `cluster` and `forces`. Default 5.
     pub cluster_min: u64,
+    /// A title line (field, time, step, scene) above each frame and a key on its right (colour
+    /// bar with quantity, unit and ticks; legend arrows; swatches), in margins outside the field
+    /// of view that `count` leaves out. Default true.
+    pub annotate: bool,
+    /// Colour outside the particles and of the margins: "black" or "white" (for print). Count
+    /// species frames on black. Default "black".
+    pub background: Background,
+    /// A length bar (µm or mm) in the key; needs `annotate`. Default false.
+    pub scale_bar: bool,
 }
 
 impl Default for OutputSection {
@@ -142,6 +151,9 @@ impl Default for OutputSection {
             arrows_across: 24,
             cluster_link: 1.2,
             cluster_min: 5,
+            annotate: true,
+            background: Background::Black,
+            scale_bar: false,
         }
     }
 }
@@ -436,6 +448,14 @@ impl Scene {
                 Range::closed(0.5, 5.0, "dp"),
             )?,
             cluster_min: r.u64("output.cluster_min", d.cluster_min, 1, 1 << 30)?,
+            annotate: r.bool("output.annotate", d.annotate)?,
+            background: Background::parse(&r.choice(
+                "output.background",
+                d.background.name(),
+                Background::NAMES,
+            )?)
+            .unwrap_or_default(),
+            scale_bar: r.bool("output.scale_bar", d.scale_bar)?,
         };
         let d = SphSection::default();
         let sph = SphSection {
@@ -573,6 +593,13 @@ impl Scene {
 
     /// Checks between fields.
     fn check_consistency(&self) -> Result<(), ConfigError> {
+        if self.output.scale_bar && !self.output.annotate {
+            return Err(ConfigError::new(
+                &self.file,
+                "output.scale_bar",
+                "`output.scale_bar = true` draws the bar in the frame's key, which `output.annotate = false` leaves out; set `output.annotate = true` or drop the scale bar",
+            ));
+        }
         if self.vortex.enabled && self.kind != SceneKind::RotatingCylinder {
             return Err(ConfigError::new(
                 &self.file,

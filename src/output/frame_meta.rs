@@ -7,7 +7,19 @@ use serde::{Deserialize, Serialize};
 
 /// Sidecar format name and version.
 pub const FORMAT: &str = "he4sph-frame";
-pub const VERSION: u32 = 1;
+/// Version 2 added the annotation margins (`margin_px`) and `background`; version 1 sidecars
+/// still read, their colour bar (`colour_bar_px`) taken as the right margin.
+pub const VERSION: u32 = 2;
+
+/// The annotation margins of a frame (px): the title above the field of view, the colour bar,
+/// legends and scale bar on its right. All zero with `output.annotate = false`.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+pub struct Margins {
+    pub left: u32,
+    pub top: u32,
+    pub right: u32,
+    pub bottom: u32,
+}
 
 /// Everything needed to measure a frame.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -23,8 +35,9 @@ pub struct FrameMeta {
     pub height: u32,
     /// Edge of one pixel (cm).
     pub cm_per_pixel: f64,
-    /// Physical position (cm) of the image's top-left corner; x grows to the right, y upward, so
-    /// pixel (i, j) covers x ∈ origin_x + [i, i+1]·cm_per_pixel, y ∈ origin_y − [j, j+1]·cm_per_pixel.
+    /// Physical position (cm) of the image's top-left corner (of the whole image, margins
+    /// included); x grows to the right, y upward, so pixel (i, j) covers
+    /// x ∈ origin_x + [i, i+1]·cm_per_pixel, y ∈ origin_y − [j, j+1]·cm_per_pixel.
     pub origin_x_cm: f64,
     pub origin_y_cm: f64,
     /// `rgb8` (colour map, with colour bar and overlays) or `grey16` (raw scaled values).
@@ -43,8 +56,15 @@ pub struct FrameMeta {
     /// Disc radius drawn for a particle of volume V: r = radius_factor · √(V/π).
     pub radius_factor: f64,
     pub particles: u64,
-    /// Pixels reserved on the right for the colour bar (not part of the field of view).
+    /// Version 1 only: pixels of the colour bar on the right (now part of `margin_px`).
+    #[serde(default, skip_serializing)]
     pub colour_bar_px: u32,
+    /// The annotation margins around the field of view; `count` leaves them out by default.
+    #[serde(default)]
+    pub margin_px: Margins,
+    /// `black` or `white` (`output.background`).
+    #[serde(default = "black")]
+    pub background: String,
     /// Overlays drawn on top (e.g. `velocity_arrows`, `rotational_force_arrows`).
     pub overlays: Vec<String>,
 }
@@ -73,8 +93,31 @@ impl FrameMeta {
             .map_err(|e| format!("{}: not a he4sph frame sidecar ({e})", p.display()))
     }
 
+    /// The field of view inside the image: (left, top, width, height) in px, the margins left
+    /// out. For a version 1 sidecar, the image less its colour bar.
+    pub fn field_rect(&self) -> (u32, u32, u32, u32) {
+        let m = if self.version < 2 {
+            Margins {
+                right: self.colour_bar_px,
+                ..Margins::default()
+            }
+        } else {
+            self.margin_px
+        };
+        (
+            m.left.min(self.width),
+            m.top.min(self.height),
+            self.width.saturating_sub(m.left + m.right),
+            self.height.saturating_sub(m.top + m.bottom),
+        )
+    }
+
     /// Area of one pixel (cm²).
     pub fn pixel_area(&self) -> f64 {
         self.cm_per_pixel * self.cm_per_pixel
     }
+}
+
+fn black() -> String {
+    "black".into()
 }

@@ -1,9 +1,7 @@
-//! Host-side drawing on a read-back frame: arrows, the colour bar and its labels (a 3×5 pixel
-//! font, scaled). Only a few hundred primitives per frame, so the CPU draws them.
+//! Host-side drawing on a read-back frame: lines, arrows and crosses (text is `text.rs`, the key
+//! `annotate.rs`). Only a few hundred primitives per frame, so the CPU draws them.
 
 use glam::DVec2;
-
-use crate::colour::ColourMap;
 
 /// An RGB image, row-major from the top-left.
 #[derive(Clone, Debug)]
@@ -34,19 +32,38 @@ impl Canvas {
         [self.rgb[k], self.rgb[k + 1], self.rgb[k + 2]]
     }
 
-    /// Copies `src` into this canvas with its top-left at (x0, y0).
+    /// Copies `src` into this canvas with its top-left at (x0, y0); `src` must fit.
     pub fn blit(&mut self, src: &Canvas, x0: u32, y0: u32) {
-        for y in 0..src.height {
-            for x in 0..src.width {
-                self.put((x0 + x) as i64, (y0 + y) as i64, src.get(x, y));
-            }
+        assert!(x0 + src.width <= self.width && y0 + src.height <= self.height);
+        let (w, sw) = (self.width as usize * 3, src.width as usize * 3);
+        for y in 0..src.height as usize {
+            let at = (y0 as usize + y) * w + x0 as usize * 3;
+            self.rgb[at..at + sw].copy_from_slice(&src.rgb[y * sw..(y + 1) * sw]);
         }
     }
 
-    /// Darkens every pixel towards black by `f` (0 = unchanged), to set arrows off.
-    pub fn dim(&mut self, f: f64) {
-        for v in &mut self.rgb {
-            *v = (*v as f64 * (1.0 - f)) as u8;
+    /// The rectangle of `w` × `h` pixels at (x0, y0), which must lie inside.
+    pub fn crop(&self, x0: u32, y0: u32, w: u32, h: u32) -> Canvas {
+        assert!(x0 + w <= self.width && y0 + h <= self.height);
+        let mut rgb = Vec::with_capacity(w as usize * h as usize * 3);
+        for y in y0..y0 + h {
+            let at = (y as usize * self.width as usize + x0 as usize) * 3;
+            rgb.extend_from_slice(&self.rgb[at..at + w as usize * 3]);
+        }
+        Canvas {
+            width: w,
+            height: h,
+            rgb,
+        }
+    }
+
+    /// Moves every pixel towards `towards` by `f` (0 = unchanged), to set arrows off: towards
+    /// the background, so the particles fade into it on black and on white alike.
+    pub fn fade(&mut self, towards: [u8; 3], f: f64) {
+        for px in self.rgb.chunks_exact_mut(3) {
+            for (v, t) in px.iter_mut().zip(towards) {
+                *v = (*v as f64 + (t as f64 - *v as f64) * f) as u8;
+            }
         }
     }
 
@@ -89,89 +106,6 @@ impl Canvas {
             self.line(head, head + hl * back, thick, c);
         }
     }
-
-    /// Text in a 3×5 font scaled by `scale`; supports digits, `.`, `-`, `+`, `e` and space.
-    pub fn text(&mut self, s: &str, x: i64, y: i64, scale: i64, c: [u8; 3]) {
-        let mut cx = x;
-        for ch in s.chars() {
-            let rows = glyph(ch);
-            for (r, bits) in rows.iter().enumerate() {
-                for col in 0..3 {
-                    if bits & (0b100 >> col) != 0 {
-                        for sy in 0..scale {
-                            for sx in 0..scale {
-                                self.put(cx + col * scale + sx, y + r as i64 * scale + sy, c);
-                            }
-                        }
-                    }
-                }
-            }
-            cx += 4 * scale;
-        }
-    }
-}
-
-fn glyph(c: char) -> [u8; 5] {
-    match c {
-        '0' => [0b111, 0b101, 0b101, 0b101, 0b111],
-        '1' => [0b010, 0b110, 0b010, 0b010, 0b111],
-        '2' => [0b111, 0b001, 0b111, 0b100, 0b111],
-        '3' => [0b111, 0b001, 0b011, 0b001, 0b111],
-        '4' => [0b101, 0b101, 0b111, 0b001, 0b001],
-        '5' => [0b111, 0b100, 0b111, 0b001, 0b111],
-        '6' => [0b111, 0b100, 0b111, 0b101, 0b111],
-        '7' => [0b111, 0b001, 0b010, 0b010, 0b010],
-        '8' => [0b111, 0b101, 0b111, 0b101, 0b111],
-        '9' => [0b111, 0b101, 0b111, 0b001, 0b111],
-        '.' => [0b000, 0b000, 0b000, 0b000, 0b010],
-        '-' => [0b000, 0b000, 0b111, 0b000, 0b000],
-        '+' => [0b000, 0b010, 0b111, 0b010, 0b000],
-        'e' => [0b000, 0b111, 0b111, 0b100, 0b111],
-        _ => [0; 5],
-    }
-}
-
-/// A compact number for a colour-bar label.
-pub fn label(v: f64) -> String {
-    if v == 0.0 {
-        "0".into()
-    } else if (1e-2..1e4).contains(&v.abs()) {
-        let s = format!("{v:.3}");
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        format!("{v:.2e}")
-    }
-}
-
-/// Width (px) of the colour-bar strip for a frame of height `h`.
-pub fn bar_width(h: u32) -> u32 {
-    (h / 8).clamp(40, 160)
-}
-
-/// Draws a vertical colour bar in the strip at x ≥ x0: the map from `vmin` (bottom) to `vmax`
-/// (top), with both ends labelled.
-pub fn colour_bar(c: &mut Canvas, x0: u32, map: ColourMap, vmin: f64, vmax: f64) {
-    let h = c.height as i64;
-    let strip = c.width - x0;
-    let scale = (h / 200).clamp(1, 4);
-    let margin = 8 * scale;
-    let bw = (strip as i64 / 4).max(4);
-    let (top, bottom) = (margin + 7 * scale, h - margin - 7 * scale);
-    if bottom <= top {
-        return;
-    }
-    let bx = x0 as i64 + (strip as i64 - bw) / 2;
-    for y in top..bottom {
-        let t = (bottom - 1 - y) as f64 / (bottom - 1 - top).max(1) as f64;
-        let col = map.at(t);
-        for x in bx..bx + bw {
-            c.put(x, y, col);
-        }
-    }
-    let white = [230, 230, 230];
-    let lx = x0 as i64 + 2 * scale;
-    c.text(&label(vmax), lx, top - 6 * scale, scale, white);
-    c.text(&label(vmin), lx, bottom + scale, scale, white);
 }
 
 #[cfg(test)]
@@ -189,12 +123,5 @@ mod tests {
         );
         assert_eq!(c.get(20, 20), [255, 0, 0]);
         assert_eq!(c.get(20, 5), [0, 0, 0]);
-    }
-
-    #[test]
-    fn labels_are_short() {
-        assert_eq!(label(0.5), "0.5");
-        assert_eq!(label(12.0), "12");
-        assert_eq!(label(1.5e-5), "1.50e-5");
     }
 }

@@ -1,17 +1,19 @@
 //! One frame of one field: the particles of a snapshot turned into splat inputs, drawn on the
-//! device, then finished on the host (colour bar, arrows) and encoded as PNG with its sidecar.
+//! device, then finished on the host (arrows and marks on the field; title and key in margins
+//! around it, `annotate.rs`) and encoded as PNG with its sidecar.
 
 use glam::DVec2;
 
 use crate::analysis::diagnostics::{self, CellGrid, Diagnostics};
-use crate::colour::{self, ColourMap};
+use crate::colour::{self, Background, ColourMap};
 pub use crate::config::Field;
 use crate::config::OutputSection;
-use crate::output::frame_meta::{FrameMeta, FORMAT, VERSION};
+use crate::output::frame_meta::{FrameMeta, Margins, FORMAT, VERSION};
 use crate::sph::state::{Kind, Snapshot};
 
+use super::annotate::{self, Annotation, Key, Ramp};
 use super::colormap;
-use super::draw::{self, Canvas};
+use super::draw::Canvas;
 use super::splat::{Gpu, GpuParticle, Shade};
 
 /// Frame settings resolved from `[output]`.
@@ -32,6 +34,12 @@ pub struct FrameSettings {
     pub cluster_link: f64,
     /// Smallest cluster (particles) that gets an id colour and a force arrow.
     pub cluster_min: usize,
+    /// Title and key in margins outside the field of view (`output.annotate`).
+    pub annotate: bool,
+    /// Colour outside the particles and of the margins (`output.background`).
+    pub background: Background,
+    /// A length bar in the key (`output.scale_bar`; needs `annotate`).
+    pub scale_bar: bool,
 }
 
 impl From<&OutputSection> for FrameSettings {
@@ -46,6 +54,9 @@ impl From<&OutputSection> for FrameSettings {
             arrows_across: o.arrows_across as u32,
             cluster_link: o.cluster_link,
             cluster_min: o.cluster_min as usize,
+            annotate: o.annotate,
+            background: o.background,
+            scale_bar: o.scale_bar,
         }
     }
 }
@@ -61,6 +72,9 @@ impl Default for FrameSettings {
             arrows_across: 24,
             cluster_link: 1.2,
             cluster_min: 5,
+            annotate: true,
+            background: Background::Black,
+            scale_bar: false,
         }
     }
 }
@@ -147,6 +161,26 @@ pub struct Frame {
     pub meta: FrameMeta,
 }
 
+impl Frame {
+    /// The field of view alone, the annotation margins cut off: the pixels `count` reads.
+    pub fn field_of_view(&self) -> Image {
+        let (x0, y0, w, h) = self.meta.field_rect();
+        match &self.image {
+            Image::Rgb(c) => Image::Rgb(c.crop(x0, y0, w, h)),
+            Image::Grey16 { width, data, .. } => Image::Grey16 {
+                width: w,
+                height: h,
+                data: (y0..y0 + h)
+                    .flat_map(|y| {
+                        let at = (y * width + x0) as usize;
+                        data[at..at + w as usize].iter().copied()
+                    })
+                    .collect(),
+            },
+        }
+    }
+}
+
 fn map_for(field: Field, settings: &FrameSettings) -> ColourMap {
     settings.colormap.unwrap_or(match field {
         Field::Pressure => ColourMap::Coolwarm,
@@ -155,8 +189,8 @@ fn map_for(field: Field, settings: &FrameSettings) -> ColourMap {
     })
 }
 
-fn lut_of(colours: &[[u8; 3]]) -> [u32; 256] {
-    let mut lut = [colormap::pack(colour::BACKGROUND); 256];
+fn lut_of(colours: &[[u8; 3]], bg: [u8; 3]) -> [u32; 256] {
+    let mut lut = [colormap::pack(bg); 256];
     for (k, c) in colours.iter().take(256).enumerate() {
         lut[k] = colormap::pack(*c);
     }
@@ -216,11 +250,16 @@ pub fn draw(
             })
             .collect()
     };
-    let bg = colormap::pack(colour::BACKGROUND);
-    let species_lut = lut_of(&[colour::NORMAL, colour::SUPERFLUID, colour::WALL]);
+    let background = settings.background;
+    let fill = background.fill();
+    let bg = colormap::pack(fill);
+    let species_lut = lut_of(&[colour::NORMAL, colour::SUPERFLUID, colour::WALL], fill);
     let mut overlays = Vec::new();
     let mut units = String::new();
-    let (vmin, vmax, map_name, image, scale, offset);
+    let mut keys = Vec::new();
+    let (vmin, vmax, map_name, scale, offset);
+    // the field of view: RGB, or 16-bit values
+    let field_image: Image;
     match field {
         Field::Vortex => {
             // member → (colour slot, vortex?) by tracking id; slot 0 superfluid, 1 wall, 255
@@ -248,7 +287,7 @@ pub fn draw(
                 Kind::Superfluid => 0.0,
                 Kind::Normal => slot[k] as f32,
             });
-            let mut lut = lut_of(&colours);
+            let mut lut = lut_of(&colours, fill);
             lut[255] = colormap::pack(colour::NORMAL);
             let words = gpu.draw(
                 view.width,
@@ -258,17 +297,19 @@ pub fn draw(
                 &lut,
                 bg,
             )?;
-            let mut c = canvas_of(view, &words, 0);
-            c.dim(0.7);
+            let mut c = canvas_of(view, &words, fill);
+            c.fade(fill, 0.7);
             if let Some((v, qk)) = diag.vortices {
-                vortex_marks(&mut c, v, qk, diag.params.dp, view);
+                keys = vortex_marks(&mut c, v, qk, diag.params.dp, view, background);
                 overlays.push("vortex_centres".to_string());
                 overlays.push("magnus_arrows".to_string());
                 overlays.push("interaction_arrows".to_string());
+            } else {
+                keys.push(Key::Note("no vortex detection in this scene".into()));
             }
             (vmin, vmax) = (0.0, 2.0);
             map_name = "vortex-ids";
-            image = Image::Rgb(c);
+            field_image = Image::Rgb(c);
             (scale, offset) = (None, None);
         }
         Field::Species | Field::Velocity | Field::Forces | Field::Cluster => {
@@ -283,7 +324,7 @@ pub fn draw(
                     Kind::Normal if ids[k] == 0 => 255.0,
                     Kind::Normal => (2 + (ids[k] - 1) % 253) as f32,
                 });
-                let mut lut = lut_of(&colours);
+                let mut lut = lut_of(&colours, fill);
                 lut[255] = colormap::pack(colour::NORMAL);
                 (parts, lut)
             } else {
@@ -297,21 +338,59 @@ pub fn draw(
                 &lut,
                 bg,
             )?;
-            let mut c = canvas_of(view, &words, 0);
+            let mut c = canvas_of(view, &words, fill);
             match field {
                 Field::Velocity => {
-                    c.dim(0.55);
-                    velocity_arrows(&mut c, ctx, view, settings);
+                    c.fade(fill, 0.55);
+                    keys.push(velocity_arrows(&mut c, ctx, view, settings));
+                    keys.push(Key::Note("arrow colour: speed".into()));
                     overlays.push("velocity_arrows".to_string());
                 }
                 Field::Forces => {
-                    c.dim(0.55);
+                    c.fade(fill, 0.55);
                     if diag.params.rotational.is_some() {
-                        force_arrows(&mut c, diag, view);
+                        keys = force_arrows(&mut c, diag, view, background);
                         overlays.push("rotational_force_arrows".to_string());
+                    } else {
+                        keys.push(Key::Note("the rotational force is off in this scene".into()));
                     }
                 }
+                Field::Cluster => {
+                    keys.push(Key::Note(format!(
+                        "{} clusters of ≥ {} particles (link {} dp)",
+                        diag.cluster_count(),
+                        settings.cluster_min,
+                        annotate::format_value(settings.cluster_link)
+                    )));
+                    keys.push(Key::Note("colour: cluster id".into()));
+                    keys.push(Key::Swatch {
+                        colour: colour::NORMAL,
+                        label: "not in a cluster".into(),
+                    });
+                }
                 _ => {}
+            }
+            {
+                let swatch = |c: [u8; 3]| match field {
+                    Field::Velocity | Field::Forces => {
+                        c.map(|v| (v as f64 + (fill[0] as f64 - v as f64) * 0.55) as u8)
+                    }
+                    _ => c,
+                };
+                if field != Field::Cluster {
+                    keys.push(Key::Swatch {
+                        colour: swatch(colour::NORMAL),
+                        label: "normal fluid".into(),
+                    });
+                }
+                keys.push(Key::Swatch {
+                    colour: swatch(colour::SUPERFLUID),
+                    label: "superfluid".into(),
+                });
+                keys.push(Key::Swatch {
+                    colour: swatch(colour::WALL),
+                    label: "wall".into(),
+                });
             }
             (vmin, vmax) = (0.0, 2.0);
             map_name = if field == Field::Cluster {
@@ -319,7 +398,7 @@ pub fn draw(
             } else {
                 "species"
             };
-            image = Image::Rgb(c);
+            field_image = Image::Rgb(c);
             (scale, offset) = (None, None);
         }
         Field::Speed | Field::Spin | Field::Pressure => {
@@ -357,12 +436,12 @@ pub fn draw(
                     }
                 }
             };
-            units = match field {
-                Field::Speed => "cm/s",
-                Field::Spin => "rad/s",
-                _ => "dyn/cm^2",
-            }
-            .into();
+            let (quantity, unit) = match field {
+                Field::Speed => ("speed |v|", "cm/s"),
+                Field::Spin => ("spin ω", "rad/s"),
+                _ => ("pressure p", "Ba"),
+            };
+            units = unit.to_string();
             let map = map_for(field, settings);
             let mut lut = [0u32; 256];
             for (k, l) in lut.iter_mut().enumerate() {
@@ -386,12 +465,16 @@ pub fn draw(
                 &lut,
                 bg,
             )?;
-            let bar = draw::bar_width(view.height);
-            let mut c = canvas_of(view, &words, bar);
-            draw::colour_bar(&mut c, view.width, map, lo, hi);
+            keys.push(Key::Bar {
+                quantity: quantity.into(),
+                unit: units.clone(),
+                ramp: Ramp::Map(map),
+                lo,
+                hi,
+            });
             (vmin, vmax) = (lo, hi);
             map_name = map.name();
-            image = Image::Rgb(c);
+            field_image = Image::Rgb(canvas_of(view, &words, fill));
             (scale, offset) = (None, None);
         }
         Field::Circulation => {
@@ -416,9 +499,16 @@ pub fn draw(
                 .map(|&d| (d.max(0.0) / sc).round().min(65535.0) as u16)
                 .collect();
             units = "1/s".into();
+            keys.push(Key::Bar {
+                quantity: "circulation density".into(),
+                unit: units.clone(),
+                ramp: Ramp::Grey,
+                lo: 0.0,
+                hi,
+            });
             (vmin, vmax) = (0.0, hi);
             map_name = "linear";
-            image = Image::Grey16 {
+            field_image = Image::Grey16 {
                 width: view.width,
                 height: view.height,
                 data,
@@ -426,9 +516,95 @@ pub fn draw(
             (scale, offset) = (Some(sc), Some(0.0));
         }
     }
-    let (w, h) = match &image {
-        Image::Rgb(c) => (c.width, c.height),
-        Image::Grey16 { width, height, .. } => (*width, *height),
+    finish(
+        ctx,
+        view,
+        settings,
+        field,
+        field_image,
+        keys,
+        overlays,
+        FieldScale {
+            vmin,
+            vmax,
+            map_name,
+            units,
+            scale,
+            offset,
+        },
+    )
+}
+
+/// What the sidecar says of a field's values.
+struct FieldScale {
+    vmin: f64,
+    vmax: f64,
+    map_name: &'static str,
+    units: String,
+    scale: Option<f64>,
+    offset: Option<f64>,
+}
+
+/// Puts the field of view into the annotated image (title above, key on the right, unless
+/// `settings.annotate` is off) and writes its sidecar.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    ctx: &FrameContext,
+    view: &View,
+    settings: &FrameSettings,
+    field: Field,
+    field_image: Image,
+    keys: Vec<Key>,
+    overlays: Vec<String>,
+    fs: FieldScale,
+) -> Result<Frame, String> {
+    let m = if settings.annotate {
+        annotate::margins(view.width, view.height)
+    } else {
+        Margins::default()
+    };
+    let (w, h) = (
+        view.width + m.left + m.right,
+        view.height + m.top + m.bottom,
+    );
+    let note = Annotation {
+        title: annotate::title(field.name(), ctx.time, ctx.step, ctx.scene),
+        keys,
+        scale_bar: settings.scale_bar.then_some(view.cm_per_pixel),
+    };
+    let fill = settings.background.fill();
+    let image = match field_image {
+        Image::Rgb(c) if m == Margins::default() => Image::Rgb(c),
+        Image::Rgb(c) => {
+            let mut full = Canvas::new(w, h, fill);
+            full.blit(&c, m.left, m.top);
+            annotate::draw(&mut full, &m, view.width, view.height, settings.background, &note);
+            Image::Rgb(full)
+        }
+        Image::Grey16 { data, .. } if m == Margins::default() => Image::Grey16 {
+            width: w,
+            height: h,
+            data,
+        },
+        Image::Grey16 { data, .. } => {
+            // the key drawn in colour, then read as grey; the field keeps its 16-bit values
+            let mut full = Canvas::new(w, h, fill);
+            annotate::draw(&mut full, &m, view.width, view.height, settings.background, &note);
+            let mut out: Vec<u16> = full
+                .rgb
+                .chunks_exact(3)
+                .map(|p| ((p[0] as u32 + p[1] as u32 + p[2] as u32) / 3 * 257) as u16)
+                .collect();
+            for (y, row) in data.chunks_exact(view.width as usize).enumerate() {
+                let at = (m.top as usize + y) * w as usize + m.left as usize;
+                out[at..at + row.len()].copy_from_slice(row);
+            }
+            Image::Grey16 {
+                width: w,
+                height: h,
+                data: out,
+            }
+        }
     };
     Ok(Frame {
         field,
@@ -442,40 +618,57 @@ pub fn draw(
             width: w,
             height: h,
             cm_per_pixel: view.cm_per_pixel,
-            origin_x_cm: view.origin_x,
-            origin_y_cm: view.origin_y,
-            encoding: if scale.is_some() { "grey16" } else { "rgb8" }.into(),
-            colormap: map_name.into(),
-            value_min: vmin,
-            value_max: vmax,
-            units,
-            scale,
-            offset,
+            origin_x_cm: view.origin_x - m.left as f64 * view.cm_per_pixel,
+            origin_y_cm: view.origin_y + m.top as f64 * view.cm_per_pixel,
+            encoding: if fs.scale.is_some() { "grey16" } else { "rgb8" }.into(),
+            colormap: fs.map_name.into(),
+            value_min: fs.vmin,
+            value_max: fs.vmax,
+            units: fs.units,
+            scale: fs.scale,
+            offset: fs.offset,
             kappa: ctx.kappa,
             radius_factor: settings.radius_factor,
-            particles: n as u64,
-            colour_bar_px: w - view.width,
+            particles: ctx.snapshot.x.len() as u64,
+            colour_bar_px: 0,
+            margin_px: m,
+            background: settings.background.name().into(),
             overlays,
         },
         image,
     })
 }
 
-fn canvas_of(view: &View, words: &[u32], bar: u32) -> Canvas {
-    let w = (view.width + bar) as usize;
-    let mut c = Canvas::new(view.width + bar, view.height, colour::BACKGROUND);
-    for (y, row) in words.chunks_exact(view.width as usize).enumerate() {
-        let out = &mut c.rgb[y * w * 3..(y * w + view.width as usize) * 3];
-        for (px, &word) in out.chunks_exact_mut(3).zip(row) {
-            px.copy_from_slice(&colormap::unpack(word));
-        }
+fn canvas_of(view: &View, words: &[u32], fill: [u8; 3]) -> Canvas {
+    let mut c = Canvas::new(view.width, view.height, fill);
+    for (px, &word) in c.rgb.chunks_exact_mut(3).zip(words) {
+        px.copy_from_slice(&colormap::unpack(word));
     }
     c
 }
 
+/// A legend arrow for arrows that draw `reference` as `ref_len` px: the round value nearest to
+/// `reference` whose arrow fits in `room` px, and that arrow's length.
+fn legend(reference: f64, ref_len: f64, room: f64) -> (f64, f64) {
+    let top = reference * (room / ref_len).min(1.5);
+    let v = annotate::nice_near(reference, top);
+    (v, ref_len * v / reference)
+}
+
+/// Room (px) for a legend arrow in the key of a frame of `view`.
+fn legend_room(view: &View) -> f64 {
+    let m = annotate::margins(view.width, view.height);
+    m.right as f64 - annotate::font_px(view.width, view.height) as f64
+}
+
 /// The velocity grid as arrows, scaled so that the top of the speed scale spans 0.9 of a cell;
-/// colour by speed.
-fn velocity_arrows(c: &mut Canvas, ctx: &FrameContext, view: &View, settings: &FrameSettings) {
+/// colour by speed. Returns the legend arrow.
+fn velocity_arrows(
+    c: &mut Canvas,
+    ctx: &FrameContext,
+    view: &View,
+    settings: &FrameSettings,
+) -> Key {
     let nx = settings.arrows_across.max(1) as usize;
     let cell_px = view.width as f64 / nx as f64;
     let ny = (view.height as f64 / cell_px).ceil() as usize;
@@ -494,6 +687,7 @@ fn velocity_arrows(c: &mut Canvas, ctx: &FrameContext, view: &View, settings: &F
         1.2 * ctx.reference_speed.max(1e-30)
     };
     let thick = (view.width as f64 / 600.0).max(1.0).round();
+    let bg = settings.background;
     for (x, y, vx, vy) in grid {
         let speed = vx.hypot(vy);
         let centre = view.to_px(x, y);
@@ -505,29 +699,35 @@ fn velocity_arrows(c: &mut Canvas, ctx: &FrameContext, view: &View, settings: &F
         };
         let tail = centre - 0.5 * len * u;
         let head = centre + 0.5 * len * u;
-        c.arrow(
-            tail,
-            head,
-            thick,
-            ColourMap::Magma.at(0.35 + 0.65 * (speed / vref).min(1.0)),
-        );
+        c.arrow(tail, head, thick, bg.arrow(ColourMap::Magma, speed / vref));
+    }
+    let (v, len) = legend(vref, cell_px * 0.9, legend_room(view));
+    Key::Arrow {
+        caption: "velocity".into(),
+        colour: bg.arrow(ColourMap::Magma, v / vref),
+        thick,
+        len,
+        value: format!("{} cm/s", annotate::format_value(v)),
     }
 }
 
 /// The rotational force on clusters: a thin arrow on each clustered normal particle (its
 /// acceleration; the 95th percentile spans 1.5 dp), which shows the torque the force exerts along
 /// the cluster's edge, and one thick arrow per cluster at its mass centre for the net force
-/// Σ m a (the largest spans 4 dp); colour by magnitude within each set.
-fn force_arrows(c: &mut Canvas, diag: &Diagnostics, view: &View) {
+/// Σ m a (the largest spans 4 dp); colour by magnitude within each set. Returns the legend.
+fn force_arrows(c: &mut Canvas, diag: &Diagnostics, view: &View, bg: Background) -> Vec<Key> {
     let s = diag.snapshot;
     let ids = diag.cluster_ids();
     let nclusters = diag.cluster_count();
+    let mut keys = Vec::new();
+    let none = |why: &str| vec![Key::Note(why.into())];
     if nclusters == 0 {
-        return;
+        return none("no clusters, so no rotational force");
     }
     let Some(acc) = diag.rotational_force() else {
-        return;
+        return none("the rotational force is off in this scene");
     };
+    let room = legend_room(view);
     let px_per_dp = diag.params.dp / view.cm_per_pixel;
     let mut mags: Vec<f64> = (0..s.x.len())
         .filter(|&k| ids[k] > 0)
@@ -547,9 +747,17 @@ fn force_arrows(c: &mut Canvas, diag: &Diagnostics, view: &View) {
                 centre,
                 centre + len * u,
                 thin,
-                ColourMap::Magma.at(0.3 + 0.7 * (a / p95).min(1.0)),
+                bg.arrow(ColourMap::Magma, a / p95),
             );
         }
+        let (v, len) = legend(p95, 1.5 * px_per_dp, room);
+        keys.push(Key::Arrow {
+            caption: "rotational force per unit mass".into(),
+            colour: bg.arrow(ColourMap::Magma, v / p95),
+            thick: thin,
+            len,
+            value: format!("{} cm/s²", annotate::format_value(v)),
+        });
     }
     let mut sum = vec![(0.0, 0.0, 0.0, 0.0, 0.0); nclusters + 1];
     for k in 0..s.x.len() {
@@ -566,7 +774,7 @@ fn force_arrows(c: &mut Canvas, diag: &Diagnostics, view: &View) {
     }
     let fmax = sum[1..].iter().map(|e| e.3.hypot(e.4)).fold(0.0, f64::max);
     if fmax <= 0.0 {
-        return;
+        return keys;
     }
     let thick = (px_per_dp / 3.0).clamp(2.0, 6.0).round();
     for e in &sum[1..] {
@@ -574,25 +782,39 @@ fn force_arrows(c: &mut Canvas, diag: &Diagnostics, view: &View) {
         let f = e.3.hypot(e.4);
         let len = 4.0 * px_per_dp * f / fmax;
         let u = DVec2::new(e.3 / f.max(1e-300), -e.4 / f.max(1e-300));
-        let colour = ColourMap::Viridis.at(0.4 + 0.6 * f / fmax);
-        c.arrow(centre, centre + len * u, thick, colour);
+        c.arrow(centre, centre + len * u, thick, bg.arrow(ColourMap::Viridis, f / fmax));
     }
+    let (v, len) = legend(fmax, 4.0 * px_per_dp, room);
+    keys.push(Key::Arrow {
+        caption: "net rotational force on a cluster".into(),
+        colour: bg.arrow(ColourMap::Viridis, v / fmax),
+        thick,
+        len,
+        value: format!("{} dyn/cm", annotate::format_value(v)),
+    });
+    keys
 }
 
-/// Vortex centres (a white cross on vortices, grey on sub-quantum clusters) and per cluster two
-/// arrows from the centre: the Magnus force (orange) and the repulsion (cyan), both scaled so
-/// that the largest force of either kind spans 6 dp.
-fn vortex_marks(c: &mut Canvas, v: &crate::vortex::VortexState, qk: f64, dp: f64, view: &View) {
+/// Vortex centres (a cross in the ink colour on vortices, faint on sub-quantum clusters) and per
+/// cluster two arrows from the centre: the Magnus force (orange) and the repulsion (cyan), both
+/// scaled so that the largest force of either kind spans 6 dp. Returns the legend.
+fn vortex_marks(
+    c: &mut Canvas,
+    v: &crate::vortex::VortexState,
+    qk: f64,
+    dp: f64,
+    view: &View,
+    bg: Background,
+) -> Vec<Key> {
+    const MAGNUS: [u8; 3] = [255, 150, 40];
+    const REPULSION: [u8; 3] = [60, 220, 255];
     let px = dp / view.cm_per_pixel;
     let fmax = v.largest_force();
     let thick = (px / 4.0).clamp(1.5, 5.0).round();
     for cl in &v.clusters {
         let p = view.to_px(cl.centre.0, cl.centre.1);
         if fmax > 0.0 {
-            for (f, colour) in [
-                (cl.magnus, [255, 150, 40]),
-                (cl.interaction, [60, 220, 255]),
-            ] {
+            for (f, colour) in [(cl.magnus, MAGNUS), (cl.interaction, REPULSION)] {
                 let m = f.0.hypot(f.1);
                 if m > 0.0 {
                     let u = DVec2::new(f.0 / m, -f.1 / m);
@@ -602,9 +824,9 @@ fn vortex_marks(c: &mut Canvas, v: &crate::vortex::VortexState, qk: f64, dp: f64
         }
         let arm = (1.2 * px).max(3.0);
         let colour = if cl.is_vortex(qk) {
-            [255, 255, 255]
+            bg.ink()
         } else {
-            [150, 150, 150]
+            bg.faint()
         };
         c.line(
             p - DVec2::new(arm, 0.0),
@@ -619,6 +841,42 @@ fn vortex_marks(c: &mut Canvas, v: &crate::vortex::VortexState, qk: f64, dp: f64
             colour,
         );
     }
+    let vortices = v.clusters.iter().filter(|c| c.is_vortex(qk)).count();
+    let mut keys = vec![
+        Key::Note(format!(
+            "{vortices} vortices among {} clusters",
+            v.clusters.len()
+        )),
+        Key::Cross {
+            colour: bg.ink(),
+            thick,
+            label: "vortex, Γ ≥ qκ".into(),
+        },
+        Key::Cross {
+            colour: bg.faint(),
+            thick,
+            label: "cluster, Γ < qκ".into(),
+        },
+    ];
+    if fmax > 0.0 {
+        let (f, len) = legend(fmax, 6.0 * px, legend_room(view));
+        let value = format!("{} dyn/cm", annotate::format_value(f));
+        keys.push(Key::Arrow {
+            caption: "Magnus force".into(),
+            colour: MAGNUS,
+            thick,
+            len,
+            value: value.clone(),
+        });
+        keys.push(Key::Arrow {
+            caption: "repulsion".into(),
+            colour: REPULSION,
+            thick,
+            len,
+            value,
+        });
+    }
+    keys
 }
 
 /// PNG bytes of a frame (RGB8 or 16-bit grey), fast compression.

@@ -2,10 +2,12 @@
 //! `output.frame_every` steps, written as `frames/FIELD_STEP.png` with a `FIELD_STEP.json`
 //! sidecar; and movies of them (`video`).
 
+pub mod annotate;
 pub mod colormap;
 pub mod draw;
 pub mod frame;
 pub mod splat;
+pub mod text;
 pub mod video;
 
 use std::path::{Path, PathBuf};

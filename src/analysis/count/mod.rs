@@ -83,14 +83,17 @@ pub fn analyze(img: &GreyImage, opts: &CountOptions) -> Analysis {
     }
 }
 
-/// A circulation-density frame: 16-bit values with their scale.
+/// A circulation-density frame: 16-bit values with their scale, cut to its field of view unless
+/// the whole image was asked for.
 pub struct CirculationFrame {
     pub raw: Vec<u16>,
+    pub width: usize,
+    pub height: usize,
     pub meta: FrameMeta,
 }
 
 impl CirculationFrame {
-    pub fn load(path: &Path) -> Result<Self> {
+    pub fn load(path: &Path, whole: bool) -> Result<Self> {
         let mut slices = load_image(path)?;
         let raw = match (slices.len(), slices.pop().and_then(|s| s.raw16)) {
             (1, Some(raw)) => raw,
@@ -116,7 +119,28 @@ impl CirculationFrame {
                 FrameMeta::path_for(path).display()
             )));
         }
-        Ok(CirculationFrame { raw, meta })
+        let (mut width, mut height) = (meta.width as usize, meta.height as usize);
+        if raw.len() != width * height {
+            return Err(Error::Refused(format!(
+                "{}: {} samples, but its sidecar says {}×{} pixels",
+                path.display(),
+                raw.len(),
+                width,
+                height
+            )));
+        }
+        let mut raw = raw;
+        if !whole {
+            let (x0, y0, w, h) = meta.field_rect();
+            raw = crop(&raw, width, (x0, y0, w, h));
+            (width, height) = (w as usize, h as usize);
+        }
+        Ok(CirculationFrame {
+            raw,
+            width,
+            height,
+            meta,
+        })
     }
 
     /// Γ of a blob: the density integrated over its pixels (cm²/s).
@@ -134,6 +158,42 @@ impl CirculationFrame {
     }
 }
 
+/// The rectangle (x0, y0, w, h) of a row-major image `width` pixels wide.
+fn crop<T: Copy>(data: &[T], width: usize, (x0, y0, w, h): (u32, u32, u32, u32)) -> Vec<T> {
+    let (x0, y0, w, h) = (x0 as usize, y0 as usize, w as usize, h as usize);
+    (y0..y0 + h)
+        .flat_map(|y| data[y * width + x0..y * width + x0 + w].iter().copied())
+        .collect()
+}
+
+/// The field of view of a he4sph frame (its sidecar's `margin_px` left out), or the image as it
+/// is when it has no sidecar, when `whole` is asked, or when the sidecar's size is not the image's.
+/// Returns the image counted and the offset of its top-left pixel in the file's image.
+pub fn field_of_view(
+    img: &GreyImage,
+    meta: Option<&FrameMeta>,
+    whole: bool,
+) -> (GreyImage, (u32, u32)) {
+    let Some(m) = meta.filter(|m| {
+        !whole && (m.width as usize, m.height as usize) == (img.width, img.height)
+    }) else {
+        return (img.clone(), (0, 0));
+    };
+    let r = m.field_rect();
+    if (r.2 as usize, r.3 as usize) == (img.width, img.height) {
+        return (img.clone(), (0, 0));
+    }
+    (
+        GreyImage {
+            width: r.2 as usize,
+            height: r.3 as usize,
+            grey: crop(&img.grey, img.width, r),
+            raw16: img.raw16.as_ref().map(|raw| crop(raw, img.width, r)),
+        },
+        (r.0, r.1),
+    )
+}
+
 /// One counted image (or one slice of a stack) with what was found next to it.
 pub struct Counted {
     pub label: String,
@@ -147,10 +207,13 @@ pub struct Counted {
 
 /// Counts one image file, each slice of a stack on its own (its own threshold, as ImageJ's
 /// "Analyze Particles" slice by slice), reading its sidecar and the circulation frame where given.
+/// A he4sph frame is counted within its field of view (its annotation margins left out, the
+/// centroids still in the file's pixel coordinates) unless `whole`.
 pub fn count_file(
     path: &Path,
     opts: &CountOptions,
     circulation: Option<&CirculationFrame>,
+    whole: bool,
 ) -> Result<Vec<Counted>> {
     let slices = load_image(path)?;
     let meta = FrameMeta::for_image(path).map_err(Error::Refused)?;
@@ -163,25 +226,33 @@ pub fn count_file(
         .iter()
         .enumerate()
         .map(|(k, img)| {
-            let analysis = analyze(img, opts);
+            let (img, (dx, dy)) = field_of_view(img, meta.as_ref(), whole);
+            let mut analysis = analyze(&img, opts);
             let circ = match circulation {
                 Some(c) => {
-                    if (c.meta.width as usize, c.meta.height as usize) != (img.width, img.height)
-                        || c.raw.len() != img.width * img.height
-                    {
+                    if (c.width, c.height) != (img.width, img.height) {
                         return Err(Error::Refused(format!(
-                            "{}: {}×{} pixels, but the circulation frame is {}×{}",
+                            "{}: {}×{} pixels counted, but the circulation frame gives {}×{}{}",
                             path.display(),
                             img.width,
                             img.height,
-                            c.meta.width,
-                            c.meta.height
+                            c.width,
+                            c.height,
+                            if whole {
+                                ""
+                            } else {
+                                " (both cut to their field of view; frames of one run match)"
+                            }
                         )));
                     }
                     Some(analysis.blobs.iter().map(|b| c.circulation(b)).collect())
                 }
                 None => None,
             };
+            for b in &mut analysis.blobs {
+                b.x += dx as f64;
+                b.y += dy as f64;
+            }
             Ok(Counted {
                 label: name.clone(),
                 slice: stack.then_some(k + 1),
@@ -307,6 +378,8 @@ pub struct CountArgs {
     pub results: Option<PathBuf>,
     pub summary: Option<PathBuf>,
     pub circulation: Option<PathBuf>,
+    /// Count the whole image, annotation margins included.
+    pub whole: bool,
 }
 
 /// Refuses (exit 2) a table file that cannot be written: its directory missing, or a directory
@@ -353,12 +426,12 @@ pub fn run_count(a: &CountArgs) -> Result<()> {
     let circ = a
         .circulation
         .as_deref()
-        .map(CirculationFrame::load)
+        .map(|p| CirculationFrame::load(p, a.whole))
         .transpose()?;
     let items = a
         .images
         .iter()
-        .map(|p| count_file(p, &a.opts, circ.as_ref()))
+        .map(|p| count_file(p, &a.opts, circ.as_ref(), a.whole))
         .collect::<Result<Vec<_>>>()?
         .into_iter()
         .flatten()
