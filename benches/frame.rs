@@ -1,9 +1,12 @@
 //! One 1024×1024-class species frame of the paper-size scene (≈ 200k particles, the initial state
 //! of configs/rotating_cylinder_previous_model.toml) on the first wgpu adapter: the device part
-//! (upload, splat, shade, read-back), the whole frame as `render` makes it, and its PNG encoding.
+//! (upload, splat, shade, read-back), the whole frame as `render` makes it (annotated, and bare
+//! with `output.annotate = false`), and its PNG encoding.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use he4sph::config::Scene;
+use he4sph::render::annotate;
+use he4sph::render::draw::Canvas;
 use he4sph::render::frame::{self, Field, FrameContext, FrameSettings, View};
 use he4sph::render::Gpu;
 use he4sph::sph::state::Snapshot;
@@ -47,6 +50,54 @@ fn bench_frame(c: &mut Criterion) {
     g.throughput(Throughput::Elements(s.x.len() as u64));
     g.bench_function("species_render", |b| {
         b.iter(|| frame::render(&gpu, &ctx, &view, &settings, Field::Species).expect("frame"))
+    });
+    // the same frame without its title and key: what annotations cost
+    let bare = FrameSettings {
+        annotate: false,
+        ..settings.clone()
+    };
+    g.bench_function("species_render_bare", |b| {
+        b.iter(|| frame::render(&gpu, &ctx, &view, &bare, Field::Species).expect("frame"))
+    });
+    // the annotation alone: the margins' canvas, the blit of the field and the key drawn
+    let f = frame::render(&gpu, &ctx, &view, &bare, Field::Speed).expect("frame");
+    let field = match &f.image {
+        frame::Image::Rgb(c) => c.clone(),
+        _ => unreachable!("speed frames are RGB"),
+    };
+    let m = annotate::margins(view.width, view.height);
+    let note = annotate::Annotation {
+        title: annotate::title("speed", 1.2345, 123_456, &scene.name),
+        keys: vec![annotate::Key::Bar {
+            quantity: "speed |v|".into(),
+            unit: "cm/s".into(),
+            ramp: annotate::Ramp::Map(he4sph::colour::ColourMap::Viridis),
+            lo: 0.0,
+            hi: 0.6,
+        }],
+        scale_bar: Some(view.cm_per_pixel),
+    };
+    g.bench_function("annotation_only", |b| {
+        b.iter(|| {
+            let mut full = Canvas::new(
+                view.width + m.right,
+                view.height + m.top,
+                he4sph::colour::BACKGROUND,
+            );
+            full.blit(&field, 0, m.top);
+            annotate::draw(
+                &mut full,
+                &m,
+                view.width,
+                view.height,
+                he4sph::colour::Background::Black,
+                &note,
+            );
+            full
+        })
+    });
+    g.bench_function("speed_render", |b| {
+        b.iter(|| frame::render(&gpu, &ctx, &view, &settings, Field::Speed).expect("frame"))
     });
     g.bench_function("circulation_render", |b| {
         b.iter(|| frame::render(&gpu, &ctx, &view, &settings, Field::Circulation).expect("frame"))

@@ -2,7 +2,8 @@
 //! `fontdue`, blended onto a [`Canvas`] with its coverage as alpha. The font is parsed once per
 //! process; a frame draws a few dozen glyphs, so they are rasterised as they are met.
 
-use std::sync::OnceLock;
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
 
 use super::draw::Canvas;
 
@@ -14,6 +15,29 @@ fn font() -> &'static fontdue::Font {
         fontdue::Font::from_bytes(FONT_BYTES, fontdue::FontSettings::default())
             .expect("the bundled font data/fonts/DejaVuSans.ttf parses")
     })
+}
+
+/// A rasterised glyph: its metrics and coverage bitmap.
+type Glyph = Arc<(fontdue::Metrics, Vec<u8>)>;
+
+/// The glyph of `ch` at `px`, rasterised once per process: every frame of a run draws the same
+/// characters at the same size.
+fn glyph(ch: char, px: f32) -> Glyph {
+    static CACHE: OnceLock<Mutex<HashMap<(char, u32), Glyph>>> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+    let key = (ch, px.to_bits());
+    if let Some(g) = cache.lock().ok().and_then(|c| c.get(&key).cloned()) {
+        return g;
+    }
+    let g: Glyph = Arc::new(font().rasterize(ch, px));
+    if let Ok(mut c) = cache.lock() {
+        // a bound, should a long session draw at many sizes
+        if c.len() > 4096 {
+            c.clear();
+        }
+        c.insert(key, g.clone());
+    }
+    g
 }
 
 /// Where a string's anchor sits relative to the text.
@@ -79,7 +103,8 @@ impl Canvas {
             if let Some(p) = prev {
                 pen += f.horizontal_kern(p, ch, px).unwrap_or(0.0);
             }
-            let (m, bitmap) = f.rasterize(ch, px);
+            let g = glyph(ch, px);
+            let (m, bitmap) = (&g.0, &g.1);
             let x0 = pen.round() as i64 + m.xmin as i64;
             let y0 = baseline.round() as i64 - m.height as i64 - m.ymin as i64;
             for gy in 0..m.height {
