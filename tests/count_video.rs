@@ -323,10 +323,24 @@ fn count_leaves_the_annotation_margins_out() {
     let dir = tempfile::tempdir().unwrap();
     let (annotated, bare) = (dir.path().join("annotated"), dir.path().join("bare"));
     let fields = ["species", "circulation"];
-    if !common::run_with_frames(&annotated, 300, 300, 400, &fields, &["--set", "output.scale_bar=true"]) {
+    if !common::run_with_frames(
+        &annotated,
+        300,
+        300,
+        400,
+        &fields,
+        &["--set", "output.scale_bar=true"],
+    ) {
         return;
     }
-    assert!(common::run_with_frames(&bare, 300, 300, 400, &fields, &["--set", "output.annotate=false"]));
+    assert!(common::run_with_frames(
+        &bare,
+        300,
+        300,
+        400,
+        &fields,
+        &["--set", "output.annotate=false"]
+    ));
     let table = |run: &std::path::Path, extra: &[&str]| -> Vec<Vec<f64>> {
         let frames = run.join("frames");
         let results = run.join(format!("results{}.csv", extra.len()));

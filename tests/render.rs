@@ -190,7 +190,10 @@ fn golden_frames() {
         )
         .unwrap();
         assert_eq!(bare.meta.margin_px, Default::default());
-        assert_eq!((bare.meta.width, bare.meta.height), (view.width, view.height));
+        assert_eq!(
+            (bare.meta.width, bare.meta.height),
+            (view.width, view.height)
+        );
         assert!(
             rgb(&f.field_of_view()) == rgb(&bare.image),
             "{}: the annotated frame's field of view differs from the bare frame",
@@ -198,10 +201,17 @@ fn golden_frames() {
         );
         let m = f.meta.margin_px;
         assert!(m.top > 0 && m.right > 0, "{m:?}");
-        assert_eq!(f.meta.field_rect(), (m.left, m.top, view.width, view.height));
+        assert_eq!(
+            f.meta.field_rect(),
+            (m.left, m.top, view.width, view.height)
+        );
         // the sidecar's origin is the image's corner: the field's corner sits m.top pixels down
-        assert!((f.meta.origin_y_cm - m.top as f64 * view.cm_per_pixel - view.origin_y).abs() < 1e-12);
-        assert!((f.meta.origin_x_cm + m.left as f64 * view.cm_per_pixel - view.origin_x).abs() < 1e-12);
+        assert!(
+            (f.meta.origin_y_cm - m.top as f64 * view.cm_per_pixel - view.origin_y).abs() < 1e-12
+        );
+        assert!(
+            (f.meta.origin_x_cm + m.left as f64 * view.cm_per_pixel - view.origin_x).abs() < 1e-12
+        );
     }
     // the same frames on white, for print, with a scale bar
     let white = FrameSettings {

@@ -130,7 +130,7 @@ pub fn nice_near(v: f64, top: f64) -> f64 {
 /// Round ticks in [lo, hi]: multiples of 1, 2, 2.5 or 5 × 10ᵏ, 3 to 6 of them (two, the ends, for
 /// a range too narrow to hold three round values). Returns the ticks and their step.
 pub fn ticks(lo: f64, hi: f64) -> (Vec<f64>, f64) {
-    if !(hi > lo) || !lo.is_finite() || !hi.is_finite() {
+    if hi <= lo || !lo.is_finite() || !hi.is_finite() {
         return (vec![lo], 0.0);
     }
     let span = hi - lo;
@@ -283,7 +283,14 @@ pub fn draw(c: &mut Canvas, m: &Margins, view_w: u32, view_h: u32, bg: Backgroun
     let tx = m.left as f32 + 0.4 * px;
     let title = text::fit(&a.title, px, c.width as f32 - tx - 0.4 * px);
     let baseline = (m.top as f32 + asc * 0.72) / 2.0 + 0.5 * asc * 0.72;
-    c.text(&title, tx, baseline.min(m.top as f32 - 0.2 * px), px, Align::Left, ink);
+    c.text(
+        &title,
+        tx,
+        baseline.min(m.top as f32 - 0.2 * px),
+        px,
+        Align::Left,
+        ink,
+    );
     if m.right == 0 {
         return;
     }
@@ -326,8 +333,18 @@ pub fn draw(c: &mut Canvas, m: &Margins, view_w: u32, view_h: u32, bg: Backgroun
                 y += line;
                 let arm = 0.45 * kp as f64;
                 let p = DVec2::new((x0 + pad) as f64 + arm, (y - kdesc - 0.35 * kasc) as f64);
-                c.line(p - DVec2::new(arm, 0.0), p + DVec2::new(arm, 0.0), *thick, *colour);
-                c.line(p - DVec2::new(0.0, arm), p + DVec2::new(0.0, arm), *thick, *colour);
+                c.line(
+                    p - DVec2::new(arm, 0.0),
+                    p + DVec2::new(arm, 0.0),
+                    *thick,
+                    *colour,
+                );
+                c.line(
+                    p - DVec2::new(0.0, arm),
+                    p + DVec2::new(0.0, arm),
+                    *thick,
+                    *colour,
+                );
                 let l = text::fit(label, kp, inner - 1.3 * kp);
                 c.text(&l, x0 + pad + 1.3 * kp, y - kdesc, kp, Align::Left, ink);
             }
@@ -462,7 +479,9 @@ mod tests {
         ] {
             let (t, step) = ticks(lo, hi);
             assert!((3..=6).contains(&t.len()), "{lo}..{hi}: {t:?}");
-            assert!(t.iter().all(|&v| v >= lo - 1e-9 * step && v <= hi + 1e-9 * step));
+            assert!(t
+                .iter()
+                .all(|&v| v >= lo - 1e-9 * step && v <= hi + 1e-9 * step));
             let mant = step / 10f64.powf(step.log10().floor());
             assert!(
                 [1.0, 2.0, 2.5, 5.0].iter().any(|m| (m - mant).abs() < 1e-9),
@@ -471,7 +490,10 @@ mod tests {
         }
         let (t, _) = ticks(0.0, 0.6);
         assert_eq!(t.len(), 4);
-        assert!((t[1] - 0.2).abs() < 1e-12 && (t[3] - 0.6).abs() < 1e-12, "{t:?}");
+        assert!(
+            (t[1] - 0.2).abs() < 1e-12 && (t[3] - 0.6).abs() < 1e-12,
+            "{t:?}"
+        );
     }
 
     #[test]
@@ -481,7 +503,10 @@ mod tests {
         assert_eq!(e, -5);
         assert_eq!(l.first().map(String::as_str), Some("0.0"));
         let (l, e) = tick_labels(&[0.0, 0.25, 0.5], 0.25);
-        assert_eq!((l, e), (vec!["0.00".into(), "0.25".into(), "0.50".into()], 0));
+        assert_eq!(
+            (l, e),
+            (vec!["0.00".into(), "0.25".into(), "0.50".into()], 0)
+        );
         let (l, _) = tick_labels(&[-10.0, 0.0, 10.0], 10.0);
         assert_eq!(l, vec!["−10", "0", "10"]);
     }

@@ -352,7 +352,9 @@ pub fn draw(
                         keys = force_arrows(&mut c, diag, view, background);
                         overlays.push("rotational_force_arrows".to_string());
                     } else {
-                        keys.push(Key::Note("the rotational force is off in this scene".into()));
+                        keys.push(Key::Note(
+                            "the rotational force is off in this scene".into(),
+                        ));
                     }
                 }
                 Field::Cluster => {
@@ -578,7 +580,14 @@ fn finish(
         Image::Rgb(c) => {
             let mut full = Canvas::new(w, h, fill);
             full.blit(&c, m.left, m.top);
-            annotate::draw(&mut full, &m, view.width, view.height, settings.background, &note);
+            annotate::draw(
+                &mut full,
+                &m,
+                view.width,
+                view.height,
+                settings.background,
+                &note,
+            );
             Image::Rgb(full)
         }
         Image::Grey16 { data, .. } if m == Margins::default() => Image::Grey16 {
@@ -589,7 +598,14 @@ fn finish(
         Image::Grey16 { data, .. } => {
             // the key drawn in colour, then read as grey; the field keeps its 16-bit values
             let mut full = Canvas::new(w, h, fill);
-            annotate::draw(&mut full, &m, view.width, view.height, settings.background, &note);
+            annotate::draw(
+                &mut full,
+                &m,
+                view.width,
+                view.height,
+                settings.background,
+                &note,
+            );
             let mut out: Vec<u16> = full
                 .rgb
                 .chunks_exact(3)
@@ -782,7 +798,12 @@ fn force_arrows(c: &mut Canvas, diag: &Diagnostics, view: &View, bg: Background)
         let f = e.3.hypot(e.4);
         let len = 4.0 * px_per_dp * f / fmax;
         let u = DVec2::new(e.3 / f.max(1e-300), -e.4 / f.max(1e-300));
-        c.arrow(centre, centre + len * u, thick, bg.arrow(ColourMap::Viridis, f / fmax));
+        c.arrow(
+            centre,
+            centre + len * u,
+            thick,
+            bg.arrow(ColourMap::Viridis, f / fmax),
+        );
     }
     let (v, len) = legend(fmax, 4.0 * px_per_dp, room);
     keys.push(Key::Arrow {

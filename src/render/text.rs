@@ -127,9 +127,8 @@ impl Canvas {
         }
         let k = (y as usize * self.width as usize + x as usize) * 3;
         let a = a as u32;
-        for i in 0..3 {
-            let old = self.rgb[k + i] as u32;
-            self.rgb[k + i] = ((old * (255 - a) + c[i] as u32 * a + 127) / 255) as u8;
+        for (v, &ci) in self.rgb[k..k + 3].iter_mut().zip(&c) {
+            *v = ((*v as u32 * (255 - a) + ci as u32 * a + 127) / 255) as u8;
         }
     }
 }
@@ -140,7 +139,8 @@ mod tests {
 
     #[test]
     fn the_bundled_font_has_the_glyphs_frames_use() {
-        for ch in "0123456789.−+×⁰¹²³⁴⁵⁶⁷⁸⁹⁻ abcxyz ABC ΓκωΩµ ·–…/²".chars() {
+        for ch in "0123456789.−+×⁰¹²³⁴⁵⁶⁷⁸⁹⁻ abcxyz ABC ΓκωΩµ ·–…/²".chars()
+        {
             assert!(
                 ch == ' ' || font().lookup_glyph_index(ch) != 0,
                 "no glyph for {ch:?} in data/fonts/DejaVuSans.ttf"

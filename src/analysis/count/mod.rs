@@ -174,9 +174,9 @@ pub fn field_of_view(
     meta: Option<&FrameMeta>,
     whole: bool,
 ) -> (GreyImage, (u32, u32)) {
-    let Some(m) = meta.filter(|m| {
-        !whole && (m.width as usize, m.height as usize) == (img.width, img.height)
-    }) else {
+    let Some(m) =
+        meta.filter(|m| !whole && (m.width as usize, m.height as usize) == (img.width, img.height))
+    else {
         return (img.clone(), (0, 0));
     };
     let r = m.field_rect();
