@@ -37,6 +37,15 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
             })?;
             Ok(ExitCode::SUCCESS)
         }
+        Command::Analyze(a) => {
+            let w = crate::report::analyze(&a.dirs, a.out.as_deref())?;
+            println!(
+                "wrote {} files into {} (open report.html)",
+                w.files.len(),
+                w.dir.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Count(a) => {
             if let Some(max) = a.max_area {
                 if max < a.min_area {

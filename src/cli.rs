@@ -34,6 +34,18 @@ pub enum Command {
     /// Calibrate Cω to Feynman's vortex count (the paper's procedure): run two values, take the
     /// plateau counts, extrapolate linearly, check with a third run.
     Calibrate(CalibrateArgs),
+    /// Figures (PNG and SVG) and a self-contained report.html and report.md from run directories.
+    Analyze(AnalyzeArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct AnalyzeArgs {
+    /// Run directories (several of one scene kind are overlaid, labelled by the keys that differ).
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Where the figures and reports go (default: RUN_DIR/report for one run).
+    #[arg(short, long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]

@@ -15,6 +15,7 @@ pub mod error;
 pub mod output;
 pub mod physics;
 pub mod render;
+pub mod report;
 pub mod run;
 pub mod scenes;
 pub mod sph;

@@ -137,3 +137,82 @@ pub fn tree(dir: &std::path::Path) -> Vec<(String, Option<Vec<u8>>)> {
     v.sort();
     v
 }
+
+pub fn write_rgb(path: &std::path::Path, w: u32, h: u32, data: &[u8]) {
+    let f = std::fs::File::create(path).unwrap();
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(f), w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.write_header().unwrap().write_image_data(data).unwrap();
+}
+
+pub fn read_rgb(path: &std::path::Path) -> (u32, u32, Vec<u8>) {
+    let mut dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    dec.set_transformations(png::Transformations::EXPAND);
+    let mut r = dec.read_info().unwrap();
+    let mut buf = vec![0; r.output_buffer_size().unwrap()];
+    let info = r.next_frame(&mut buf).unwrap();
+    buf.truncate(info.buffer_size());
+    (info.width, info.height, buf)
+}
+
+/// Compares with tests/golden/NAME.png: at most 0.3 % of pixels may differ by more than 24 in
+/// a channel and the mean difference must stay below 1.5. On failure NAME-actual.png and
+/// NAME-difference.png (×4) are written to target/golden-failures. `HE4SPH_BLESS=1` rewrites
+/// the golden image, except under `CI`, where it fails: CI compares, it never blesses.
+pub fn golden_rgb(name: &str, w: u32, h: u32, actual: &[u8]) {
+    let path = root(&format!("tests/golden/{name}.png"));
+    if std::env::var("HE4SPH_BLESS").is_ok() {
+        refuse_under_ci("HE4SPH_BLESS");
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        write_rgb(&path, w, h, actual);
+        return;
+    }
+    assert!(
+        path.is_file(),
+        "{} missing; create it with HE4SPH_BLESS=1",
+        path.display()
+    );
+    let (gw, gh, want) = read_rgb(&path);
+    let fail_dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("golden-failures");
+    let report = |why: String| {
+        std::fs::create_dir_all(&fail_dir).unwrap();
+        write_rgb(&fail_dir.join(format!("{name}-actual.png")), w, h, actual);
+        if (gw, gh) == (w, h) {
+            let diff: Vec<u8> = actual
+                .iter()
+                .zip(&want)
+                .map(|(a, b)| ((*a as i32 - *b as i32).unsigned_abs() * 4).min(255) as u8)
+                .collect();
+            write_rgb(
+                &fail_dir.join(format!("{name}-difference.png")),
+                w,
+                h,
+                &diff,
+            );
+        }
+        panic!("golden frame {name}: {why}; see {}", fail_dir.display());
+    };
+    if (gw, gh) != (w, h) {
+        report(format!("size {w}×{h}, golden {gw}×{gh}"));
+    }
+    let mut bad = 0usize;
+    let mut total = 0u64;
+    for (a, b) in actual.chunks(3).zip(want.chunks(3)) {
+        let d = (0..3)
+            .map(|c| (a[c] as i32 - b[c] as i32).unsigned_abs())
+            .max()
+            .unwrap();
+        total += d as u64;
+        if d > 24 {
+            bad += 1;
+        }
+    }
+    let n = (w * h) as usize;
+    let mean = total as f64 / n as f64;
+    if bad as f64 > 0.003 * n as f64 || mean > 1.5 {
+        report(format!(
+            "{bad} of {n} pixels differ by more than 24, mean difference {mean:.3}"
+        ));
+    }
+}
