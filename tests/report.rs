@@ -236,6 +236,14 @@ fn cavity_and_taylor_green_runs_get_their_figures() {
     let nums = numbers(&std::fs::read_to_string(out.join("report.html")).unwrap());
     let v = common::json(cav.join("validation.json"));
     assert!(close(value(&nums, "u_rms"), v["u_rms"].as_f64().unwrap()));
+    // a run still holding its directory is reported as far as it goes, and says so
+    {
+        let _held = he4sph::output::lock::RunLock::acquire(&cav).unwrap();
+        let going = dir.path().join("going");
+        assert_success(&analyze(&[&cav], &going));
+        let html = std::fs::read_to_string(going.join("report.html")).unwrap();
+        assert!(html.contains("still being written"), "no status line");
+    }
     let tg = dir.path().join("tg");
     let o = common::run_scene(
         "configs/taylor_green.toml",
@@ -305,4 +313,34 @@ fn bad_input_is_refused_and_nothing_is_written() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("-o"));
+}
+
+#[test]
+fn a_sweep_becomes_error_against_cost_with_its_pareto_front() {
+    let dir = tempfile::tempdir().unwrap();
+    let sw = dir.path().join("sweep");
+    let o = he4sph()
+        .arg("sweep")
+        .arg(common::root("configs/cavity_re100.toml"))
+        .args(["--grid", "cavity.resolution=16,24", "--steps", "100", "-o"])
+        .arg(&sw)
+        .output()
+        .unwrap();
+    assert_success(&o);
+    let o = he4sph().arg("analyze").arg(&sw).output().unwrap();
+    assert_success(&o);
+    for f in [
+        "sweep_u_rms.png",
+        "sweep_u_rms.svg",
+        "sweep_v_max.png",
+        "report.html",
+        "report.md",
+    ] {
+        assert!(sw.join("report").join(f).is_file(), "{f}");
+    }
+    let nums = numbers(&std::fs::read_to_string(sw.join("report/report.html")).unwrap());
+    assert_eq!(value(&nums, "sweep points"), 2.0);
+    assert!(nums
+        .iter()
+        .any(|(w, _)| w.starts_with("front of u_rms: cavity.resolution=")));
 }

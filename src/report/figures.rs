@@ -694,3 +694,124 @@ fn taylor_green(r: &Run, figs: &mut Vec<Figure>, nums: &mut Vec<Number>) {
         chart: c,
     });
 }
+
+/// The error keys of sweep.csv a figure is made for, with what they measure.
+const SWEEP_ERRORS: [(&str, &str); 9] = [
+    ("u_rms", "RMS error of u (Ghia)"),
+    ("v_rms", "RMS error of v (Ghia)"),
+    ("u_max", "largest error of u (Ghia)"),
+    ("v_max", "largest error of v (Ghia)"),
+    ("decay_rate_rel_error", "relative error of the decay rate"),
+    (
+        "omega_fit_superfluid_rel_error",
+        "rigid-rotation error, superfluid",
+    ),
+    ("omega_fit_normal_rel_error", "rigid-rotation error, normal"),
+    ("clustering_over_shuffled", "clustering over shuffled"),
+    ("clustering_over_rings", "clustering over rings"),
+];
+
+/// The points of (cost, error) no other point beats on both: sorted by cost, each with a lower
+/// error than every cheaper one. Returns their indices.
+pub fn pareto_front(points: &[(f64, f64)]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..points.len())
+        .filter(|&k| points[k].0.is_finite() && points[k].1.is_finite())
+        .collect();
+    order.sort_by(|&a, &b| {
+        points[a]
+            .0
+            .total_cmp(&points[b].0)
+            .then(points[a].1.total_cmp(&points[b].1))
+    });
+    let mut best = f64::INFINITY;
+    let mut front = Vec::new();
+    for k in order {
+        if points[k].1 < best {
+            best = points[k].1;
+            front.push(k);
+        }
+    }
+    front
+}
+
+/// A sweep directory's figures: each error against the wall time, log–log, the Pareto front
+/// marked; and the front's points as numbers.
+pub fn sweep(t: &Table, grid: &[String]) -> (Vec<Figure>, Vec<Number>) {
+    let mut figs = Vec::new();
+    let mut nums = Vec::new();
+    let label = |k: usize| -> String {
+        grid.iter()
+            .map(|g| format!("{g}={}", t.text(g).get(k).copied().unwrap_or("")))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let cost = t.col("wall_seconds");
+    nums.push(num(
+        "sweep points",
+        t.rows.len().to_string(),
+        "sweep.csv, rows",
+    ));
+    for (key, what) in SWEEP_ERRORS {
+        let err = t.col(key);
+        if err.is_empty() {
+            continue;
+        }
+        let pts: Vec<(f64, f64)> = cost.iter().copied().zip(err.iter().copied()).collect();
+        let finite = pts
+            .iter()
+            .filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite())
+            .count();
+        if finite < 2 {
+            continue;
+        }
+        let front = pareto_front(&pts);
+        let mut c = Chart {
+            title: format!("{what} against cost"),
+            x_label: "wall time (s)".into(),
+            y_label: key.into(),
+            log_x: true,
+            log_y: true,
+            ..Default::default()
+        };
+        c.series
+            .push(line("sweep points", pts.clone(), 0, Style::Points));
+        let on_front: Vec<(f64, f64)> = front.iter().map(|&k| pts[k]).collect();
+        c.series.push(line("", on_front.clone(), 1, Style::Line));
+        c.series
+            .push(line("Pareto front", on_front, 1, Style::Points));
+        for &k in &front {
+            nums.push(num(
+                &format!("front of {key}: {}", label(k)),
+                format!("{} s, {}", fmt(pts[k].0), fmt(pts[k].1)),
+                "sweep.csv `wall_seconds`, the error column",
+            ));
+        }
+        figs.push(Figure {
+            stem: format!("sweep_{key}"),
+            caption: format!(
+                "{what} against the wall time of each sweep point, log–log; the line joins the points no other beats on both (sweep.csv `wall_seconds`, `{key}`)."
+            ),
+            chart: c,
+        });
+    }
+    (figs, nums)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_pareto_front_keeps_what_nothing_beats() {
+        let p = [(1.0, 5.0), (2.0, 3.0), (3.0, 4.0), (4.0, 1.0), (0.5, 9.0)];
+        assert_eq!(pareto_front(&p), vec![4, 0, 1, 3]);
+    }
+
+    #[test]
+    fn the_gamma_mode_and_tail() {
+        let g = [1.02, 1.04, 1.06, 1.15, 2.3, 1.01];
+        let ((lo, hi), tail) = gamma_mode(&g).unwrap();
+        assert!((lo - 1.0).abs() < 1e-9 && (hi - 1.1).abs() < 1e-9);
+        assert!((tail - 1.0 / 6.0).abs() < 1e-12);
+    }
+}

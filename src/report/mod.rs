@@ -124,6 +124,11 @@ pub fn analyze(dirs: &[PathBuf], out: Option<&Path>) -> Result<Written> {
             parent.display()
         )));
     }
+    if let [one] = dirs {
+        if one.join("sweep.csv").is_file() && !one.join("manifest.json").is_file() {
+            return analyze_sweep(one, &out);
+        }
+    }
     let runs = dirs
         .iter()
         .map(|d| Run::load(d))
@@ -155,6 +160,11 @@ pub fn analyze(dirs: &[PathBuf], out: Option<&Path>) -> Result<Written> {
     let md = md_report(&runs, &labels, &figs, &nums);
     files.push((out.join("report.html"), html.into_bytes()));
     files.push((out.join("report.md"), md.into_bytes()));
+    write_all(out, files)
+}
+
+/// Creates `out` and writes every file (each atomically).
+fn write_all(out: PathBuf, files: Vec<(PathBuf, Vec<u8>)>) -> Result<Written> {
     std::fs::create_dir_all(&out).map_err(Error::io(&out))?;
     for (p, bytes) in &files {
         write_atomic(p, bytes)?;
@@ -163,6 +173,88 @@ pub fn analyze(dirs: &[PathBuf], out: Option<&Path>) -> Result<Written> {
         dir: out,
         files: files.into_iter().map(|(p, _)| p).collect(),
     })
+}
+
+/// A sweep directory (sweep.csv): the error-against-cost figures and the Pareto fronts.
+fn analyze_sweep(dir: &Path, out: &Path) -> Result<Written> {
+    let path = dir.join("sweep.csv");
+    let t = tables::Table::read(&path)?.unwrap_or_default();
+    if t.rows.is_empty() {
+        return Err(Error::Refused(format!(
+            "{}: no sweep points yet",
+            path.display()
+        )));
+    }
+    let grid: Vec<String> = t
+        .columns
+        .iter()
+        .skip(1)
+        .take_while(|c| *c != "status")
+        .cloned()
+        .collect();
+    let (figs, nums) = figures::sweep(&t, &grid);
+    let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
+    let mut fig_html = String::new();
+    for f in &figs {
+        let png = f.chart.png().map_err(Error::Other)?;
+        figure_html(&mut fig_html, f, &base64(&png));
+        files.push((out.join(format!("{}.png", f.stem)), png));
+        files.push((
+            out.join(format!("{}.svg", f.stem)),
+            f.chart.svg().into_bytes(),
+        ));
+    }
+    let title = format!("he4sph sweep report: {}", dir.display());
+    let html = TEMPLATE
+        .replace("{{title}}", &html_escape(&title))
+        .replace(
+            "{{runs}}",
+            &html_escape(&format!("swept: {}", grid.join(", "))),
+        )
+        .replace("{{status}}", "")
+        .replace("{{numbers}}", &numbers_html(&nums))
+        .replace("{{figures}}", &fig_html)
+        .replace(
+            "{{frames}}",
+            "<p>A sweep has no frames of its own; see each point's run directory.</p>",
+        )
+        .replace("{{movie}}", "")
+        .replace(
+            "{{scene}}",
+            &html_escape(&std::fs::read_to_string(&path).unwrap_or_default()),
+        )
+        .replace("{{version}}", env!("CARGO_PKG_VERSION"));
+    let mut md = format!("# {title}\n\n| quantity | value | from |\n|---|---|---|\n");
+    for n in &nums {
+        let _ = writeln!(md, "| {} | {} | {} |", n.what, n.value, n.source);
+    }
+    files.push((out.join("report.html"), html.into_bytes()));
+    files.push((out.join("report.md"), md.into_bytes()));
+    write_all(out.to_path_buf(), files)
+}
+
+fn numbers_html(nums: &[figures::Number]) -> String {
+    let mut numbers = String::new();
+    for n in nums {
+        let _ = writeln!(
+            numbers,
+            "<tr><td>{}</td><td class=\"value\">{}</td><td class=\"source\">{}</td></tr>",
+            html_escape(&n.what),
+            html_escape(&n.value),
+            html_escape(&n.source)
+        );
+    }
+    numbers
+}
+
+fn figure_html(out: &mut String, f: &Figure, b64: &str) {
+    let _ = writeln!(
+        out,
+        "<figure id=\"fig-{}\"><img alt=\"{}\" src=\"data:image/png;base64,{b64}\"><figcaption>{}</figcaption></figure>",
+        f.stem,
+        html_escape(&f.chart.title),
+        html_escape(&f.caption)
+    );
 }
 
 fn status_line(runs: &[Run]) -> Option<String> {
@@ -194,25 +286,10 @@ fn html_report(
     nums: &[figures::Number],
 ) -> Result<String> {
     let first = &runs[0];
-    let mut numbers = String::new();
-    for n in nums {
-        let _ = writeln!(
-            numbers,
-            "<tr><td>{}</td><td class=\"value\">{}</td><td class=\"source\">{}</td></tr>",
-            html_escape(&n.what),
-            html_escape(&n.value),
-            html_escape(&n.source)
-        );
-    }
+    let numbers = numbers_html(nums);
     let mut fig_html = String::new();
     for (f, b64) in figs {
-        let _ = writeln!(
-            fig_html,
-            "<figure id=\"fig-{}\"><img alt=\"{}\" src=\"data:image/png;base64,{b64}\"><figcaption>{}</figcaption></figure>",
-            f.stem,
-            html_escape(&f.chart.title),
-            html_escape(&f.caption)
-        );
+        figure_html(&mut fig_html, f, b64);
     }
     let mut frame_html = String::new();
     for (what, p) in frames(first) {
