@@ -12,8 +12,9 @@ use common::{assert_success, he4sph};
 
 /// A short run of the small vortex scene at 60 across (Cω raised so that vortices form within
 /// 0.6 s), rows every 0.02 s, frames at both ends.
-fn vortex_run(dir: &Path) -> PathBuf {
-    let run = dir.join("vortex");
+fn vortex_run(dir: &Path, c_omega: &str) -> PathBuf {
+    let run = dir.join(format!("vortex-{c_omega}"));
+    let c = format!("spin.c_omega={c_omega}");
     let o = common::run_scene(
         "configs/vortex_lattice_small.toml",
         &run,
@@ -26,7 +27,7 @@ fn vortex_run(dir: &Path) -> PathBuf {
             "--set",
             "cylinder.resolution=60",
             "--set",
-            "spin.c_omega=0.3",
+            &c,
             "--set",
             "output.interval=0.02",
             "--set",
@@ -86,7 +87,7 @@ fn png_size(path: &Path) -> (u32, u32, Vec<u8>) {
 #[test]
 fn a_vortex_run_becomes_figures_and_a_report_with_its_own_numbers() {
     let dir = tempfile::tempdir().unwrap();
-    let run = vortex_run(dir.path());
+    let run = vortex_run(dir.path(), "0.3");
     let out = dir.path().join("report");
     let o = analyze(&[&run], &out);
     assert_success(&o);
@@ -169,6 +170,15 @@ fn a_vortex_run_becomes_figures_and_a_report_with_its_own_numbers() {
         common::golden_rgb(&format!("report-{stem}"), w, h, &rgb);
     }
     chromium_shows(&out.join("report.html"), dir.path());
+    // two runs overlaid, each labelled by the key that differs
+    let other = vortex_run(dir.path(), "0.25");
+    let both = dir.path().join("both");
+    assert_success(&analyze(&[&run, &other], &both));
+    let svg = std::fs::read_to_string(both.join("vortex_count.svg")).unwrap();
+    // (the keys as the manifest's resolved scene names them: `spin.c_omega` is `cylinder.c_omega`)
+    for label in ["cylinder.c_omega=0.3", "cylinder.c_omega=0.25"] {
+        assert!(svg.contains(label), "no series labelled {label}");
+    }
 }
 
 /// The report in headless Chromium: a screenshot that is not blank, and no console messages

@@ -632,12 +632,22 @@ fn cavity(r: &Run, figs: &mut Vec<Figure>, nums: &mut Vec<Number>) {
         };
         ch.series
             .push(line("he4sph", flip(pick(l, "uniform")), 0, Style::Line));
-        ch.series.push(line(
-            "Ghia et al. 1982",
-            flip(pick(l, "ghia")),
-            1,
-            Style::Points,
-        ));
+        // the reference values shipped with the tool (data/ghia1982_centrelines.csv), at the
+        // run's Reynolds number; none for other Reynolds numbers
+        let re = r.validation_f64("reynolds").unwrap_or(f64::NAN);
+        let reference: Vec<(f64, f64)> = crate::analysis::ghia::reference()
+            .iter()
+            .filter(|g| g.line == l)
+            .filter_map(|g| crate::analysis::ghia::reference_value(g, re).map(|v| (g.coord, v)))
+            .collect();
+        if !reference.is_empty() {
+            ch.series.push(line(
+                &format!("Ghia et al. 1982, Re = {}", fmt(re)),
+                flip(reference),
+                1,
+                Style::Points,
+            ));
+        }
         figs.push(Figure {
             stem: stem.into(),
             caption: format!("{title} against Ghia, Ghia & Shin (1982) (centrelines.csv)."),

@@ -229,7 +229,10 @@ pub fn differing_labels(runs: &[Run]) -> Vec<String> {
         .map(|r| {
             let mut out = Vec::new();
             flatten("", &r.manifest["scene"], &mut out);
-            out.retain(|(k, _)| !matches!(k.as_str(), "file" | "name" | "description"));
+            // what changes the physics or the numerics: not the names, not the output
+            out.retain(|(k, _)| {
+                !matches!(k.as_str(), "file" | "name" | "description") && !k.starts_with("output.")
+            });
             out
         })
         .collect();
