@@ -77,6 +77,23 @@ impl Stage {
     }
 }
 
+/// Refuses (exit 2) an output path `flag PATH` whose directory does not exist, naming both;
+/// `hint` ends the message.
+pub fn require_parent(flag: &str, path: &Path, hint: &str) -> Result<()> {
+    let parent = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if parent.is_dir() {
+        return Ok(());
+    }
+    Err(crate::error::Error::Refused(format!(
+        "{flag} {}: the directory {} does not exist; {hint}",
+        path.display(),
+        parent.display()
+    )))
+}
+
 /// Writes `bytes` to `path` atomically: temporary file in the same directory, fsync, rename. On
 /// failure the temporary file is removed and `path` keeps what it held.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {

@@ -663,6 +663,18 @@ fn canvas_of(view: &View, words: &[u32], fill: [u8; 3]) -> Canvas {
     c
 }
 
+/// An arrow `len` px long from `from` (pixels) along the physical vector `v` (y up, so the
+/// image's y is flipped); a zero vector draws a dot.
+fn arrow_along(c: &mut Canvas, from: DVec2, v: (f64, f64), len: f64, thick: f64, colour: [u8; 3]) {
+    let m = v.0.hypot(v.1).max(1e-300);
+    c.arrow(
+        from,
+        from + len * DVec2::new(v.0 / m, -v.1 / m),
+        thick,
+        colour,
+    );
+}
+
 /// A legend arrow for arrows that draw `reference` as `ref_len` px: the round value nearest to
 /// `reference` whose arrow fits in `room` px, and that arrow's length.
 fn legend(reference: f64, ref_len: f64, room: f64) -> (f64, f64) {
@@ -758,10 +770,11 @@ fn force_arrows(c: &mut Canvas, diag: &Diagnostics, view: &View, bg: Background)
             let a = ax.hypot(ay);
             let len = 1.5 * px_per_dp * (a / p95).min(1.5);
             let centre = view.to_px(s.x[k], s.y[k]);
-            let u = DVec2::new(ax / a.max(1e-300), -ay / a.max(1e-300));
-            c.arrow(
+            arrow_along(
+                c,
                 centre,
-                centre + len * u,
+                (ax, ay),
+                len,
                 thin,
                 bg.arrow(ColourMap::Magma, a / p95),
             );
@@ -797,13 +810,8 @@ fn force_arrows(c: &mut Canvas, diag: &Diagnostics, view: &View, bg: Background)
         let centre = view.to_px(e.0 / e.2, e.1 / e.2);
         let f = e.3.hypot(e.4);
         let len = 4.0 * px_per_dp * f / fmax;
-        let u = DVec2::new(e.3 / f.max(1e-300), -e.4 / f.max(1e-300));
-        c.arrow(
-            centre,
-            centre + len * u,
-            thick,
-            bg.arrow(ColourMap::Viridis, f / fmax),
-        );
+        let colour = bg.arrow(ColourMap::Viridis, f / fmax);
+        arrow_along(c, centre, (e.3, e.4), len, thick, colour);
     }
     let (v, len) = legend(fmax, 4.0 * px_per_dp, room);
     keys.push(Key::Arrow {
@@ -838,8 +846,7 @@ fn vortex_marks(
             for (f, colour) in [(cl.magnus, MAGNUS), (cl.interaction, REPULSION)] {
                 let m = f.0.hypot(f.1);
                 if m > 0.0 {
-                    let u = DVec2::new(f.0 / m, -f.1 / m);
-                    c.arrow(p, p + 6.0 * px * (m / fmax) * u, thick, colour);
+                    arrow_along(c, p, f, 6.0 * px * (m / fmax), thick, colour);
                 }
             }
         }

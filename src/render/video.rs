@@ -64,17 +64,11 @@ pub fn encode(dir: &Path, field: &str, fps: u32, out: Option<&Path>) -> Result<(
         .unwrap_or_else(|| dir.join(format!("{field}.mp4")));
     // ffmpeg reads a numbered sequence: link the frames as 000000.png, 000001.png, ... in a
     // scratch directory beside the output.
+    crate::output::require_parent("-o", &out, "create it first or choose another -o")?;
     let parent = out
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    if !parent.is_dir() {
-        return Err(Error::Refused(format!(
-            "-o {}: the directory {} does not exist; create it first or choose another -o",
-            out.display(),
-            parent.display()
-        )));
-    }
     if out.is_dir() {
         return Err(Error::Refused(format!(
             "-o {}: is a directory; name the movie file, e.g. {}",

@@ -113,17 +113,7 @@ pub fn analyze(dirs: &[PathBuf], out: Option<&Path>) -> Result<Written> {
             out.display()
         )));
     }
-    let parent = out
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    if !parent.is_dir() {
-        return Err(Error::Refused(format!(
-            "-o {}: the directory {} does not exist; create it first",
-            out.display(),
-            parent.display()
-        )));
-    }
+    crate::output::require_parent("-o", &out, "create it first")?;
     if let [one] = dirs {
         if one.join("sweep.csv").is_file() && !one.join("manifest.json").is_file() {
             return analyze_sweep(one, &out);
