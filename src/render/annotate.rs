@@ -220,7 +220,7 @@ pub fn tick_labels(ticks: &[f64], step: f64) -> (Vec<String>, i32) {
         let d = (-(s.log10().floor()) as i32).max(0);
         // 2.5 × 10ᵏ needs one digit more than its power
         let mant = s / 10f64.powf(s.log10().floor());
-        (d + i32::from((mant - 2.5).abs() < 1e-6)) as usize
+        (d + i32::from((mant - 2.5).abs() < 1e-6 && s < 9.99)) as usize
     } else {
         2
     };
@@ -509,6 +509,10 @@ mod tests {
         );
         let (l, _) = tick_labels(&[-10.0, 0.0, 10.0], 10.0);
         assert_eq!(l, vec!["−10", "0", "10"]);
+        let (l, _) = tick_labels(&[0.0, 25.0, 50.0], 25.0);
+        assert_eq!(l, vec!["0", "25", "50"]);
+        let (l, _) = tick_labels(&[0.0, 2.5, 5.0], 2.5);
+        assert_eq!(l, vec!["0.0", "2.5", "5.0"]);
     }
 
     #[test]

@@ -234,6 +234,15 @@ fn rotating(runs: &[Run], labels: &[String], figs: &mut Vec<Figure>, nums: &mut 
             caption: "Vortices (clusters with Γ ≥ qκ) against time, with Feynman's count 2Ω/κ × the fluid area (metrics.csv `n_vortices`, `feynman_target`).".into(),
             chart: c,
         });
+        if runs.len() > 1 {
+            for (r, l) in runs.iter().zip(labels) {
+                nums.push(num(
+                    &format!("plateau vortex count, {l}"),
+                    fmt(plateau_mean(r.metrics(), "n_vortices").unwrap_or(f64::NAN)),
+                    "metrics.csv `n_vortices` of that run, rows with t ≥ 0.75 t_end",
+                ));
+            }
+        }
         let plateau = plateau_mean(m, "n_vortices");
         let feynman = m.last("feynman_target");
         nums.push(num(
