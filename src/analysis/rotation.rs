@@ -20,6 +20,14 @@ pub fn angular_momentum(s: &Snapshot) -> f64 {
         .sum()
 }
 
+/// Σ m (x vy − y vx) of one kind about the origin (g cm/s per unit length).
+pub fn angular_momentum_of(s: &Snapshot, kind: Kind) -> f64 {
+    (0..s.x.len())
+        .filter(|&k| s.kind[k] == kind)
+        .map(|k| s.mass[k] * (s.x[k] * s.vy[k] - s.y[k] * s.vx[k]))
+        .sum()
+}
+
 /// Least-squares ω of v_θ = ω r through the origin over particles of one kind (rad/s), v_θ the
 /// signed azimuthal velocity (positive counter-clockwise), so r v_θ = x v_y − y v_x: a fluid
 /// turning the wrong way fits a negative ω and a radial flow none (a fit of |v| would pass both).
@@ -111,6 +119,14 @@ mod tests {
             .map(|k| 5.0 * (s.x[k].powi(2) + s.y[k].powi(2)))
             .sum();
         assert!((angular_momentum(&s) - l).abs() < 1e-15);
+        // per species: 5 r² of particles 0, 2 (normal) and 1, 3 (superfluid), summing to the whole
+        let of = |ks: [usize; 2]| -> f64 {
+            ks.iter()
+                .map(|&k| 5.0 * (s.x[k].powi(2) + s.y[k].powi(2)))
+                .sum()
+        };
+        assert!((angular_momentum_of(&s, Kind::Normal) - of([0, 2])).abs() < 1e-15);
+        assert!((angular_momentum_of(&s, Kind::Superfluid) - of([1, 3])).abs() < 1e-15);
         // turning the wrong way fits −Ω; a purely radial flow of the same speed fits nothing
         for k in 0..4 {
             s.vx[k] = -s.vx[k];

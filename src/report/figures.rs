@@ -412,7 +412,7 @@ fn rotating(runs: &[Run], labels: &[String], figs: &mut Vec<Figure>, nums: &mut 
     ));
     figs.push(Figure {
         stem: "kinetic_energy".into(),
-        caption: "Kinetic energy of each species against time (metrics.csv).".into(),
+        caption: "Kinetic energy of each species against time (metrics.csv `kinetic_energy_superfluid`, `kinetic_energy_normal`).".into(),
         chart: e,
     });
     let mut l = Chart {
@@ -427,9 +427,21 @@ fn rotating(runs: &[Run], labels: &[String], figs: &mut Vec<Figure>, nums: &mut 
         2,
         Style::Line,
     ));
+    for (k, (name, col)) in [
+        ("superfluid", "angular_momentum_superfluid"),
+        ("normal", "angular_momentum_normal"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        if m.has(col) {
+            l.series
+                .push(line(name, m.xy("time", col), k, Style::Dashed));
+        }
+    }
     figs.push(Figure {
         stem: "angular_momentum".into(),
-        caption: "Angular momentum of the fluid about the axis against time (metrics.csv `angular_momentum`).".into(),
+        caption: "Angular momentum about the axis against time, of the fluid and of each species (metrics.csv `angular_momentum`, `angular_momentum_superfluid`, `angular_momentum_normal`).".into(),
         chart: l,
     });
     if m.has("cluster_size") {

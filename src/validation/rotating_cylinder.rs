@@ -22,6 +22,8 @@ const COLUMNS: &[&str] = &[
     "kinetic_energy_superfluid",
     "kinetic_energy_normal",
     "angular_momentum",
+    "angular_momentum_superfluid",
+    "angular_momentum_normal",
     "omega_fit_superfluid",
     "omega_fit_normal",
     "cluster_size",
@@ -47,7 +49,7 @@ impl Validation for RotatingCylinder {
         Some(scene.cylinder.kappa)
     }
 
-    /// Kinetic energy per species, angular momentum, rigid-rotation fits and the clustering
+    /// Kinetic energy per species, angular momentum (of the fluid and per species), rigid-rotation fits and the clustering
     /// measure with its two baselines.
     fn metrics_columns(&self) -> &'static [&'static str] {
         COLUMNS
@@ -60,6 +62,8 @@ impl Validation for RotatingCylinder {
             rotation::kinetic_energy(s, Kind::Superfluid),
             rotation::kinetic_energy(s, Kind::Normal),
             rotation::angular_momentum(s),
+            rotation::angular_momentum_of(s, Kind::Superfluid),
+            rotation::angular_momentum_of(s, Kind::Normal),
             rotation::omega_fit(s, Kind::Superfluid),
             rotation::omega_fit(s, Kind::Normal),
             c.measure,
