@@ -72,7 +72,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Render(a) => {
-            for p in crate::run::render_checkpoint(&a.dir, &a.fields, a.width)? {
+            for p in crate::run::render_checkpoint(&a.dir, &a.fields, a.width, &a.sets)? {
                 println!("{}", p.display());
             }
             Ok(ExitCode::SUCCESS)

@@ -279,4 +279,8 @@ pub struct RenderArgs {
     /// Frame width (px); default: the scene's `output.frame_width`.
     #[arg(long, value_name = "PX")]
     pub width: Option<u64>,
+    /// An `[output]` key for these frames, e.g. output.background="white" or
+    /// output.scale_bar=true (repeatable; other sections are the checkpoint's and stay).
+    #[arg(long = "set", value_name = "output.KEY=VALUE")]
+    pub sets: Vec<String>,
 }

@@ -576,6 +576,28 @@ fn other_cases() -> Vec<Case> {
             &["circulation", "rotating_cylinder"],
         ),
         case(
+            "render --set of a physics key",
+            &["render", "R", "--set", "physics.magnus=false"],
+            &["--set physics.magnus=false", "only `output.` keys"],
+        ),
+        case(
+            "render --set of an unknown background",
+            &["render", "R", "--set", "output.background=\"grey\""],
+            &["output.background", "grey", "black"],
+        ),
+        case(
+            "render --set output.annotate=false with a scale bar",
+            &[
+                "render",
+                "R",
+                "--set",
+                "output.annotate=false",
+                "--set",
+                "output.scale_bar=true",
+            ],
+            &["output.scale_bar", "output.annotate"],
+        ),
+        case(
             "render --field twice",
             &["render", "R", "--field", "speed", "--field", "speed"],
             &["output.fields", "speed", "twice"],

@@ -392,3 +392,30 @@ fn count_leaves_the_annotation_margins_out() {
     let whole = table(&annotated, &["--whole-image"]);
     assert!(whole.len() != a.len(), "{} vs {}", whole.len(), a.len());
 }
+
+/// `render --set output.…` draws the newest checkpoint again with other frame settings: the
+/// same run on white with a scale bar, for print.
+#[test]
+fn render_draws_a_checkpoint_again_on_white() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    if !common::run_with_frames(&run, 100, 100, 300, &["species"], &[]) {
+        return;
+    }
+    let out = he4sph()
+        .arg("render")
+        .arg(&run)
+        .args(["--field", "speed", "--set", "output.background=\"white\""])
+        .args(["--set", "output.scale_bar=true"])
+        .output()
+        .unwrap();
+    assert_success(&out);
+    let meta = common::json(run.join("frames/speed_00000100.json"));
+    assert_eq!(meta["background"], "white");
+    assert!(meta["margin_px"]["right"].as_u64().unwrap() > 0);
+    // the field's background is white: the frame's top-left corner of the field of view
+    let (w, _, rgb) = common::read_rgb(&run.join("frames/speed_00000100.png"));
+    let top = meta["margin_px"]["top"].as_u64().unwrap() as usize;
+    let k = (top * w as usize) * 3;
+    assert_eq!(&rgb[k..k + 3], &[255, 255, 255]);
+}

@@ -432,8 +432,17 @@ pub fn render_checkpoint(
     dir: &Path,
     fields: &[String],
     width: Option<u64>,
+    output_sets: &[String],
 ) -> Result<Vec<PathBuf>> {
-    let mut sets: Vec<String> = vec![];
+    if let Some(bad) = output_sets
+        .iter()
+        .find(|s| !s.trim_start().starts_with("output."))
+    {
+        return Err(Error::Refused(format!(
+            "--set {bad}: `render` draws the checkpoint as it was computed; only `output.` keys (how frames look) can be set here"
+        )));
+    }
+    let mut sets: Vec<String> = output_sets.to_vec();
     if !fields.is_empty() {
         let list: Vec<String> = fields.iter().map(|f| format!("{f:?}")).collect();
         sets.push(format!("output.fields=[{}]", list.join(",")));
