@@ -106,6 +106,12 @@ pub fn analyze(dirs: &[PathBuf], out: Option<&Path>) -> Result<Written> {
     if dirs.is_empty() {
         return Err(Error::Refused("name at least one run directory".into()));
     }
+    if let Some(d) = dirs.iter().find(|d| !d.is_dir()) {
+        return Err(Error::Refused(format!(
+            "{}: no such directory; name a run directory (one `he4sph run` or `he4sph sweep` wrote)",
+            d.display()
+        )));
+    }
     let out = out_dir(dirs, out)?;
     if out.exists() && !out.is_dir() {
         return Err(Error::Refused(format!(
