@@ -227,6 +227,7 @@ fn params(spin: f64) -> VortexParams {
         circulation: Circulation::Spin,
         magnus: true,
         interaction: true,
+        interaction_capped: false,
         rho_s: 0.12,
         spin,
         dp: DP,
@@ -294,6 +295,7 @@ fn point_vortices_relax_to_a_feynman_lattice() {
         q_kappa: kappa,
         xi_h: 0.0,
         min_gap: 1e-6,
+        capped: false,
     };
     let mut rng = he4sph::sph::rng::SplitMix64::new(11);
     let r0 = 1.3 * (n as f64 / (std::f64::consts::PI * feynman)).sqrt();

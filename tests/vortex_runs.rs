@@ -334,6 +334,15 @@ fn bad_vortex_input_exits_2_and_writes_nothing() {
             &["vortex.circulation", "spin", "vorticity"],
         ),
         (
+            &[
+                "run",
+                "v.toml",
+                "--set",
+                "vortex.interaction_circulation=\"half\"",
+            ],
+            &["vortex.interaction_circulation", "full", "capped"],
+        ),
+        (
             &["run", "v.toml", "--set", "vortex.enable=true"],
             &["vortex.enable"],
         ),

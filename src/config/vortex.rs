@@ -31,6 +31,10 @@ pub struct VortexConfig {
     pub magnus: bool,
     /// `[physics] vortex_interaction`: the repulsion (Eqs. 24–26). Default true.
     pub interaction: bool,
+    /// `[vortex] interaction_circulation`: `"full"` (Γk Γl, Eq. 24 as printed; default) or
+    /// `"capped"` (min(Γ, qκ) for each, as Eq. 20 caps the Magnus force; the paper derives the
+    /// repulsion for quantised vortices, Eqs. 21–23). An option to measure, not SPEC's reading.
+    pub interaction_capped: bool,
 }
 
 fn method_name<S: serde::Serializer>(m: &Method, s: S) -> Result<S::Ok, S::Error> {
@@ -63,6 +67,11 @@ pub fn read(r: &mut Reader) -> Result<VortexConfig, ConfigError> {
     };
     let magnus = r.bool("physics.magnus", true)?;
     let interaction = r.bool("physics.vortex_interaction", true)?;
+    let interaction_capped = r.choice(
+        "vortex.interaction_circulation",
+        "full",
+        &["full", "capped"],
+    )? == "capped";
     Ok(VortexConfig {
         enabled,
         detect_every,
@@ -72,5 +81,6 @@ pub fn read(r: &mut Reader) -> Result<VortexConfig, ConfigError> {
         method,
         magnus,
         interaction,
+        interaction_capped,
     })
 }

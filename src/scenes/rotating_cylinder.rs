@@ -154,6 +154,7 @@ pub fn build<T: Real>(scene: &Scene) -> Setup<T> {
             circulation: v.circulation,
             magnus: v.magnus,
             interaction: v.interaction,
+            interaction_capped: v.interaction_capped,
             rho_s: c.rho_s(),
             spin,
             dp,

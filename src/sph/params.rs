@@ -181,6 +181,8 @@ pub struct VortexParams {
     pub magnus: bool,
     /// Apply the repulsion.
     pub interaction: bool,
+    /// Cap each circulation at qκ in the repulsion (`vortex.interaction_circulation = "capped"`).
+    pub interaction_capped: bool,
     /// ρs (g/cm³).
     pub rho_s: f64,
     /// Spin ω0 of normal particles (rad/s).

@@ -13,6 +13,9 @@ pub struct Interaction {
     pub xi_h: f64,
     /// The guard: d − ξh is held at dp or more (cm).
     pub min_gap: f64,
+    /// `vortex.interaction_circulation = "capped"`: min(Γ, qκ) in the force, as Eq. 20 caps the
+    /// Magnus force (the gate still reads the full Γ). Off: Γk Γl as Eq. 24 prints it.
+    pub capped: bool,
 }
 
 impl Interaction {
@@ -28,6 +31,11 @@ impl Interaction {
             return (0.0, 0.0); // coincident centres: no direction
         }
         let gap = (d - self.xi_h).max(self.min_gap);
+        let (gk, gl) = if self.capped {
+            (gk.min(self.q_kappa), gl.min(self.q_kappa))
+        } else {
+            (gk, gl)
+        };
         let f = gk * gl * self.rho_s / (2.0 * std::f64::consts::PI * gap);
         (f * dx / d, f * dy / d)
     }
@@ -61,7 +69,27 @@ mod tests {
             q_kappa: 1e-3,
             xi_h: 0.004,
             min_gap: 0.0004,
+            capped: false,
         }
+    }
+
+    #[test]
+    fn the_capped_reading_holds_each_circulation_at_one_quantum() {
+        let full = model();
+        let capped = Interaction {
+            capped: true,
+            ..model()
+        };
+        let (a, b) = ((0.0, 0.0), (0.02, 0.0));
+        // three quanta against one: 3× the force in full, one quantum's when capped
+        let f3 = full.pair(a, 3e-3, b, 1e-3).0;
+        let f1 = full.pair(a, 1e-3, b, 1e-3).0;
+        assert!((f3 / f1 - 3.0).abs() < 1e-12);
+        assert!((capped.pair(a, 3e-3, b, 1e-3).0 - f1).abs() < 1e-18);
+        // below the gate, both stay zero
+        assert_eq!(capped.pair(a, 5e-4, b, 5e-4), (0.0, 0.0));
+        // a sub-quantum cluster keeps its own circulation in the capped reading
+        assert!((capped.pair(a, 3e-3, b, 5e-4).0 - full.pair(a, 1e-3, b, 5e-4).0).abs() < 1e-18);
     }
 
     #[test]

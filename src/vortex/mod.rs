@@ -34,6 +34,7 @@ fn interaction(vp: &VortexParams) -> Interaction {
         q_kappa: vp.q_kappa(),
         xi_h: vp.xi_h,
         min_gap: vp.dp,
+        capped: vp.interaction_capped,
     }
 }
 
