@@ -317,11 +317,7 @@ pub fn draw(c: &mut Canvas, m: &Margins, view_w: u32, view_h: u32, bg: Backgroun
                 let side = (0.8 * kp).round() as i64;
                 let sx = (x0 + pad).round() as i64;
                 let sy = (y - kdesc - kasc * 0.8).round() as i64;
-                for yy in sy..sy + side {
-                    for xx in sx..sx + side {
-                        c.put(xx, yy, *colour);
-                    }
-                }
+                c.fill_rect(sx, sy, sx + side, sy + side, *colour);
                 let l = text::fit(label, kp, inner - 1.3 * kp);
                 c.text(&l, x0 + pad + 1.3 * kp, y - kdesc, kp, Align::Left, ink);
             }
@@ -333,18 +329,7 @@ pub fn draw(c: &mut Canvas, m: &Margins, view_w: u32, view_h: u32, bg: Backgroun
                 y += line;
                 let arm = 0.45 * kp as f64;
                 let p = DVec2::new((x0 + pad) as f64 + arm, (y - kdesc - 0.35 * kasc) as f64);
-                c.line(
-                    p - DVec2::new(arm, 0.0),
-                    p + DVec2::new(arm, 0.0),
-                    *thick,
-                    *colour,
-                );
-                c.line(
-                    p - DVec2::new(0.0, arm),
-                    p + DVec2::new(0.0, arm),
-                    *thick,
-                    *colour,
-                );
+                c.cross(p, arm, *thick, *colour);
                 let l = text::fit(label, kp, inner - 1.3 * kp);
                 c.text(&l, x0 + pad + 1.3 * kp, y - kdesc, kp, Align::Left, ink);
             }
@@ -409,9 +394,7 @@ pub fn draw(c: &mut Canvas, m: &Margins, view_w: u32, view_h: u32, bg: Backgroun
                             [g, g, g]
                         }
                     };
-                    for xx in bx..bx + bw {
-                        c.put(xx, yy, col);
-                    }
+                    c.fill_rect(bx, yy, bx + bw, yy + 1, col);
                 }
                 // a thin frame round the bar so its ends show on either background
                 let faint = bg.faint();

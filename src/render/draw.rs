@@ -61,10 +61,24 @@ impl Canvas {
     /// the background, so the particles fade into it on black and on white alike.
     pub fn fade(&mut self, towards: [u8; 3], f: f64) {
         for px in self.rgb.chunks_exact_mut(3) {
-            for (v, t) in px.iter_mut().zip(towards) {
-                *v = (*v as f64 + (t as f64 - *v as f64) * f) as u8;
+            let c = faded([px[0], px[1], px[2]], towards, f);
+            px.copy_from_slice(&c);
+        }
+    }
+
+    /// Fills the pixels [x0, x1) × [y0, y1) (clipped to the canvas).
+    pub fn fill_rect(&mut self, x0: i64, y0: i64, x1: i64, y1: i64, c: [u8; 3]) {
+        for y in y0..y1 {
+            for x in x0..x1 {
+                self.put(x, y, c);
             }
         }
+    }
+
+    /// A plus sign centred on `p` with arms `arm` px long.
+    pub fn cross(&mut self, p: DVec2, arm: f64, thick: f64, c: [u8; 3]) {
+        self.line(p - DVec2::new(arm, 0.0), p + DVec2::new(arm, 0.0), thick, c);
+        self.line(p - DVec2::new(0.0, arm), p + DVec2::new(0.0, arm), thick, c);
     }
 
     fn dot(&mut self, x: f64, y: f64, half: f64, c: [u8; 3]) {
@@ -106,6 +120,11 @@ impl Canvas {
             self.line(head, head + hl * back, thick, c);
         }
     }
+}
+
+/// `c` moved towards `towards` by `f` (0 = unchanged, 1 = `towards`).
+pub fn faded(c: [u8; 3], towards: [u8; 3], f: f64) -> [u8; 3] {
+    [0, 1, 2].map(|i| (c[i] as f64 + (towards[i] as f64 - c[i] as f64) * f) as u8)
 }
 
 #[cfg(test)]

@@ -13,7 +13,7 @@ use crate::sph::state::{Kind, Snapshot};
 
 use super::annotate::{self, Annotation, Key, Ramp};
 use super::colormap;
-use super::draw::Canvas;
+use super::draw::{self, Canvas};
 use super::splat::{Gpu, GpuParticle, Shade};
 
 /// Frame settings resolved from `[output]`.
@@ -205,6 +205,9 @@ fn species_code(k: Kind) -> f32 {
     }
 }
 
+/// How far the species underlay of the arrow fields fades into the background.
+const UNDERLAY_FADE: f64 = 0.55;
+
 /// Wall particles in continuous fields: drawn in the wall grey through the categorical slot.
 const WALL_SENTINEL: f32 = -3.0e38;
 
@@ -341,13 +344,13 @@ pub fn draw(
             let mut c = canvas_of(view, &words, fill);
             match field {
                 Field::Velocity => {
-                    c.fade(fill, 0.55);
+                    c.fade(fill, UNDERLAY_FADE);
                     keys.push(velocity_arrows(&mut c, ctx, view, settings));
                     keys.push(Key::Note("arrow colour: speed".into()));
                     overlays.push("velocity_arrows".to_string());
                 }
                 Field::Forces => {
-                    c.fade(fill, 0.55);
+                    c.fade(fill, UNDERLAY_FADE);
                     if diag.params.rotational.is_some() {
                         keys = force_arrows(&mut c, diag, view, background);
                         overlays.push("rotational_force_arrows".to_string());
@@ -374,9 +377,7 @@ pub fn draw(
             }
             {
                 let swatch = |c: [u8; 3]| match field {
-                    Field::Velocity | Field::Forces => {
-                        c.map(|v| (v as f64 + (fill[0] as f64 - v as f64) * 0.55) as u8)
-                    }
+                    Field::Velocity | Field::Forces => draw::faded(c, fill, UNDERLAY_FADE),
                     _ => c,
                 };
                 if field != Field::Cluster {
@@ -574,51 +575,40 @@ fn finish(
         keys,
         scale_bar: settings.scale_bar.then_some(view.cm_per_pixel),
     };
-    let fill = settings.background.fill();
-    let image = match field_image {
-        Image::Rgb(c) if m == Margins::default() => Image::Rgb(c),
-        Image::Rgb(c) => {
-            let mut full = Canvas::new(w, h, fill);
-            full.blit(&c, m.left, m.top);
-            annotate::draw(
-                &mut full,
-                &m,
-                view.width,
-                view.height,
-                settings.background,
-                &note,
-            );
-            Image::Rgb(full)
-        }
-        Image::Grey16 { data, .. } if m == Margins::default() => Image::Grey16 {
-            width: w,
-            height: h,
-            data,
-        },
-        Image::Grey16 { data, .. } => {
-            // the key drawn in colour, then read as grey; the field keeps its 16-bit values
-            let mut full = Canvas::new(w, h, fill);
-            annotate::draw(
-                &mut full,
-                &m,
-                view.width,
-                view.height,
-                settings.background,
-                &note,
-            );
-            let mut out: Vec<u16> = full
-                .rgb
-                .chunks_exact(3)
-                .map(|p| ((p[0] as u32 + p[1] as u32 + p[2] as u32) / 3 * 257) as u16)
-                .collect();
-            for (y, row) in data.chunks_exact(view.width as usize).enumerate() {
-                let at = (m.top as usize + y) * w as usize + m.left as usize;
-                out[at..at + row.len()].copy_from_slice(row);
+    let image = if m == Margins::default() {
+        field_image
+    } else {
+        // the key, drawn once into the margins; the field of view then goes in as it was drawn
+        let mut full = Canvas::new(w, h, settings.background.fill());
+        annotate::draw(
+            &mut full,
+            &m,
+            view.width,
+            view.height,
+            settings.background,
+            &note,
+        );
+        match field_image {
+            Image::Rgb(c) => {
+                full.blit(&c, m.left, m.top);
+                Image::Rgb(full)
             }
-            Image::Grey16 {
-                width: w,
-                height: h,
-                data: out,
+            Image::Grey16 { data, .. } => {
+                // the key read as grey; the field keeps its 16-bit values
+                let mut out: Vec<u16> = full
+                    .rgb
+                    .chunks_exact(3)
+                    .map(|p| ((p[0] as u32 + p[1] as u32 + p[2] as u32) / 3 * 257) as u16)
+                    .collect();
+                for (y, row) in data.chunks_exact(view.width as usize).enumerate() {
+                    let at = (m.top as usize + y) * w as usize + m.left as usize;
+                    out[at..at + row.len()].copy_from_slice(row);
+                }
+                Image::Grey16 {
+                    width: w,
+                    height: h,
+                    data: out,
+                }
             }
         }
     };
@@ -856,18 +846,7 @@ fn vortex_marks(
         } else {
             bg.faint()
         };
-        c.line(
-            p - DVec2::new(arm, 0.0),
-            p + DVec2::new(arm, 0.0),
-            thick,
-            colour,
-        );
-        c.line(
-            p - DVec2::new(0.0, arm),
-            p + DVec2::new(0.0, arm),
-            thick,
-            colour,
-        );
+        c.cross(p, arm, thick, colour);
     }
     let vortices = v.clusters.iter().filter(|c| c.is_vortex(qk)).count();
     let mut keys = vec![

@@ -189,7 +189,7 @@ impl Chart {
                 })
                 .chain(self.segments.iter().flat_map(|s| [s.0 .1, s.1 .1]))
         };
-        let mut xa = Axis::new(xs(), self.x_range, self.log_x);
+        let xa = Axis::new(xs(), self.x_range, self.log_x);
         let mut ya = Axis::new(ys(), self.y_range, self.log_y);
         if headroom > 0.0 {
             ya.hi += headroom * (ya.hi - ya.lo) / (1.0 - headroom);
@@ -208,7 +208,6 @@ impl Chart {
                 oy += 0.5 * (ph - h);
                 ph = h;
             }
-            let _ = (&mut xa, &mut ya);
         }
         let px = |x: f64, y: f64| DVec2::new(ox + xa.t(x) * pw, oy + (1.0 - ya.t(y)) * ph);
         // title, grid, ticks
@@ -472,21 +471,21 @@ impl Chart {
                     width,
                     dashed,
                 } => {
-                    for (k, w) in pts.windows(2).enumerate() {
+                    for w in pts.windows(2) {
                         if dashed {
-                            dash(&mut c, w[0], w[1], width, colour, k);
+                            dash(&mut c, w[0], w[1], width, colour);
                         } else {
                             c.line(w[0], w[1], width, colour);
                         }
                     }
                 }
-                Prim::Rect { x, y, w, h, colour } => {
-                    for yy in y.round() as i64..(y + h).round() as i64 {
-                        for xx in x.round() as i64..(x + w).round() as i64 {
-                            c.put(xx, yy, colour);
-                        }
-                    }
-                }
+                Prim::Rect { x, y, w, h, colour } => c.fill_rect(
+                    x.round() as i64,
+                    y.round() as i64,
+                    (x + w).round() as i64,
+                    (y + h).round() as i64,
+                    colour,
+                ),
                 Prim::Dot { p, r, colour } => {
                     let ri = r.ceil() as i64;
                     for dy in -ri..=ri {
@@ -579,8 +578,8 @@ impl Chart {
     }
 }
 
-/// A dashed segment: 6 px on, 4 off, the phase carried by the segment index.
-fn dash(c: &mut Canvas, a: DVec2, b: DVec2, width: f64, colour: [u8; 3], _k: usize) {
+/// A dashed segment: 6 px on, 4 off, from its start.
+fn dash(c: &mut Canvas, a: DVec2, b: DVec2, width: f64, colour: [u8; 3]) {
     let d = b - a;
     let len = d.length();
     if len <= 0.0 {

@@ -5,6 +5,7 @@
 use super::chart::{Chart, Series, Style, GREY, PALETTE};
 use super::tables::{Run, Table};
 use crate::vortex::lattice;
+use crate::vortex::report as plateau;
 
 /// A figure: its file stem, what it shows, and the chart.
 pub struct Figure {
@@ -54,19 +55,12 @@ fn line(label: &str, points: Vec<(f64, f64)>, k: usize, style: Style) -> Series 
 
 /// The rows of the plateau: the last quarter of the run's time, as `calibrate` takes it.
 pub fn plateau_start(m: &Table) -> f64 {
-    0.75 * m.last("time").unwrap_or(0.0)
+    plateau::PLATEAU_FROM * m.last("time").unwrap_or(0.0)
 }
 
-/// The mean of `col` over the plateau rows.
+/// The mean of `col` over the plateau rows (`calibrate`'s definition).
 pub fn plateau_mean(m: &Table, col: &str) -> Option<f64> {
-    let t0 = plateau_start(m);
-    let v: Vec<f64> = m
-        .xy("time", col)
-        .into_iter()
-        .filter(|&(t, _)| t >= t0)
-        .map(|p| p.1)
-        .collect();
-    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+    plateau::plateau_mean(m.xy("time", col).into_iter(), m.last("time").unwrap_or(0.0))
 }
 
 /// Γ/κ and areas (µm²) of the vortices (Γ ≥ qκ) in the plateau rows of vortices.csv.

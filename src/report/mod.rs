@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 use crate::output::write_atomic;
+use chart::escape as html_escape;
 use figures::Figure;
 use tables::Run;
 
@@ -57,33 +58,16 @@ pub fn base64(bytes: &[u8]) -> String {
 
 /// The first and the last frame of the run's first drawn field (`species` where drawn).
 fn frames(run: &Run) -> Vec<(String, PathBuf)> {
-    let Ok(rd) = std::fs::read_dir(run.dir.join("frames")) else {
+    let mut names = crate::config::Field::NAMES.to_vec();
+    names.sort_unstable_by_key(|n| (*n != "species", *n));
+    let Some((field, v)) = names.into_iter().find_map(|f| {
+        crate::render::video::frames_of(&run.dir, f)
+            .ok()
+            .filter(|v| !v.is_empty())
+            .map(|v| (f, v))
+    }) else {
         return Vec::new();
     };
-    let mut by_field: std::collections::BTreeMap<String, Vec<(u64, PathBuf)>> = Default::default();
-    for e in rd.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        let Some(stem) = name.strip_suffix(".png") else {
-            continue;
-        };
-        if let Some((field, step)) = stem.rsplit_once('_') {
-            if let Ok(s) = step.parse::<u64>() {
-                by_field
-                    .entry(field.to_string())
-                    .or_default()
-                    .push((s, e.path()));
-            }
-        }
-    }
-    let field = if by_field.contains_key("species") {
-        "species".to_string()
-    } else if let Some(k) = by_field.keys().next() {
-        k.clone()
-    } else {
-        return Vec::new();
-    };
-    let mut v = by_field.remove(&field).unwrap_or_default();
-    v.sort();
     let mut out = Vec::new();
     if let Some((s, p)) = v.first() {
         out.push((format!("{field}, step {s}"), p.clone()));
@@ -93,10 +77,6 @@ fn frames(run: &Run) -> Vec<(String, PathBuf)> {
         out.push((format!("{field}, step {s}"), p.clone()));
     }
     out
-}
-
-fn html_escape(s: &str) -> String {
-    chart::escape(s)
 }
 
 /// Reads the runs, makes every figure and both reports, and writes them into the output
@@ -140,23 +120,91 @@ pub fn analyze(dirs: &[PathBuf], out: Option<&Path>) -> Result<Written> {
     }
     let labels = tables::differing_labels(&runs);
     let (figs, nums) = figures::make(&runs, &labels);
-    // everything in memory first
+    let page = run_page(&runs, &labels)?;
+    let files = report_files(&out, &page, &figs, &nums)?;
+    write_all(out, files)
+}
+
+/// What a report page holds besides its figures and numbers: plain text (escaped where it is
+/// put into HTML) but for the frames and movie, which are HTML already.
+struct Page {
+    title: String,
+    /// The runs (or the sweep) the page is about, one line each.
+    runs: Vec<String>,
+    status: Option<String>,
+    frames_html: String,
+    movie_html: String,
+    scene: String,
+}
+
+/// Every figure as PNG and SVG, and `report.html` (figures embedded) and `report.md`, in memory.
+fn report_files(
+    out: &Path,
+    page: &Page,
+    figs: &[Figure],
+    nums: &[figures::Number],
+) -> Result<Vec<(PathBuf, Vec<u8>)>> {
     let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
-    let mut embedded = Vec::new();
-    for f in &figs {
+    let mut fig_html = String::new();
+    for f in figs {
         let png = f.chart.png().map_err(Error::Other)?;
-        embedded.push((f, base64(&png)));
+        let _ = writeln!(
+            fig_html,
+            "<figure id=\"fig-{}\"><img alt=\"{}\" src=\"data:image/png;base64,{}\"><figcaption>{}</figcaption></figure>",
+            f.stem,
+            html_escape(&f.chart.title),
+            base64(&png),
+            html_escape(&f.caption)
+        );
         files.push((out.join(format!("{}.png", f.stem)), png));
         files.push((
             out.join(format!("{}.svg", f.stem)),
             f.chart.svg().into_bytes(),
         ));
     }
-    let html = html_report(&runs, &labels, &embedded, &nums)?;
-    let md = md_report(&runs, &labels, &figs, &nums);
+    let mut numbers = String::new();
+    for n in nums {
+        let _ = writeln!(
+            numbers,
+            "<tr><td>{}</td><td class=\"value\">{}</td><td class=\"source\">{}</td></tr>",
+            html_escape(&n.what),
+            html_escape(&n.value),
+            html_escape(&n.source)
+        );
+    }
+    let status = page
+        .status
+        .as_ref()
+        .map(|s| format!("<p class=\"status\" id=\"status\">{}</p>", html_escape(s)))
+        .unwrap_or_default();
+    let html = TEMPLATE
+        .replace("{{title}}", &html_escape(&page.title))
+        .replace("{{runs}}", &html_escape(&page.runs.join("; ")))
+        .replace("{{status}}", &status)
+        .replace("{{numbers}}", &numbers)
+        .replace("{{figures}}", &fig_html)
+        .replace("{{frames}}", &page.frames_html)
+        .replace("{{movie}}", &page.movie_html)
+        .replace("{{scene}}", &html_escape(&page.scene))
+        .replace("{{version}}", env!("CARGO_PKG_VERSION"));
+    let mut md = format!("# {}\n\n", page.title);
+    for r in &page.runs {
+        let _ = writeln!(md, "- {r}");
+    }
+    if let Some(st) = &page.status {
+        let _ = writeln!(md, "\n**{st}**");
+    }
+    md.push_str("\n| quantity | value | from |\n|---|---|---|\n");
+    for n in nums {
+        let _ = writeln!(md, "| {} | {} | {} |", n.what, n.value, n.source);
+    }
+    md.push_str("\n## Figures\n\n");
+    for f in figs {
+        let _ = writeln!(md, "- `{0}.png`, `{0}.svg`: {1}", f.stem, f.caption);
+    }
     files.push((out.join("report.html"), html.into_bytes()));
     files.push((out.join("report.md"), md.into_bytes()));
-    write_all(out, files)
+    Ok(files)
 }
 
 /// Creates `out` and writes every file (each atomically).
@@ -189,68 +237,17 @@ fn analyze_sweep(dir: &Path, out: &Path) -> Result<Written> {
         .cloned()
         .collect();
     let (figs, nums) = figures::sweep(&t, &grid);
-    let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
-    let mut fig_html = String::new();
-    for f in &figs {
-        let png = f.chart.png().map_err(Error::Other)?;
-        figure_html(&mut fig_html, f, &base64(&png));
-        files.push((out.join(format!("{}.png", f.stem)), png));
-        files.push((
-            out.join(format!("{}.svg", f.stem)),
-            f.chart.svg().into_bytes(),
-        ));
-    }
-    let title = format!("he4sph sweep report: {}", dir.display());
-    let html = TEMPLATE
-        .replace("{{title}}", &html_escape(&title))
-        .replace(
-            "{{runs}}",
-            &html_escape(&format!("swept: {}", grid.join(", "))),
-        )
-        .replace("{{status}}", "")
-        .replace("{{numbers}}", &numbers_html(&nums))
-        .replace("{{figures}}", &fig_html)
-        .replace(
-            "{{frames}}",
-            "<p>A sweep has no frames of its own; see each point's run directory.</p>",
-        )
-        .replace("{{movie}}", "")
-        .replace(
-            "{{scene}}",
-            &html_escape(&std::fs::read_to_string(&path).unwrap_or_default()),
-        )
-        .replace("{{version}}", env!("CARGO_PKG_VERSION"));
-    let mut md = format!("# {title}\n\n| quantity | value | from |\n|---|---|---|\n");
-    for n in &nums {
-        let _ = writeln!(md, "| {} | {} | {} |", n.what, n.value, n.source);
-    }
-    files.push((out.join("report.html"), html.into_bytes()));
-    files.push((out.join("report.md"), md.into_bytes()));
+    let page = Page {
+        title: format!("he4sph sweep report: {}", dir.display()),
+        runs: vec![format!("swept: {}", grid.join(", "))],
+        status: None,
+        frames_html: "<p>A sweep has no frames of its own; see each point's run directory.</p>"
+            .into(),
+        movie_html: String::new(),
+        scene: std::fs::read_to_string(&path).unwrap_or_default(),
+    };
+    let files = report_files(out, &page, &figs, &nums)?;
     write_all(out.to_path_buf(), files)
-}
-
-fn numbers_html(nums: &[figures::Number]) -> String {
-    let mut numbers = String::new();
-    for n in nums {
-        let _ = writeln!(
-            numbers,
-            "<tr><td>{}</td><td class=\"value\">{}</td><td class=\"source\">{}</td></tr>",
-            html_escape(&n.what),
-            html_escape(&n.value),
-            html_escape(&n.source)
-        );
-    }
-    numbers
-}
-
-fn figure_html(out: &mut String, f: &Figure, b64: &str) {
-    let _ = writeln!(
-        out,
-        "<figure id=\"fig-{}\"><img alt=\"{}\" src=\"data:image/png;base64,{b64}\"><figcaption>{}</figcaption></figure>",
-        f.stem,
-        html_escape(&f.chart.title),
-        html_escape(&f.caption)
-    );
 }
 
 fn status_line(runs: &[Run]) -> Option<String> {
@@ -275,33 +272,24 @@ fn status_line(runs: &[Run]) -> Option<String> {
     (!going.is_empty()).then(|| going.join("; "))
 }
 
-fn html_report(
-    runs: &[Run],
-    labels: &[String],
-    figs: &[(&Figure, String)],
-    nums: &[figures::Number],
-) -> Result<String> {
+/// The page of a set of runs: the first run's frames, movie and scene as run.
+fn run_page(runs: &[Run], labels: &[String]) -> Result<Page> {
     let first = &runs[0];
-    let numbers = numbers_html(nums);
-    let mut fig_html = String::new();
-    for (f, b64) in figs {
-        figure_html(&mut fig_html, f, b64);
-    }
-    let mut frame_html = String::new();
+    let mut frames_html = String::new();
     for (what, p) in frames(first) {
         let bytes = std::fs::read(&p).map_err(Error::io(&p))?;
         let _ = writeln!(
-            frame_html,
+            frames_html,
             "<figure><img alt=\"{0}\" src=\"data:image/png;base64,{1}\"><figcaption>{0} ({2})</figcaption></figure>",
             html_escape(&what),
             base64(&bytes),
             html_escape(&p.file_name().unwrap_or_default().to_string_lossy())
         );
     }
-    if frame_html.is_empty() {
-        frame_html = "<p>No frames in this run (set <code>output.frame_every</code>).</p>".into();
+    if frames_html.is_empty() {
+        frames_html = "<p>No frames in this run (set <code>output.frame_every</code>).</p>".into();
     }
-    let movie = std::fs::read_dir(&first.dir)
+    let movie_html = std::fs::read_dir(&first.dir)
         .ok()
         .and_then(|rd| {
             rd.flatten()
@@ -318,51 +306,16 @@ fn html_report(
     let scene = std::fs::read_to_string(first.dir.join("scene.toml")).unwrap_or_else(|_| {
         serde_json::to_string_pretty(&first.manifest["scene"]).unwrap_or_default()
     });
-    let runs_line = runs
-        .iter()
-        .zip(labels)
-        .map(|(r, l)| {
-            format!(
-                "{} ({})",
-                html_escape(&r.dir.display().to_string()),
-                html_escape(l)
-            )
-        })
-        .collect::<Vec<_>>()
-        .join("; ");
-    let status = status_line(runs)
-        .map(|s| format!("<p class=\"status\" id=\"status\">{}</p>", html_escape(&s)))
-        .unwrap_or_default();
-    Ok(TEMPLATE
-        .replace(
-            "{{title}}",
-            &html_escape(&format!("he4sph report: {}", first.name())),
-        )
-        .replace("{{runs}}", &runs_line)
-        .replace("{{status}}", &status)
-        .replace("{{numbers}}", &numbers)
-        .replace("{{figures}}", &fig_html)
-        .replace("{{frames}}", &frame_html)
-        .replace("{{movie}}", &movie)
-        .replace("{{scene}}", &html_escape(&scene))
-        .replace("{{version}}", env!("CARGO_PKG_VERSION")))
-}
-
-fn md_report(runs: &[Run], labels: &[String], figs: &[Figure], nums: &[figures::Number]) -> String {
-    let mut s = format!("# he4sph report: {}\n\n", runs[0].name());
-    for (r, l) in runs.iter().zip(labels) {
-        let _ = writeln!(s, "- run `{}` ({l})", r.dir.display());
-    }
-    if let Some(st) = status_line(runs) {
-        let _ = writeln!(s, "\n**{st}**");
-    }
-    s.push_str("\n| quantity | value | from |\n|---|---|---|\n");
-    for n in nums {
-        let _ = writeln!(s, "| {} | {} | {} |", n.what, n.value, n.source);
-    }
-    s.push_str("\n## Figures\n\n");
-    for f in figs {
-        let _ = writeln!(s, "- `{0}.png`, `{0}.svg`: {1}", f.stem, f.caption);
-    }
-    s
+    Ok(Page {
+        title: format!("he4sph report: {}", first.name()),
+        runs: runs
+            .iter()
+            .zip(labels)
+            .map(|(r, l)| format!("run {} ({l})", r.dir.display()))
+            .collect(),
+        status: status_line(runs),
+        frames_html,
+        movie_html,
+        scene,
+    })
 }

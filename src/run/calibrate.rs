@@ -67,11 +67,9 @@ pub fn plateau(dir: &Path) -> Result<(f64, f64, f64)> {
         })
         .collect();
     let end = rows.last().map(|r| r[t]).unwrap_or(0.0);
-    let last: Vec<&Vec<f64>> = rows.iter().filter(|r| r[t] >= 0.75 * end).collect();
-    if last.is_empty() || end <= 0.0 {
-        return Err(Error::Refused(format!("{}: no rows", path.display())));
-    }
-    let mean = last.iter().map(|r| r[n]).sum::<f64>() / last.len() as f64;
+    let mean = crate::vortex::report::plateau_mean(rows.iter().map(|r| (r[t], r[n])), end)
+        .filter(|_| end > 0.0)
+        .ok_or_else(|| Error::Refused(format!("{}: no rows", path.display())))?;
     let final_row = rows.last().expect("rows");
     Ok((mean, final_row[f], final_row[b]))
 }

@@ -5,6 +5,23 @@
 use super::{lattice, VortexParams, VortexState};
 use crate::sph::state::{Kind, Snapshot};
 
+/// The plateau of a run starts at this fraction of its end time: the last quarter, over which
+/// `calibrate` and the report take the vortex count.
+pub const PLATEAU_FROM: f64 = 0.75;
+
+/// The mean of the values whose times lie on the plateau of a run ending at `end`; `None` when
+/// none does.
+pub fn plateau_mean(rows: impl Iterator<Item = (f64, f64)>, end: f64) -> Option<f64> {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (t, v) in rows {
+        if t >= PLATEAU_FROM * end {
+            sum += v;
+            n += 1;
+        }
+    }
+    (n > 0).then(|| sum / n as f64)
+}
+
 /// The metrics columns a scene with vortex dynamics adds.
 pub const COLUMNS: &[&str] = &[
     "n_vortices",
