@@ -94,7 +94,7 @@ pub struct Overrides {
     /// RNG seed; sets scene.seed.
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Solver backend: cpu (the only one built so far); sets run.backend.
+    /// Solver backend: cpu or gpu (wgpu compute, f32); sets run.backend.
     #[arg(long, value_name = "NAME")]
     pub backend: Option<String>,
     /// Overwrite an existing output directory.

@@ -2,7 +2,6 @@
 //! depend on the number of threads.
 
 use rayon::prelude::*;
-use sha2::{Digest, Sha256};
 
 use super::{Backend, BlowUp, StageTimers};
 use crate::sph::grid::{Grid, Neighbours};
@@ -376,28 +375,8 @@ impl<T: Real> CpuBackend<T> {
     /// [`CpuBackend::scan`].
     fn check(&self, bad: Option<usize>) -> Result<(), BlowUp> {
         let p = &self.particles;
-        let c0 = self.params.c_max;
         let Some(i) = bad else { return Ok(()) };
-        let names = ["x", "y", "vx", "vy", "density", "pressure", "ax", "ay"];
-        let vals = [
-            p.x[i], p.y[i], p.vx[i], p.vy[i], p.rho[i], p.p[i], p.ax[i], p.ay[i],
-        ];
-        let what = if let Some(k) = vals.iter().position(|v| !v.is_finite()) {
-            format!("has non-finite {} = {:?}", names[k], vals[k].f64())
-        } else {
-            let speed = (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]).sqrt().f64();
-            if speed > c0 {
-                format!(
-                    "moves at {speed:.4e} cm/s, above the sound speed c0 = {c0:.4e} cm/s (time step too large or flow too fast for this c0)"
-                )
-            } else {
-                format!(
-                    "left the domain at ({:.4e}, {:.4e}) cm",
-                    p.x[i].f64(),
-                    p.y[i].f64()
-                )
-            }
-        };
+        let what = super::describe_bad(p, i, self.params.c_max);
         let mut what = what;
         if let (Some(v), Some(vp)) = (&self.vortex, &self.params.vortex) {
             let id = p.id[i];
@@ -732,16 +711,7 @@ impl<T: Real> Backend for CpuBackend<T> {
     }
 
     fn state_hash(&self) -> String {
-        let p = &self.particles;
-        let mut order: Vec<usize> = (0..p.len()).collect();
-        order.sort_unstable_by_key(|&k| p.id[k]);
-        let mut h = Sha256::new();
-        for k in order {
-            for v in [p.x[k], p.y[k], p.vx[k], p.vy[k]] {
-                h.update(v.f64().to_le_bytes());
-            }
-        }
-        format!("{:x}", h.finalize())
+        super::state_hash(&self.particles)
     }
 
     fn timers(&self) -> &StageTimers {

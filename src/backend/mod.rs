@@ -2,6 +2,7 @@
 //! over the particle state. The physics lives in `sph::terms`; a backend only decides where it runs.
 
 pub mod cpu;
+pub mod gpu;
 
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
@@ -85,14 +86,18 @@ pub trait Backend: Send {
 }
 
 /// Builds the backend `kind` (a scene's `[run] backend`) over an initial state: with
-/// [`restore`], the one place that names a backend's type.
+/// [`restore`], the one place that names a backend's type. The GPU backend runs in f32 (the
+/// scene's `run.precision` is then f32, see `config`).
 pub fn open<T: crate::sph::real::Real>(
     kind: crate::config::BackendKind,
     params: crate::sph::params::SolverParams,
     particles: crate::sph::state::Particles<T>,
-) -> Result<Box<dyn Backend>, BlowUp> {
+) -> Result<Box<dyn Backend>, crate::Error> {
     match kind {
         crate::config::BackendKind::Cpu => Ok(Box::new(cpu::CpuBackend::new(params, particles)?)),
+        crate::config::BackendKind::Gpu => {
+            Ok(Box::new(gpu::GpuBackend::new(params, particles.to_f32())?))
+        }
     }
 }
 
@@ -109,10 +114,61 @@ pub fn restore<T: crate::sph::real::Real>(
     time: f64,
     step: u64,
     dt: f64,
-) -> Box<dyn Backend> {
+) -> Result<Box<dyn Backend>, crate::Error> {
     match kind {
-        crate::config::BackendKind::Cpu => Box::new(cpu::CpuBackend::restore(
+        crate::config::BackendKind::Cpu => Ok(Box::new(cpu::CpuBackend::restore(
             params, initial, saved, vortex, time, step, dt,
-        )),
+        ))),
+        crate::config::BackendKind::Gpu => Ok(Box::new(gpu::GpuBackend::restore(
+            params,
+            &initial.clone().to_f32(),
+            saved.to_f32(),
+            time,
+            step,
+            dt,
+        )?)),
     }
+}
+
+/// What is wrong with fluid particle `i` that a backend's scan found unphysical: a non-finite
+/// value, a position outside the domain, or a speed above the sound speed `c_max`.
+pub fn describe_bad<T: crate::sph::real::Real>(
+    p: &crate::sph::state::Particles<T>,
+    i: usize,
+    c_max: f64,
+) -> String {
+    let names = ["x", "y", "vx", "vy", "density", "pressure", "ax", "ay"];
+    let vals = [
+        p.x[i], p.y[i], p.vx[i], p.vy[i], p.rho[i], p.p[i], p.ax[i], p.ay[i],
+    ];
+    if let Some(k) = vals.iter().position(|v| !v.is_finite()) {
+        return format!("has non-finite {} = {:?}", names[k], vals[k].f64());
+    }
+    let speed = (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]).sqrt().f64();
+    if speed > c_max {
+        format!(
+            "moves at {speed:.4e} cm/s, above the sound speed c0 = {c_max:.4e} cm/s (time step too large or flow too fast for this c0)"
+        )
+    } else {
+        format!(
+            "left the domain at ({:.4e}, {:.4e}) cm",
+            p.x[i].f64(),
+            p.y[i].f64()
+        )
+    }
+}
+
+/// SHA-256 of positions and velocities (as f64) in original particle order (hex): the
+/// manifest's `final_state_sha256`, the same function for every backend.
+pub fn state_hash<T: crate::sph::real::Real>(p: &crate::sph::state::Particles<T>) -> String {
+    use sha2::{Digest, Sha256};
+    let mut order: Vec<usize> = (0..p.len()).collect();
+    order.sort_unstable_by_key(|&k| p.id[k]);
+    let mut h = Sha256::new();
+    for k in order {
+        for v in [p.x[k], p.y[k], p.vx[k], p.vy[k]] {
+            h.update(v.f64().to_le_bytes());
+        }
+    }
+    format!("{:x}", h.finalize())
 }

@@ -36,22 +36,24 @@ pub enum Precision {
     F64,
 }
 
-/// Which solver advances the particles (`[run] backend`). Only the CPU backend is built; the
-/// GPU solver will join as a second variant.
+/// Which solver advances the particles (`[run] backend`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BackendKind {
     /// `backend::cpu`, rayon over the particles.
     Cpu,
+    /// `backend::gpu`, wgpu compute shaders in f32 on any adapter, software ones included.
+    Gpu,
 }
 
 impl BackendKind {
     /// The values `[run] backend` and `--backend` accept.
-    pub const NAMES: &'static [&'static str] = &["cpu"];
+    pub const NAMES: &'static [&'static str] = &["cpu", "gpu"];
 
     pub fn name(self) -> &'static str {
         match self {
             BackendKind::Cpu => "cpu",
+            BackendKind::Gpu => "gpu",
         }
     }
 }
@@ -69,7 +71,7 @@ pub struct RunSection {
     pub precision: Precision,
     /// Worker threads; 0 = one per core. Default 0.
     pub threads: u64,
-    /// `"cpu"`, the only backend so far (`--backend` sets it). Default `"cpu"`. The manifest
+    /// `"cpu"` or `"gpu"` (`--backend` sets it; the GPU backend runs in f32). Default `"cpu"`. The manifest
     /// records the backend that ran as its `backend` entry, so the scene's copy is not repeated
     /// there.
     #[serde(skip)]
@@ -392,18 +394,37 @@ impl Scene {
             threads: r.u64("run.threads", d.threads, 0, 1024)?,
             backend: match r.opt_string("run.backend")?.as_deref() {
                 None | Some("cpu") => BackendKind::Cpu,
+                Some("gpu") => BackendKind::Gpu,
                 Some(other) => {
                     return Err(ConfigError::new(
                         file,
                         "run.backend",
                         format!(
-                            "`run.backend` = \"{other}\" is not available; choose one of {} (the GPU solver is not built yet)",
+                            "`run.backend` = \"{other}\" is not a backend; choose one of {}",
                             BackendKind::NAMES.join(", ")
                         ),
                     ))
                 }
             },
         };
+        let mut run = run;
+        if run.backend == BackendKind::Gpu {
+            // the GPU solver is f32; a scene that asks for f64 by name is refused, one that
+            // leaves the default runs in f32
+            if root
+                .get("run")
+                .and_then(|r| r.get("precision"))
+                .and_then(|v| v.as_str())
+                == Some("f64")
+            {
+                return Err(ConfigError::new(
+                    file,
+                    "run.precision",
+                    "`run.precision` = \"f64\" with `run.backend` = \"gpu\": the GPU solver runs in f32; set `run.precision = \"f32\"` or leave it out, or run with `--backend cpu`",
+                ));
+            }
+            run.precision = Precision::F32;
+        }
         let d = OutputSection::default();
         let output = OutputSection {
             interval: r.f64(

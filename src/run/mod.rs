@@ -122,7 +122,7 @@ fn open_backend(
         let setup = scenes::build::<T>(scene);
         let kind = scene.run.backend;
         let Some((h, payload)) = saved else {
-            return Ok(backend::open(kind, setup.params, setup.particles)?);
+            return backend::open(kind, setup.params, setup.particles);
         };
         let n = h.particles as usize;
         let (particles, rest) = payload.split_at(Particles::<T>::encoded_len(n).min(payload.len()));
@@ -145,7 +145,7 @@ fn open_backend(
             }
             (false, true) => None,
         };
-        Ok(backend::restore(
+        backend::restore(
             kind,
             setup.params,
             &setup.particles,
@@ -154,7 +154,7 @@ fn open_backend(
             h.time,
             h.step,
             h.dt,
-        ))
+        )
     }
     match scene.run.precision {
         Precision::F64 => build::<f64>(scene, saved),

@@ -111,6 +111,29 @@ impl<T: Real> Particles<T> {
         }
     }
 
+    /// The same state in f32 (rounded; unchanged when it is f32 already).
+    pub fn to_f32(self) -> Particles<f32> {
+        let f = |v: Vec<T>| v.into_iter().map(|x| x.f64() as f32).collect();
+        Particles {
+            id: self.id,
+            kind: self.kind,
+            x: f(self.x),
+            y: f(self.y),
+            vx: f(self.vx),
+            vy: f(self.vy),
+            ax: f(self.ax),
+            ay: f(self.ay),
+            mass: f(self.mass),
+            rho: f(self.rho),
+            p: f(self.p),
+            vol: f(self.vol),
+            gx: f(self.gx),
+            gy: f(self.gy),
+            bx: f(self.bx),
+            by: f(self.by),
+        }
+    }
+
     /// Bytes held per particle (for memory estimates).
     pub fn bytes_per_particle() -> usize {
         4 + 1 + 14 * std::mem::size_of::<T>()

@@ -1,0 +1,948 @@
+//! The GPU backend: every pass of the step as a wgpu compute shader (`shaders/sph/`, one WGSL file
+//! per pass of `sph::passes`, same stem), in f32, on the adapter `crate::device` opens.
+//!
+//! Each step is one submission: kick and drift, the rotating wall, the neighbour cells (binning
+//! with u32 atomic counts, a work-group prefix sum, a scatter, particles in id order within each
+//! cell, the reorder of the particle arrays into cell order), density with collisions, pressure
+//! with the superfluid's friction, the walls' ghost state, every force, the second kick, and the
+//! scan for the next time step. Only that scan's 16 bytes come back each step; the state is read
+//! back on demand (snapshots, checkpoints, hashes). Every kernel is a gather, so no float atomics
+//! are needed and a run is deterministic on a given adapter.
+//!
+//! Not on the device yet (refused with the reason before a run starts): vortex dynamics and the
+//! Hu–Adams surface stress.
+
+mod params;
+
+pub use params::Params;
+
+use std::sync::mpsc;
+use std::time::Instant;
+
+use super::{Backend, BlowUp, StageTimers};
+use crate::sph::params::SolverParams;
+use crate::sph::state::{Kind, Particles, Snapshot};
+
+/// The shared part of every pass (prepended to each file below).
+pub const COMMON: &str = include_str!("../../../shaders/sph/common.wgsl");
+
+/// (stem, source) of each solver shader, without the common part.
+pub const SHADERS: &[(&str, &str)] = &[
+    ("density", include_str!("../../../shaders/sph/density.wgsl")),
+    (
+        "pressure",
+        include_str!("../../../shaders/sph/pressure.wgsl"),
+    ),
+    ("walls", include_str!("../../../shaders/sph/walls.wgsl")),
+    ("forces", include_str!("../../../shaders/sph/forces.wgsl")),
+    (
+        "integrate",
+        include_str!("../../../shaders/sph/integrate.wgsl"),
+    ),
+    ("grid", include_str!("../../../shaders/sph/grid.wgsl")),
+    ("reorder", include_str!("../../../shaders/sph/reorder.wgsl")),
+];
+
+/// The prefix sum (its own uniform; no common part).
+pub const SCAN: &str = include_str!("../../../shaders/sph/scan.wgsl");
+
+/// The full source of a solver shader (the common part, then the pass).
+pub fn source(stem: &str) -> String {
+    let (_, body) = SHADERS
+        .iter()
+        .find(|(s, _)| *s == stem)
+        .unwrap_or_else(|| panic!("no solver shader {stem}"));
+    format!("{COMMON}\n{body}")
+}
+
+const WG: u32 = 64;
+/// Values one work group of the prefix sum scans.
+const SCAN_BLOCK: u32 = 1024;
+
+/// Bytes the GPU backend holds on the device per particle: the state (position and velocity,
+/// accelerations, mass/kind/id) and its reorder copy, the wall reference, density, pressure,
+/// collision, ghost and friction outputs, cell keys and slots.
+pub const DEVICE_BYTES_PER_PARTICLE: usize = 3 * 16 * 2 + 8 + 16 + 4 + 8 + 16 + 16 + 4 + 4;
+
+/// Work groups for `items` items of `per` each: (x, y), two-dimensional past 65 535.
+fn groups(items: u32, per: u32) -> (u32, u32) {
+    let g = items.div_ceil(per).max(1);
+    if g <= 65_535 {
+        (g, 1)
+    } else {
+        (65_535, g.div_ceil(65_535))
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Access {
+    Uniform,
+    Read,
+    Write,
+}
+
+/// A pipeline and its bind group.
+struct Kernel {
+    pipeline: wgpu::ComputePipeline,
+    bind: wgpu::BindGroup,
+}
+
+/// Builds one kernel per entry of `entries` of a module whose bindings are `binds` in order
+/// (binding k is `binds[k]`).
+fn kernels(
+    d: &wgpu::Device,
+    label: &str,
+    src: &str,
+    binds: &[(&wgpu::Buffer, Access)],
+    entries: &[&str],
+) -> Vec<Kernel> {
+    let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(label),
+        source: wgpu::ShaderSource::Wgsl(src.into()),
+    });
+    let layout_entries: Vec<wgpu::BindGroupLayoutEntry> = binds
+        .iter()
+        .enumerate()
+        .map(|(k, (_, a))| wgpu::BindGroupLayoutEntry {
+            binding: k as u32,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: match a {
+                    Access::Uniform => wgpu::BufferBindingType::Uniform,
+                    Access::Read => wgpu::BufferBindingType::Storage { read_only: true },
+                    Access::Write => wgpu::BufferBindingType::Storage { read_only: false },
+                },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        })
+        .collect();
+    let layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some(label),
+        entries: &layout_entries,
+    });
+    let pl = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(label),
+        bind_group_layouts: &[Some(&layout)],
+        immediate_size: 0,
+    });
+    entries
+        .iter()
+        .map(|entry| {
+            let pipeline = d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(entry),
+                layout: Some(&pl),
+                module: &module,
+                entry_point: Some(entry),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+            let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(entry),
+                layout: &layout,
+                entries: &binds
+                    .iter()
+                    .enumerate()
+                    .map(|(k, (b, _))| wgpu::BindGroupEntry {
+                        binding: k as u32,
+                        resource: b.as_entire_binding(),
+                    })
+                    .collect::<Vec<_>>(),
+            });
+            Kernel { pipeline, bind }
+        })
+        .collect()
+}
+
+/// The device buffers.
+struct Buffers {
+    params: wgpu::Buffer,
+    /// (x, y, vx, vy), (ax, ay, bx, by), (mass bits, kind, id, 0), and their reorder copies.
+    pv: wgpu::Buffer,
+    acc: wgpu::Buffer,
+    attr: wgpu::Buffer,
+    pv2: wgpu::Buffer,
+    acc2: wgpu::Buffer,
+    attr2: wgpu::Buffer,
+    /// Wall particles' positions relative to the rotation centre at t = 0, by id.
+    origin: wgpu::Buffer,
+    /// (ρ, V, Tait pressure, 0).
+    dens: wgpu::Buffer,
+    pres: wgpu::Buffer,
+    dv: wgpu::Buffer,
+    /// (gx, gy, gnx, gny).
+    ghost: wgpu::Buffer,
+    /// (fax, fay, share x, share y).
+    fric: wgpu::Buffer,
+    keys: wgpu::Buffer,
+    sorted: wgpu::Buffer,
+    counts: wgpu::Buffer,
+    fill: wgpu::Buffer,
+    starts: wgpu::Buffer,
+    reduce: wgpu::Buffer,
+    reduce_read: wgpu::Buffer,
+    /// The prefix sum's levels: (uniform with n, block sums).
+    levels: Vec<(wgpu::Buffer, wgpu::Buffer, u32)>,
+}
+
+/// The stages of a step, each timed on its own when profiling.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Stage {
+    Drift,
+    Neighbours,
+    Density,
+    Pressure,
+    Walls,
+    Forces,
+    Kick,
+    Scan,
+}
+
+impl Stage {
+    fn name(self) -> &'static str {
+        match self {
+            Stage::Drift => "integrate",
+            Stage::Neighbours => "neighbours",
+            Stage::Density => "density",
+            Stage::Pressure => "pressure",
+            Stage::Walls => "walls",
+            Stage::Forces => "forces",
+            Stage::Kick => "integrate",
+            Stage::Scan => "check",
+        }
+    }
+}
+
+const STEP: [Stage; 8] = [
+    Stage::Drift,
+    Stage::Neighbours,
+    Stage::Density,
+    Stage::Pressure,
+    Stage::Walls,
+    Stage::Forces,
+    Stage::Kick,
+    Stage::Scan,
+];
+
+/// Why a scene cannot run on the GPU backend yet, if it cannot.
+pub fn unsupported(params: &SolverParams) -> Option<String> {
+    if params.vortex.is_some() {
+        return Some(
+            "vortex dynamics (`vortex.enabled = true`) are not on the GPU backend yet; run this scene with `--backend cpu`".into(),
+        );
+    }
+    if params
+        .two_fluid
+        .as_ref()
+        .is_some_and(|t| t.surface_tension > 0.0)
+    {
+        return Some(
+            "the Hu–Adams surface stress (`two_fluid.surface_tension` > 0) is not on the GPU backend yet; run this scene with `--backend cpu`".into(),
+        );
+    }
+    let grid = params::grid(params);
+    let d = params.domain;
+    if (d.periodic_x && grid.ncx < 3) || (d.periodic_y && grid.ncy < 3) {
+        return Some(format!(
+            "a periodic side of the domain holds fewer than three cells of 2h ({} × {}); the GPU backend needs at least three (lower `sph.h_over_dp` or enlarge the domain)",
+            grid.ncx, grid.ncy
+        ));
+    }
+    None
+}
+
+/// The wgpu backend (f32).
+pub struct GpuBackend {
+    params: SolverParams,
+    base: Params,
+    n: usize,
+    fluid: usize,
+    ncells: u32,
+    dev: crate::device::Device,
+    b: Buffers,
+    /// density, pressure, walls, forces, kick_drift, move_walls, apply_collisions, kick, scan,
+    /// bin, scatter, sort_cells, reorder.
+    k: Vec<Kernel>,
+    /// scan_block and add per level.
+    scan: Vec<(Kernel, Kernel)>,
+    time: f64,
+    steps: u64,
+    dt: f64,
+    timers: StageTimers,
+    /// Submit and time each stage on its own (for `he4sph bench`); else one submission a step.
+    pub profile: bool,
+}
+
+impl GpuBackend {
+    /// Opens the device, uploads the state, sorts it into cells, evaluates the first
+    /// accelerations and the first time step.
+    pub fn new(params: SolverParams, particles: Particles<f32>) -> Result<Self, crate::Error> {
+        let mut b = Self::open(params, &particles)?;
+        b.upload(&particles);
+        let p = b.base.at(&b.params, 0.0, 0.0);
+        b.dev
+            .queue
+            .write_buffer(&b.b.params, 0, bytemuck::bytes_of(&p));
+        let (vmax2, amax2, bad) = b.submit(&STEP[1..])?;
+        b.check(bad)?;
+        b.dt = b.params.time_step(vmax2.sqrt(), amax2.sqrt());
+        Ok(b)
+    }
+
+    /// Continues from a checkpointed state (internal order, accelerations of the step that wrote
+    /// it), so the next step is the one the original run would have taken. `initial` is the
+    /// scene's initial state, for the rotating wall's reference positions.
+    pub fn restore(
+        params: SolverParams,
+        initial: &Particles<f32>,
+        saved: Particles<f32>,
+        time: f64,
+        steps: u64,
+        dt: f64,
+    ) -> Result<Self, crate::Error> {
+        let mut b = Self::open(params, initial)?;
+        b.upload(&saved);
+        b.time = time;
+        b.steps = steps;
+        b.dt = dt;
+        Ok(b)
+    }
+
+    /// The adapter, e.g. "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)".
+    pub fn adapter(&self) -> String {
+        self.dev.describe()
+    }
+
+    /// Whether the adapter is a software one (lavapipe, llvmpipe, WARP).
+    pub fn is_software(&self) -> bool {
+        self.dev.is_software()
+    }
+
+    fn open(params: SolverParams, initial: &Particles<f32>) -> Result<Self, crate::Error> {
+        if let Some(why) = unsupported(&params) {
+            return Err(crate::Error::Refused(why));
+        }
+        let dev = crate::device::open("he4sph solver", wgpu::Features::empty()).map_err(|e| {
+            crate::Error::Refused(format!(
+                "`--backend gpu`: {}",
+                e.replace("for rendering", "for the GPU solver")
+            ))
+        })?;
+        let n = initial.len();
+        let grid = params::grid(&params);
+        let ncells = grid.ncx * grid.ncy;
+        let need_binding = (n as u64 * 16).max(ncells as u64 * 4 + 4);
+        let lim = &dev.limits;
+        if lim.max_storage_buffers_per_shader_stage < 8 {
+            return Err(crate::Error::Refused(format!(
+                "the adapter {} allows {} storage buffers per shader stage; the GPU solver needs 8",
+                dev.describe(),
+                lim.max_storage_buffers_per_shader_stage
+            )));
+        }
+        if need_binding > dev.max_storage_buffer() {
+            return Err(crate::Error::Refused(format!(
+                "{n} particles need storage buffers of {need_binding} bytes, but the adapter {} allows {} bytes per binding; lower the resolution",
+                dev.describe(),
+                dev.max_storage_buffer()
+            )));
+        }
+        if lim.max_compute_workgroup_size_x < 256 || lim.max_compute_invocations_per_workgroup < 256
+        {
+            return Err(crate::Error::Refused(format!(
+                "the adapter {} allows work groups of {} invocations; the GPU solver needs 256",
+                dev.describe(),
+                lim.max_compute_invocations_per_workgroup
+            )));
+        }
+        let base = Params::new(&params, n, &grid);
+        let fluid = initial.kind.iter().filter(|k| k.is_fluid()).count();
+        let b = Self::buffers(&dev.device, n, ncells);
+        // wall reference positions relative to the rotation centre, by id (f64 → f32 once)
+        let (cx, cy) = match params.wall_motion {
+            crate::sph::params::WallMotion::Rotating { cx, cy, .. } => (cx, cy),
+            crate::sph::params::WallMotion::Fixed => (0.0, 0.0),
+        };
+        let mut origin = vec![[0f32; 2]; n];
+        for k in 0..n {
+            origin[initial.id[k] as usize] = [
+                (initial.x[k] as f64 - cx) as f32,
+                (initial.y[k] as f64 - cy) as f32,
+            ];
+        }
+        dev.queue
+            .write_buffer(&b.origin, 0, bytemuck::cast_slice(&origin));
+        let d = &dev.device;
+        use Access::{Read as R, Uniform as U, Write as W};
+        let mut k = vec![];
+        k.extend(kernels(
+            d,
+            "density.wgsl",
+            &source("density"),
+            &[
+                (&b.params, U),
+                (&b.pv, R),
+                (&b.attr, R),
+                (&b.starts, R),
+                (&b.dens, W),
+                (&b.dv, W),
+            ],
+            &["density"],
+        ));
+        k.extend(kernels(
+            d,
+            "pressure.wgsl",
+            &source("pressure"),
+            &[
+                (&b.params, U),
+                (&b.pv, R),
+                (&b.attr, R),
+                (&b.starts, R),
+                (&b.dens, R),
+                (&b.pres, W),
+                (&b.fric, W),
+            ],
+            &["pressure"],
+        ));
+        k.extend(kernels(
+            d,
+            "walls.wgsl",
+            &source("walls"),
+            &[
+                (&b.params, U),
+                (&b.pv, R),
+                (&b.acc, R),
+                (&b.attr, R),
+                (&b.starts, R),
+                (&b.dens, W),
+                (&b.pres, W),
+                (&b.ghost, W),
+            ],
+            &["walls"],
+        ));
+        k.extend(kernels(
+            d,
+            "forces.wgsl",
+            &source("forces"),
+            &[
+                (&b.params, U),
+                (&b.pv, R),
+                (&b.attr, R),
+                (&b.starts, R),
+                (&b.dens, R),
+                (&b.pres, R),
+                (&b.ghost, R),
+                (&b.fric, R),
+                (&b.acc, W),
+            ],
+            &["forces"],
+        ));
+        k.extend(kernels(
+            d,
+            "integrate.wgsl",
+            &source("integrate"),
+            &[
+                (&b.params, U),
+                (&b.pv, W),
+                (&b.acc, W),
+                (&b.attr, R),
+                (&b.origin, R),
+                (&b.dv, R),
+                (&b.dens, R),
+                (&b.pres, R),
+                (&b.reduce, W),
+            ],
+            &[
+                "kick_drift",
+                "move_walls",
+                "apply_collisions",
+                "kick",
+                "scan",
+            ],
+        ));
+        k.extend(kernels(
+            d,
+            "grid.wgsl",
+            &source("grid"),
+            &[
+                (&b.params, U),
+                (&b.pv, R),
+                (&b.attr, R),
+                (&b.keys, W),
+                (&b.counts, W),
+                (&b.fill, W),
+                (&b.starts, R),
+                (&b.sorted, W),
+            ],
+            &["bin", "scatter", "sort_cells"],
+        ));
+        k.extend(kernels(
+            d,
+            "reorder.wgsl",
+            &source("reorder"),
+            &[
+                (&b.params, U),
+                (&b.sorted, R),
+                (&b.pv, R),
+                (&b.acc, R),
+                (&b.attr, R),
+                (&b.pv2, W),
+                (&b.acc2, W),
+                (&b.attr2, W),
+            ],
+            &["reorder"],
+        ));
+        let mut scan = vec![];
+        let mut data = &b.starts;
+        for (uniform, sums, _) in &b.levels {
+            let mut ks = kernels(
+                d,
+                "scan.wgsl",
+                SCAN,
+                &[(uniform, U), (data, W), (sums, W)],
+                &["scan_block", "add"],
+            );
+            let add = ks.pop().expect("add");
+            let block = ks.pop().expect("scan_block");
+            scan.push((block, add));
+            data = sums;
+        }
+        Ok(GpuBackend {
+            params,
+            base,
+            n,
+            fluid,
+            ncells,
+            dev,
+            b,
+            k,
+            scan,
+            time: 0.0,
+            steps: 0,
+            dt: 0.0,
+            timers: StageTimers::default(),
+            profile: false,
+        })
+    }
+
+    fn buffers(d: &wgpu::Device, n: usize, ncells: u32) -> Buffers {
+        use wgpu::BufferUsages as U;
+        let buf = |label: &str, size: u64, usage: U| {
+            d.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: size.max(16).next_multiple_of(16),
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        let st = U::STORAGE | U::COPY_DST | U::COPY_SRC;
+        let n = n as u64;
+        let cells = ncells as u64 + 1;
+        // prefix-sum levels: level k scans len_k values into ceil(len_k / 1024) block sums
+        let mut levels = vec![];
+        let mut len = cells as u32;
+        loop {
+            let blocks = len.div_ceil(SCAN_BLOCK);
+            let uniform = wgpu::util::DeviceExt::create_buffer_init(
+                d,
+                &wgpu::util::BufferInitDescriptor {
+                    label: Some("scan level"),
+                    contents: bytemuck::cast_slice(&[len, 0u32, 0, 0]),
+                    usage: U::UNIFORM,
+                },
+            );
+            levels.push((uniform, buf("scan sums", blocks as u64 * 4, st), len));
+            if blocks <= 1 {
+                break;
+            }
+            len = blocks;
+        }
+        Buffers {
+            params: buf(
+                "params",
+                std::mem::size_of::<Params>() as u64,
+                U::UNIFORM | U::COPY_DST,
+            ),
+            pv: buf("pv", n * 16, st),
+            acc: buf("acc", n * 16, st),
+            attr: buf("attr", n * 16, st),
+            pv2: buf("pv2", n * 16, st),
+            acc2: buf("acc2", n * 16, st),
+            attr2: buf("attr2", n * 16, st),
+            origin: buf("origin", n * 8, st),
+            dens: buf("dens", n * 16, st),
+            pres: buf("pres", n * 4, st),
+            dv: buf("dv", n * 8, st),
+            ghost: buf("ghost", n * 16, st),
+            fric: buf("fric", n * 16, st),
+            keys: buf("keys", n * 4, st),
+            sorted: buf("sorted", n * 4, st),
+            counts: buf("counts", cells * 4, st),
+            fill: buf("fill", cells * 4, st),
+            starts: buf("starts", cells * 4, st),
+            reduce: buf("reduce", 16, st),
+            reduce_read: buf("reduce read", 16, U::MAP_READ | U::COPY_DST),
+            levels,
+        }
+    }
+
+    /// Writes a state (in its own order) to the device.
+    fn upload(&mut self, p: &Particles<f32>) {
+        let n = p.len();
+        let mut pv = Vec::with_capacity(n);
+        let mut acc = Vec::with_capacity(n);
+        let mut attr = Vec::with_capacity(n);
+        let mut dens = Vec::with_capacity(n);
+        let mut ghost = Vec::with_capacity(n);
+        for k in 0..n {
+            pv.push([p.x[k], p.y[k], p.vx[k], p.vy[k]]);
+            acc.push([p.ax[k], p.ay[k], p.bx[k], p.by[k]]);
+            attr.push([p.mass[k].to_bits(), p.kind[k] as u32, p.id[k], 0]);
+            dens.push([p.rho[k], p.vol[k], p.p[k], 0.0]);
+            ghost.push([p.gx[k], p.gy[k], p.gx[k], p.gy[k]]);
+        }
+        let q = &self.dev.queue;
+        q.write_buffer(&self.b.pv, 0, bytemuck::cast_slice(&pv));
+        q.write_buffer(&self.b.acc, 0, bytemuck::cast_slice(&acc));
+        q.write_buffer(&self.b.attr, 0, bytemuck::cast_slice(&attr));
+        q.write_buffer(&self.b.dens, 0, bytemuck::cast_slice(&dens));
+        q.write_buffer(&self.b.pres, 0, bytemuck::cast_slice(&p.p));
+        q.write_buffer(&self.b.ghost, 0, bytemuck::cast_slice(&ghost));
+    }
+
+    /// Reads the state back (internal order).
+    pub fn download(&self) -> Particles<f32> {
+        let n = self.n as u64;
+        let parts: [(&wgpu::Buffer, u64); 6] = [
+            (&self.b.pv, n * 16),
+            (&self.b.acc, n * 16),
+            (&self.b.attr, n * 16),
+            (&self.b.dens, n * 16),
+            (&self.b.pres, n * 4),
+            (&self.b.ghost, n * 16),
+        ];
+        let words = self.read(&parts);
+        let [pv, acc, attr, dens, pres, ghost] = words;
+        let f = |w: u32| f32::from_bits(w);
+        let mut p = Particles::<f32>::default();
+        for k in 0..self.n {
+            p.id.push(attr[4 * k + 2]);
+            p.kind.push(match attr[4 * k + 1] {
+                0 => Kind::Normal,
+                1 => Kind::Superfluid,
+                _ => Kind::Wall,
+            });
+            p.x.push(f(pv[4 * k]));
+            p.y.push(f(pv[4 * k + 1]));
+            p.vx.push(f(pv[4 * k + 2]));
+            p.vy.push(f(pv[4 * k + 3]));
+            p.ax.push(f(acc[4 * k]));
+            p.ay.push(f(acc[4 * k + 1]));
+            p.bx.push(f(acc[4 * k + 2]));
+            p.by.push(f(acc[4 * k + 3]));
+            p.mass.push(f(attr[4 * k]));
+            p.rho.push(f(dens[4 * k]));
+            p.vol.push(f(dens[4 * k + 1]));
+            p.p.push(f(pres[k]));
+            p.gx.push(f(ghost[4 * k]));
+            p.gy.push(f(ghost[4 * k + 1]));
+        }
+        p
+    }
+
+    /// Copies buffers to one mapped buffer and returns their words.
+    fn read<const N: usize>(&self, parts: &[(&wgpu::Buffer, u64); N]) -> [Vec<u32>; N] {
+        let d = &self.dev.device;
+        let total: u64 = parts.iter().map(|(_, s)| s.next_multiple_of(16)).sum();
+        let staging = d.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("state read"),
+            size: total.max(16),
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut enc = d.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+        let mut at = 0;
+        let mut offsets = [0u64; N];
+        for (k, (b, s)) in parts.iter().enumerate() {
+            offsets[k] = at;
+            if *s > 0 {
+                enc.copy_buffer_to_buffer(b, 0, &staging, at, *s);
+            }
+            at += s.next_multiple_of(16);
+        }
+        self.dev.queue.submit([enc.finish()]);
+        let words = map_words(d, &staging).unwrap_or_else(|e| panic!("{e}"));
+        std::array::from_fn(|k| {
+            let lo = (offsets[k] / 4) as usize;
+            words[lo..lo + (parts[k].1 / 4) as usize].to_vec()
+        })
+    }
+
+    fn dispatch(&self, pass: &mut wgpu::ComputePass, kernel: usize, items: u32) {
+        let k = &self.k[kernel];
+        pass.set_pipeline(&k.pipeline);
+        pass.set_bind_group(0, &k.bind, &[]);
+        let (x, y) = groups(items, WG);
+        pass.dispatch_workgroups(x, y, 1);
+    }
+
+    fn encode(&self, enc: &mut wgpu::CommandEncoder, s: Stage) {
+        let n = self.n as u32;
+        let b = &self.b;
+        let pass = |enc: &mut wgpu::CommandEncoder, f: &dyn Fn(&mut wgpu::ComputePass)| {
+            let mut p = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: None,
+                timestamp_writes: None,
+            });
+            f(&mut p);
+        };
+        // kernel indices: see `k`
+        const DENSITY: usize = 0;
+        const PRESSURE: usize = 1;
+        const WALLS: usize = 2;
+        const FORCES: usize = 3;
+        const KICK_DRIFT: usize = 4;
+        const MOVE_WALLS: usize = 5;
+        const COLLIDE: usize = 6;
+        const KICK: usize = 7;
+        const SCAN: usize = 8;
+        const BIN: usize = 9;
+        const SCATTER: usize = 10;
+        const SORT: usize = 11;
+        const REORDER: usize = 12;
+        match s {
+            Stage::Drift => pass(enc, &|p| {
+                self.dispatch(p, KICK_DRIFT, n);
+                if self.base.flags & params::F_ROTATING != 0 {
+                    self.dispatch(p, MOVE_WALLS, n);
+                }
+            }),
+            Stage::Neighbours => {
+                enc.clear_buffer(&b.counts, 0, None);
+                enc.clear_buffer(&b.fill, 0, None);
+                pass(enc, &|p| self.dispatch(p, BIN, n));
+                enc.copy_buffer_to_buffer(&b.counts, 0, &b.starts, 0, (self.ncells as u64 + 1) * 4);
+                pass(enc, &|p| {
+                    for ((block, _), (_, _, len)) in self.scan.iter().zip(&b.levels) {
+                        p.set_pipeline(&block.pipeline);
+                        p.set_bind_group(0, &block.bind, &[]);
+                        let (x, y) = groups(*len, SCAN_BLOCK);
+                        p.dispatch_workgroups(x, y, 1);
+                    }
+                    for ((_, add), (_, _, len)) in self.scan.iter().zip(&b.levels).rev().skip(1) {
+                        p.set_pipeline(&add.pipeline);
+                        p.set_bind_group(0, &add.bind, &[]);
+                        let (x, y) = groups(*len, SCAN_BLOCK);
+                        p.dispatch_workgroups(x, y, 1);
+                    }
+                    self.dispatch(p, SCATTER, n);
+                    self.dispatch(p, SORT, self.ncells);
+                    self.dispatch(p, REORDER, n);
+                });
+                for (src, dst) in [(&b.pv2, &b.pv), (&b.acc2, &b.acc), (&b.attr2, &b.attr)] {
+                    enc.copy_buffer_to_buffer(src, 0, dst, 0, n as u64 * 16);
+                }
+            }
+            Stage::Density => pass(enc, &|p| {
+                self.dispatch(p, DENSITY, n);
+                if self.base.flags & params::F_COLLIDE != 0 {
+                    self.dispatch(p, COLLIDE, n);
+                }
+            }),
+            Stage::Pressure => pass(enc, &|p| self.dispatch(p, PRESSURE, n)),
+            Stage::Walls => pass(enc, &|p| self.dispatch(p, WALLS, n)),
+            Stage::Forces => pass(enc, &|p| self.dispatch(p, FORCES, n)),
+            Stage::Kick => pass(enc, &|p| self.dispatch(p, KICK, n)),
+            Stage::Scan => {
+                enc.clear_buffer(&b.reduce, 0, None);
+                pass(enc, &|p| self.dispatch(p, SCAN, n));
+                enc.copy_buffer_to_buffer(&b.reduce, 0, &b.reduce_read, 0, 16);
+            }
+        }
+    }
+
+    /// Runs `stages` (the last one the scan) and returns (max v², max a², first bad index).
+    fn submit(&mut self, stages: &[Stage]) -> Result<(f64, f64, Option<usize>), crate::Error> {
+        let d = &self.dev.device;
+        let new_enc = || d.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+        if self.profile {
+            for &s in stages {
+                let t0 = Instant::now();
+                let mut enc = new_enc();
+                self.encode(&mut enc, s);
+                self.dev.queue.submit([enc.finish()]);
+                d.poll(wgpu::PollType::wait_indefinitely())
+                    .map_err(|e| crate::Error::Other(format!("the GPU did not finish: {e}")))?;
+                *self.timers.stages.entry(s.name()).or_default() += t0.elapsed();
+            }
+        } else {
+            let t0 = Instant::now();
+            let mut enc = new_enc();
+            for &s in stages {
+                self.encode(&mut enc, s);
+            }
+            self.dev.queue.submit([enc.finish()]);
+            d.poll(wgpu::PollType::wait_indefinitely())
+                .map_err(|e| crate::Error::Other(format!("the GPU did not finish: {e}")))?;
+            *self.timers.stages.entry("gpu_step").or_default() += t0.elapsed();
+        }
+        let w = map_words(d, &self.b.reduce_read).map_err(crate::Error::Other)?;
+        let v2 = f32::from_bits(w[0]) as f64;
+        let a2 = f32::from_bits(w[1]) as f64;
+        let bad = (w[2] != 0).then(|| self.n - w[2] as usize);
+        Ok((v2, a2, bad))
+    }
+
+    fn check(&self, bad: Option<usize>) -> Result<(), BlowUp> {
+        let Some(i) = bad else { return Ok(()) };
+        let p = self.download();
+        Err(BlowUp {
+            step: self.steps,
+            time: self.time,
+            particle: p.id[i],
+            what: super::describe_bad(&p, i, self.params.c_max),
+        })
+    }
+}
+
+/// Maps a MAP_READ buffer and returns its words (then unmaps it).
+fn map_words(d: &wgpu::Device, buf: &wgpu::Buffer) -> Result<Vec<u32>, String> {
+    let (tx, rx) = mpsc::channel();
+    buf.map_async(wgpu::MapMode::Read, .., move |r| {
+        let _ = tx.send(r);
+    });
+    d.poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| format!("the GPU did not finish: {e}"))?;
+    rx.recv()
+        .map_err(|e| e.to_string())?
+        .map_err(|e| format!("reading the GPU state back failed: {e}"))?;
+    let words = {
+        let view = buf
+            .get_mapped_range(..)
+            .map_err(|e| format!("reading the GPU state back failed: {e}"))?;
+        bytemuck::cast_slice::<u8, u32>(&view).to_vec()
+    };
+    buf.unmap();
+    Ok(words)
+}
+
+impl Backend for GpuBackend {
+    fn name(&self) -> String {
+        format!("gpu-wgpu f32 on {}", self.dev.describe())
+    }
+
+    fn params(&self) -> &SolverParams {
+        &self.params
+    }
+
+    fn len(&self) -> usize {
+        self.n
+    }
+
+    fn fluid_len(&self) -> usize {
+        self.fluid
+    }
+
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    fn step(&mut self) -> Result<(), BlowUp> {
+        let dt = self.dt;
+        let p = self.base.at(&self.params, dt, self.time + dt);
+        self.dev
+            .queue
+            .write_buffer(&self.b.params, 0, bytemuck::bytes_of(&p));
+        self.time += dt;
+        self.steps += 1;
+        let (vmax2, amax2, bad) = self.submit(&STEP).map_err(|e| BlowUp {
+            step: self.steps,
+            time: self.time,
+            particle: 0,
+            what: e.to_string(),
+        })?;
+        self.check(bad)?;
+        self.dt = self.params.time_step(vmax2.sqrt(), amax2.sqrt());
+        Ok(())
+    }
+
+    fn snapshot(&self) -> Snapshot {
+        Snapshot::from_particles(&self.download())
+    }
+
+    fn state_hash(&self) -> String {
+        super::state_hash(&self.download())
+    }
+
+    fn timers(&self) -> &StageTimers {
+        &self.timers
+    }
+
+    fn precision(&self) -> &'static str {
+        "f32"
+    }
+
+    fn encode_state(&self) -> Vec<u8> {
+        self.download().encode()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use wgpu::naga;
+
+    fn parse(src: &str, name: &str) -> naga::Module {
+        let module = naga::front::wgsl::parse_str(src)
+            .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(src)));
+        naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::empty(),
+        )
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{name} validates: {e:?}"));
+        module
+    }
+
+    /// Every solver shader parses and validates without a device, and `Params` has the layout of
+    /// its Rust mirror, member by member.
+    #[test]
+    fn shaders_validate_and_params_mirror_matches() {
+        for (stem, _) in SHADERS {
+            let module = parse(&source(stem), stem);
+            let (_, ty) = module
+                .types
+                .iter()
+                .find(|(_, t)| t.name.as_deref() == Some("Params"))
+                .expect("Params");
+            let naga::TypeInner::Struct { members, span } = &ty.inner else {
+                panic!("Params is a struct")
+            };
+            assert_eq!(*span as usize, std::mem::size_of::<Params>(), "{stem}");
+            // every member 4 bytes, in declaration order: offset = 4 × index, the Rust layout
+            for (k, m) in members.iter().enumerate() {
+                assert_eq!(m.offset as usize, 4 * k, "{stem}: {:?}", m.name);
+            }
+            assert_eq!(members.len() * 4, std::mem::size_of::<Params>());
+        }
+        parse(SCAN, "scan");
+    }
+
+    #[test]
+    fn two_dimensional_dispatch_covers_every_item() {
+        for items in [1u32, 64, 65, 4_194_240, 4_194_305, 20_000_000] {
+            let (x, y) = groups(items, WG);
+            assert!(x <= 65_535 && y <= 65_535);
+            assert!(x as u64 * y as u64 * WG as u64 >= items as u64, "{items}");
+        }
+    }
+}

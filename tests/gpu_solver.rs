@@ -1,0 +1,188 @@
+//! The GPU backend (wgpu compute, f32) against the CPU backend in f32 on the same scenes: positions
+//! and velocities after a fixed number of steps, momentum, determinism from run to run, and a
+//! bit-exact resume. On a real adapter (Mesa lavapipe here); skipped with a message where no
+//! adapter exists, unless CI is set.
+
+mod common;
+use common::*;
+
+use he4sph::backend::cpu::CpuBackend;
+use he4sph::backend::gpu::GpuBackend;
+use he4sph::backend::Backend;
+use he4sph::config::Scene;
+use he4sph::scenes;
+use he4sph::sph::state::{Particles, Snapshot};
+
+fn gpu(sc: &Scene) -> Option<GpuBackend> {
+    let setup = scenes::build::<f32>(sc);
+    match GpuBackend::new(setup.params, setup.particles) {
+        Ok(b) => Some(b),
+        Err(e) => {
+            peer(false, &format!("a wgpu adapter for the GPU solver ({e})"));
+            None
+        }
+    }
+}
+
+fn cpu(sc: &Scene) -> CpuBackend<f32> {
+    let setup = scenes::build::<f32>(sc);
+    CpuBackend::new(setup.params, setup.particles).expect("cpu backend")
+}
+
+/// Largest differences between two states (original order): positions over dp, velocities over
+/// `v_ref`, fluid particles only.
+fn differences(a: &Snapshot, b: &Snapshot, dp: f64, v_ref: f64) -> (f64, f64) {
+    let (mut dx, mut dv) = (0.0f64, 0.0f64);
+    for k in 0..a.x.len() {
+        if !a.kind[k].is_fluid() {
+            continue;
+        }
+        dx = dx.max((a.x[k] - b.x[k]).hypot(a.y[k] - b.y[k]) / dp);
+        dv = dv.max((a.vx[k] - b.vx[k]).hypot(a.vy[k] - b.vy[k]) / v_ref);
+    }
+    (dx, dv)
+}
+
+/// Steps the GPU backend, the CPU backend in f32 and the CPU backend in f64 `steps` times and
+/// checks that the GPU state differs from the CPU f32 one by no more than twice what f32 round-off
+/// alone makes of the same steps (the CPU's own f64 against f32), with a floor of 1e-4 dp and 1e-4
+/// v_ref for the first steps, where both are near zero.
+///
+/// Why this tolerance: the two f32 backends sum the same terms in another order (cells against
+/// candidate lists) with the device's own square root, division and pow, so they differ by
+/// round-off, and a flow amplifies round-off the same way whichever code makes it. A fixed bound
+/// would either hide a wrong term in a short run or fail on a chaotic one (a pair collision that
+/// one rounding triggers and another not); the f64 run measures the amplification of this scene
+/// over these steps. A wrong factor in any term gives differences of order one, far above it.
+fn parity(sc: &Scene, steps: usize, v_ref: f64) {
+    let Some(mut g) = gpu(sc) else { return };
+    let mut c = cpu(sc);
+    let setup = scenes::build::<f64>(sc);
+    let mut d = CpuBackend::new(setup.params, setup.particles).expect("cpu f64");
+    let dp = c.params().dp;
+    let (x0, v0) = differences(&c.snapshot(), &g.snapshot(), dp, v_ref);
+    assert!(x0 == 0.0 && v0 < 1e-5, "initial state: {x0} {v0}");
+    for _ in 0..steps {
+        c.step().expect("cpu step");
+        g.step().expect("gpu step");
+        d.step().expect("cpu f64 step");
+    }
+    let cs = c.snapshot();
+    let (dx, dv) = differences(&cs, &g.snapshot(), dp, v_ref);
+    let (rx, rv) = differences(&cs, &d.snapshot(), dp, v_ref);
+    let dt = (c.time() - g.time()).abs() / c.time();
+    eprintln!(
+        "{steps} steps: GPU against CPU f32 |Δx|/dp {dx:.2e}, |Δv|/v_ref {dv:.2e}, Δt/t {dt:.2e}; CPU f64 against f32 {rx:.2e}, {rv:.2e}"
+    );
+    assert!(dx <= 2.0 * rx.max(1e-4), "positions: {dx:e} against {rx:e}");
+    assert!(
+        dv <= 2.0 * rv.max(1e-4),
+        "velocities: {dv:e} against {rv:e}"
+    );
+    assert!(dt < 1e-4, "time: {dt:e}");
+}
+
+/// The lid-driven cavity: fixed walls and a moving lid (Adami ghosts), viscosity over all pairs,
+/// Riemann pressure for close pairs.
+#[test]
+fn cavity_matches_the_cpu_backend() {
+    let sc = scene(CAVITY, &["cavity.resolution=30", "sph.riemann=true"]);
+    parity(&sc, 300, 1.0);
+}
+
+/// Taylor–Green: periodic in both directions, transport velocity, collisions, Riemann pressure.
+#[test]
+fn taylor_green_matches_the_cpu_backend() {
+    let sc = scene(
+        TG,
+        &[
+            "taylor_green.resolution=30",
+            "sph.collision=true",
+            "sph.riemann=true",
+        ],
+    );
+    parity(&sc, 200, 1.0);
+}
+
+/// The small rotating scene: two fluids, the rotating wall, mutual friction with L(t), the
+/// rotational force, the interface pressure, the normal fluid's own viscosity. Velocities against
+/// the wall speed ΩR.
+#[test]
+fn rotating_cylinder_matches_the_cpu_backend() {
+    let sc = Scene::load(
+        &root("configs/rotating_cylinder_small.toml"),
+        &["cylinder.resolution=40".into()],
+    )
+    .expect("scene");
+    parity(&sc, 300, 5.0 * 0.1);
+}
+
+/// Σ m v of the fluid in a periodic box stays at its initial value to f32 round-off on the
+/// device, as on the CPU.
+#[test]
+fn momentum_is_conserved_on_the_device() {
+    let sc = scene(
+        TG,
+        &[
+            "taylor_green.resolution=20",
+            "sph.collision=true",
+            "sph.riemann=true",
+            "taylor_green.perturbation=0.3",
+        ],
+    );
+    let Some(mut g) = gpu(&sc) else { return };
+    let momentum = |s: &Snapshot| {
+        let (mut px, mut py, mut scale) = (0.0, 0.0, 0.0);
+        for k in 0..s.x.len() {
+            if s.kind[k].is_fluid() {
+                px += s.mass[k] * s.vx[k];
+                py += s.mass[k] * s.vy[k];
+                scale += s.mass[k] * s.vx[k].hypot(s.vy[k]);
+            }
+        }
+        (px, py, scale)
+    };
+    let (px0, py0, scale) = momentum(&g.snapshot());
+    for _ in 0..200 {
+        g.step().unwrap();
+    }
+    let (px, py, _) = momentum(&g.snapshot());
+    let drift = (px - px0).hypot(py - py0) / scale;
+    eprintln!("momentum drift {drift:.2e} of Σ m|v|");
+    assert!(drift < 1e-5, "{drift}");
+}
+
+/// Two runs of the same scene on the device give the same state, bit for bit, and a run
+/// restored from a state read back mid-run continues to the uninterrupted run's state.
+#[test]
+fn deterministic_and_resumes_bit_for_bit() {
+    let sc = Scene::load(
+        &root("configs/rotating_cylinder_small.toml"),
+        &["cylinder.resolution=40".into()],
+    )
+    .expect("scene");
+    let Some(mut a) = gpu(&sc) else { return };
+    let mut b = gpu(&sc).expect("second device");
+    for _ in 0..100 {
+        a.step().unwrap();
+        b.step().unwrap();
+    }
+    assert_eq!(a.state_hash(), b.state_hash(), "two runs");
+    let saved = Particles::<f32>::decode(&a.encode_state(), a.len()).expect("decode");
+    let setup = scenes::build::<f32>(&sc);
+    let mut r = GpuBackend::restore(
+        setup.params,
+        &setup.particles,
+        saved,
+        a.time(),
+        a.steps(),
+        a.dt(),
+    )
+    .expect("restore");
+    for _ in 0..100 {
+        a.step().unwrap();
+        r.step().unwrap();
+    }
+    assert_eq!(a.state_hash(), r.state_hash(), "resumed");
+    assert_eq!(a.time(), r.time());
+}
