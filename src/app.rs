@@ -25,6 +25,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Scenes { dir } => cmd_scenes(&dir),
+        Command::Bench(a) => cmd_bench(a),
         Command::Sweep(a) => cmd_sweep(a),
         Command::Calibrate(a) => {
             crate::run::calibrate::calibrate(&crate::run::calibrate::CalibrateOptions {
@@ -175,6 +176,58 @@ fn parse_grid(file: &str, g: &str) -> Result<(String, Vec<String>)> {
         return Err(ConfigError::new(file, k, format!("--grid `{g}` lists no values")).into());
     }
     Ok((k.trim().to_string(), vals))
+}
+
+fn cmd_bench(a: crate::cli::BenchArgs) -> Result<ExitCode> {
+    let mut backends = vec![];
+    for b in a
+        .backend
+        .split(',')
+        .map(str::trim)
+        .filter(|b| !b.is_empty())
+    {
+        backends.push(match b {
+            "cpu" => crate::config::BackendKind::Cpu,
+            "gpu" => crate::config::BackendKind::Gpu,
+            other => {
+                return Err(Error::Refused(format!(
+                    "--backend {other}: not a backend; choose from cpu, gpu"
+                )))
+            }
+        });
+    }
+    let mut sizes = vec![];
+    for s in a.sizes.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        match s.parse::<usize>() {
+            Ok(n) if (100..=50_000_000).contains(&n) => sizes.push(n),
+            _ => {
+                return Err(Error::Refused(format!(
+                    "--sizes {s}: expected a particle count from 100 to 50000000"
+                )))
+            }
+        }
+    }
+    if backends.is_empty() || (sizes.is_empty() && a.scene.is_none()) {
+        return Err(Error::Refused(
+            "--backend and --sizes need at least one value each".into(),
+        ));
+    }
+    if !(a.seconds > 0.0 && a.seconds <= 600.0) {
+        return Err(Error::Refused(format!(
+            "--seconds {}: expected more than 0 and at most 600",
+            a.seconds
+        )));
+    }
+    crate::run::bench::bench(&crate::run::bench::BenchOptions {
+        backends,
+        sizes,
+        scene: a.scene,
+        seconds: a.seconds,
+        threads: a.threads,
+        out: a.out,
+        sets: a.sets,
+    })?;
+    Ok(ExitCode::SUCCESS)
 }
 
 fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {

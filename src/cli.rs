@@ -36,6 +36,9 @@ pub enum Command {
     Calibrate(CalibrateArgs),
     /// Figures (PNG and SVG) and a self-contained report.html and report.md from run directories.
     Analyze(AnalyzeArgs),
+    /// Particle-steps per second and per-pass times of each backend at several cavity sizes (or
+    /// one scene), on this machine and adapter; writes a JSON report.
+    Bench(BenchArgs),
 }
 
 #[derive(Args, Debug)]
@@ -71,6 +74,32 @@ pub struct CalibrateArgs {
 pub enum PrecisionArg {
     F32,
     F64,
+}
+
+/// `he4sph bench`.
+#[derive(Args, Debug, Clone)]
+pub struct BenchArgs {
+    /// Backends to measure: cpu, gpu, or both (comma-separated).
+    #[arg(long, value_name = "LIST", default_value = "cpu,gpu")]
+    pub backend: String,
+    /// Particle counts of the cavity (comma-separated).
+    #[arg(long, value_name = "LIST", default_value = "10000,50000,200000")]
+    pub sizes: String,
+    /// Measure this scene as it is instead of the cavity sizes.
+    #[arg(long, value_name = "FILE")]
+    pub scene: Option<PathBuf>,
+    /// Wall seconds of timed steps per measurement.
+    #[arg(long, default_value_t = 5.0)]
+    pub seconds: f64,
+    /// Worker threads of the CPU backend (0 = one per core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: u64,
+    /// The JSON report.
+    #[arg(short, long, default_value = "bench.json")]
+    pub out: PathBuf,
+    /// Set a scene key (dotted TOML key). Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
 }
 
 /// Overrides shared by `run` and `sweep`.

@@ -133,27 +133,6 @@ fn cell_xy(x: vec2<f32>) -> vec2<i32> {
     return vec2<i32>(cx, cy);
 }
 
-// Cell (cx + ox, cy + oy), wrapped in periodic directions; -1 when outside a closed side.
-fn neighbour_cell(c: vec2<i32>, ox: i32, oy: i32) -> i32 {
-    var nx = c.x + ox;
-    var ny = c.y + oy;
-    let ncx = i32(P.ncx);
-    let ncy = i32(P.ncy);
-    if (nx < 0 || nx >= ncx) {
-        if (!on(F_PX)) {
-            return -1;
-        }
-        nx = (nx + ncx) % ncx;
-    }
-    if (ny < 0 || ny >= ncy) {
-        if (!on(F_PY)) {
-            return -1;
-        }
-        ny = (ny + ncy) % ncy;
-    }
-    return ny * ncx + nx;
-}
-
 fn min_image(d: f32, l: f32, periodic: bool) -> f32 {
     if (!periodic) {
         return d;
@@ -171,3 +150,4 @@ fn min_image(d: f32, l: f32, periodic: bool) -> f32 {
 fn separation(xi: vec2<f32>, xj: vec2<f32>) -> vec2<f32> {
     return vec2<f32>(min_image(xi.x - xj.x, P.lx, on(F_PX)), min_image(xi.y - xj.y, P.ly, on(F_PY)));
 }
+

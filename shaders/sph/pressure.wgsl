@@ -36,13 +36,11 @@ fn pressure(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
     var s = vec2<f32>(0.0, 0.0);
     var sw = 0.0;
     for (var oy = -1; oy <= 1; oy++) {
-        for (var ox = -1; ox <= 1; ox++) {
-            let cell = neighbour_cell(c, ox, oy);
-            if (cell < 0) {
-                continue;
-            }
-            let end = starts[cell + 1];
-            for (var j = starts[cell]; j < end; j++) {
+        let rg = row_ranges(c, oy);
+        for (var part = 0u; part < 2u; part++) {
+            let lo = select(rg.x, rg.z, part == 1u);
+            let end = select(rg.y, rg.w, part == 1u);
+            for (var j = lo; j < end; j++) {
                 if (j == i) {
                     continue;
                 }

@@ -83,6 +83,11 @@ pub trait Backend: Send {
     }
     /// The solver parameters the backend runs with.
     fn params(&self) -> &crate::sph::params::SolverParams;
+    /// Time each pass on its own (the GPU backend then submits and waits for every pass, which
+    /// costs throughput); false when the backend's stage timers need no such mode.
+    fn set_profile(&mut self, _on: bool) -> bool {
+        false
+    }
 }
 
 /// Builds the backend `kind` (a scene's `[run] backend`) over an initial state: with

@@ -4,6 +4,7 @@
 //! `observers` (frames and Rerun), `manifest`, `signals`; the scene kinds' own parts are
 //! `crate::validation`'s.
 
+pub mod bench;
 pub mod calibrate;
 mod driver;
 mod manifest;

@@ -26,6 +26,12 @@ use crate::sph::state::{Kind, Particles, Snapshot};
 /// The shared part of every pass (prepended to each file below).
 pub const COMMON: &str = include_str!("../../../shaders/sph/common.wgsl");
 
+/// The neighbour-cell ranges the gathering passes share (after the common part).
+pub const CELLS: &str = include_str!("../../../shaders/sph/cells.wgsl");
+
+/// The passes that gather over neighbour cells.
+const GATHERS: &[&str] = &["density", "pressure", "walls", "forces"];
+
 /// (stem, source) of each solver shader, without the common part.
 pub const SHADERS: &[(&str, &str)] = &[
     ("density", include_str!("../../../shaders/sph/density.wgsl")),
@@ -52,7 +58,11 @@ pub fn source(stem: &str) -> String {
         .iter()
         .find(|(s, _)| *s == stem)
         .unwrap_or_else(|| panic!("no solver shader {stem}"));
-    format!("{COMMON}\n{body}")
+    if GATHERS.contains(&stem) {
+        format!("{COMMON}\n{body}\n{CELLS}")
+    } else {
+        format!("{COMMON}\n{body}")
+    }
 }
 
 const WG: u32 = 64;
@@ -893,6 +903,11 @@ impl Backend for GpuBackend {
 
     fn encode_state(&self) -> Vec<u8> {
         self.download().encode()
+    }
+
+    fn set_profile(&mut self, on: bool) -> bool {
+        self.profile = on;
+        true
     }
 }
 
