@@ -186,3 +186,124 @@ fn deterministic_and_resumes_bit_for_bit() {
     assert_eq!(a.state_hash(), r.state_hash(), "resumed");
     assert_eq!(a.time(), r.time());
 }
+
+/// Whether the GPU solver has an adapter here (skips the caller with a message if not; CI must
+/// have one).
+fn adapter_here() -> bool {
+    let ok = he4sph::device::open("test probe", wgpu::Features::empty()).is_ok();
+    peer(ok, "a wgpu adapter for the GPU solver")
+}
+
+/// `he4sph run --backend gpu` end to end: frames drawn, checkpoints written, the adapter in the
+/// manifest, and a run resumed from its middle checkpoint ends on the uninterrupted run's state.
+#[test]
+fn gpu_run_writes_frames_checkpoints_and_resumes_bit_for_bit() {
+    if !adapter_here() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let a = tmp.path().join("a");
+    let args = [
+        "--quiet",
+        "--backend",
+        "gpu",
+        "--set",
+        "cylinder.resolution=40",
+        "--steps",
+        "60",
+        "--set",
+        "output.checkpoint_every=30",
+        "--set",
+        "output.frame_every=30",
+        "--set",
+        "output.frame_width=256",
+        "--set",
+        "output.fields=[\"species\"]",
+    ];
+    assert_success(&run_scene("configs/rotating_cylinder_small.toml", &a, &args));
+    let m = json(a.join("manifest.json"));
+    assert_eq!(m["backend"], "gpu-wgpu f32", "{m}");
+    assert_eq!(m["precision"], "f32");
+    assert!(m["adapter"].as_str().is_some_and(|s| !s.is_empty()), "{m}");
+    assert_eq!(m["steps"], 60);
+    for step in [0, 30, 60] {
+        let f = a.join(format!("frames/species_{step:08}.png"));
+        assert!(f.exists(), "{}", f.display());
+    }
+    let reference = m["final_state_sha256"].clone();
+    std::fs::remove_file(a.join("checkpoints/checkpoint_000000000060.bin")).unwrap();
+    let out = he4sph()
+        .arg("resume")
+        .arg(&a)
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    assert_success(&out);
+    let m = json(a.join("manifest.json"));
+    assert_eq!(m["steps"], 60);
+    assert_eq!(m["final_state_sha256"], reference, "resumed from 30 to 60");
+}
+
+/// Without an adapter `--backend gpu` exits 2 saying why and how to get one, and `auto` falls
+/// back to the CPU with a warning. Scenes with terms the GPU backend lacks, or an f64 request,
+/// are refused with exit 2 before a run directory is made.
+#[test]
+fn gpu_backend_refusals_and_auto_fallback() {
+    let tmp = tempfile::tempdir().unwrap();
+    let no_adapter = |backend: &str, out: &str| {
+        he4sph()
+            .env("WGPU_BACKEND", "metal")
+            .arg("run")
+            .arg(root("configs/taylor_green.toml"))
+            .arg("-o")
+            .arg(tmp.path().join(out))
+            .args(["--backend", backend, "--steps", "5", "--quiet"])
+            .output()
+            .unwrap()
+    };
+    let out = no_adapter("gpu", "g");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--backend gpu") && err.contains("mesa-vulkan-drivers"),
+        "{err}"
+    );
+    let out = no_adapter("auto", "a");
+    assert_success(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("backend auto: running on the CPU backend"),
+        "{err}"
+    );
+    assert!(json(tmp.path().join("a/manifest.json"))["backend"]
+        .as_str()
+        .unwrap()
+        .starts_with("cpu"));
+
+    let refused = |scene: &str, extra: &[&str], want: &str| {
+        let dir = tmp.path().join("r");
+        let out = he4sph()
+            .arg("run")
+            .arg(root(scene))
+            .arg("-o")
+            .arg(&dir)
+            .args(["--backend", "gpu", "--steps", "5", "--quiet", "--force"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{scene} {extra:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(want), "{err}");
+    };
+    refused(
+        "configs/taylor_green.toml",
+        &["--precision", "f64"],
+        "run.precision",
+    );
+    refused(
+        "configs/vortex_lattice_small.toml",
+        &[],
+        "vortex dynamics",
+    );
+    assert!(!tmp.path().join("r").exists());
+}

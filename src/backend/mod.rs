@@ -83,6 +83,11 @@ pub trait Backend: Send {
     }
     /// The solver parameters the backend runs with.
     fn params(&self) -> &crate::sph::params::SolverParams;
+    /// The device adapter the backend computes on, e.g. "NVIDIA H100 (Vulkan, DiscreteGpu)";
+    /// None on the CPU.
+    fn adapter(&self) -> Option<String> {
+        None
+    }
     /// Time each pass on its own (the GPU backend then submits and waits for every pass, which
     /// costs throughput); false when the backend's stage timers need no such mode.
     fn set_profile(&mut self, _on: bool) -> bool {
@@ -99,7 +104,10 @@ pub fn open<T: crate::sph::real::Real>(
     particles: crate::sph::state::Particles<T>,
 ) -> Result<Box<dyn Backend>, crate::Error> {
     match kind {
-        crate::config::BackendKind::Cpu => Ok(Box::new(cpu::CpuBackend::new(params, particles)?)),
+        // `run::resolve_backend` resolves auto before a run; a caller that skips it gets the CPU
+        crate::config::BackendKind::Cpu | crate::config::BackendKind::Auto => {
+            Ok(Box::new(cpu::CpuBackend::new(params, particles)?))
+        }
         crate::config::BackendKind::Gpu => {
             Ok(Box::new(gpu::GpuBackend::new(params, particles.to_f32())?))
         }
@@ -121,7 +129,7 @@ pub fn restore<T: crate::sph::real::Real>(
     dt: f64,
 ) -> Result<Box<dyn Backend>, crate::Error> {
     match kind {
-        crate::config::BackendKind::Cpu => Ok(Box::new(cpu::CpuBackend::restore(
+        crate::config::BackendKind::Cpu | crate::config::BackendKind::Auto => Ok(Box::new(cpu::CpuBackend::restore(
             params, initial, saved, vortex, time, step, dt,
         ))),
         crate::config::BackendKind::Gpu => Ok(Box::new(gpu::GpuBackend::restore(

@@ -44,16 +44,20 @@ pub enum BackendKind {
     Cpu,
     /// `backend::gpu`, wgpu compute shaders in f32 on any adapter, software ones included.
     Gpu,
+    /// The GPU backend on a hardware adapter, else the CPU backend (with a warning): resolved
+    /// once, before a run starts (`run::resolve_backend`).
+    Auto,
 }
 
 impl BackendKind {
     /// The values `[run] backend` and `--backend` accept.
-    pub const NAMES: &'static [&'static str] = &["cpu", "gpu"];
+    pub const NAMES: &'static [&'static str] = &["cpu", "gpu", "auto"];
 
     pub fn name(self) -> &'static str {
         match self {
             BackendKind::Cpu => "cpu",
             BackendKind::Gpu => "gpu",
+            BackendKind::Auto => "auto",
         }
     }
 }
@@ -71,11 +75,16 @@ pub struct RunSection {
     pub precision: Precision,
     /// Worker threads; 0 = one per core. Default 0.
     pub threads: u64,
-    /// `"cpu"` or `"gpu"` (`--backend` sets it; the GPU backend runs in f32). Default `"cpu"`. The manifest
+    /// `"cpu"`, `"gpu"` (wgpu compute in f32, on any adapter) or `"auto"` (the GPU backend on a
+    /// hardware adapter, else the CPU; an explicit `run.precision = "f64"` keeps it on the CPU);
+    /// `--backend` sets it. Default `"cpu"`. The manifest
     /// records the backend that ran as its `backend` entry, so the scene's copy is not repeated
     /// there.
     #[serde(skip)]
     pub backend: BackendKind,
+    /// Whether the scene set `run.precision` itself (`auto` then keeps an f64 request on the CPU).
+    #[serde(skip)]
+    pub precision_set: bool,
 }
 
 impl Default for RunSection {
@@ -87,6 +96,7 @@ impl Default for RunSection {
             precision: Precision::F64,
             threads: 0,
             backend: BackendKind::Cpu,
+            precision_set: false,
         }
     }
 }
@@ -395,6 +405,7 @@ impl Scene {
             backend: match r.opt_string("run.backend")?.as_deref() {
                 None | Some("cpu") => BackendKind::Cpu,
                 Some("gpu") => BackendKind::Gpu,
+                Some("auto") => BackendKind::Auto,
                 Some(other) => {
                     return Err(ConfigError::new(
                         file,
@@ -406,8 +417,13 @@ impl Scene {
                     ))
                 }
             },
+            precision_set: false,
         };
         let mut run = run;
+        run.precision_set = root
+            .get("run")
+            .and_then(|r| r.get("precision"))
+            .is_some();
         if run.backend == BackendKind::Gpu {
             // the GPU solver is f32; a scene that asks for f64 by name is refused, one that
             // leaves the default runs in f32

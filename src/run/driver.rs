@@ -239,7 +239,12 @@ impl Driver<'_> {
         self.write_manifest("running", None)?;
         let end = scene.run.end_time;
         let interval = scene.output.interval;
-        let progress = Progress::new(end, quiet);
+        let label = self
+            .b
+            .adapter()
+            .map(|a| format!("gpu: {a}"))
+            .unwrap_or_default();
+        let progress = Progress::new(end, quiet, label);
         let mut steady_at: Option<f64> = None;
         loop {
             if let Some(signal) = signals::take() {

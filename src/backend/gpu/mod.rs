@@ -319,11 +319,6 @@ impl GpuBackend {
         Ok(b)
     }
 
-    /// The adapter, e.g. "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)".
-    pub fn adapter(&self) -> String {
-        self.dev.describe()
-    }
-
     /// Whether the adapter is a software one (lavapipe, llvmpipe, WARP).
     pub fn is_software(&self) -> bool {
         self.dev.is_software()
@@ -839,7 +834,7 @@ fn map_words(d: &wgpu::Device, buf: &wgpu::Buffer) -> Result<Vec<u32>, String> {
 
 impl Backend for GpuBackend {
     fn name(&self) -> String {
-        format!("gpu-wgpu f32 on {}", self.dev.describe())
+        "gpu-wgpu f32".into()
     }
 
     fn params(&self) -> &SolverParams {
@@ -903,6 +898,10 @@ impl Backend for GpuBackend {
 
     fn encode_state(&self) -> Vec<u8> {
         self.download().encode()
+    }
+
+    fn adapter(&self) -> Option<String> {
+        Some(self.dev.describe())
     }
 
     fn set_profile(&mut self, on: bool) -> bool {
