@@ -442,45 +442,40 @@ fn zero_steps_is_refused() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--steps"));
 }
 
-/// `--backend` (run and sweep) and `[run] backend` accept `cpu` only until the GPU solver exists:
-/// any other value exits 2 naming the file, the key, the value and the allowed values.
+/// `--backend` (run and sweep) and `[run] backend` accept cpu, gpu and auto: any other value exits
+/// 2 naming the file, the key, the value and the allowed values; the GPU backend with an explicit
+/// f64 precision is refused naming `run.precision`.
 #[test]
-fn backend_other_than_cpu_is_refused() {
-    let not_built = "the GPU solver is not built yet";
+fn backend_other_than_cpu_gpu_auto_is_refused() {
+    let allowed = "choose one of cpu, gpu, auto";
     check(
-        "--backend gpu",
+        "--backend quantum",
         OK,
-        &["--backend", "gpu"],
-        &[
-            "scene.toml",
-            "`run.backend`",
-            "\"gpu\"",
-            "choose one of cpu",
-            not_built,
-        ],
-    );
-    check(
-        "--backend auto",
-        OK,
-        &["--backend", "auto"],
-        &["`run.backend`", "\"auto\"", "choose one of cpu", not_built],
+        &["--backend", "quantum"],
+        &["scene.toml", "`run.backend`", "\"quantum\"", allowed],
     );
     check(
         "backend key",
         &OK.replace("[run]\n", "[run]\nbackend = \"quantum\"\n"),
         &[],
-        &[
-            "scene.toml",
-            "`run.backend`",
-            "\"quantum\"",
-            "choose one of cpu",
-        ],
+        &["scene.toml", "`run.backend`", "\"quantum\"", allowed],
     );
     check(
         "backend not a string",
         &OK.replace("[run]\n", "[run]\nbackend = 1\n"),
         &[],
         &["`run.backend`", "must be a string"],
+    );
+    check(
+        "gpu in f64",
+        &OK.replace("[run]\n", "[run]\nprecision = \"f64\"\n"),
+        &["--backend", "gpu"],
+        &[
+            "scene.toml",
+            "`run.precision`",
+            "runs in f32",
+            "--backend cpu",
+        ],
     );
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("scene.toml"), OK).unwrap();
@@ -492,13 +487,13 @@ fn backend_other_than_cpu_is_refused() {
             "--grid",
             "cavity.resolution=8",
             "--backend",
-            "gpu",
+            "quantum",
             "-o",
             "sw",
         ],
     );
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains(not_built));
+    assert!(String::from_utf8_lossy(&out.stderr).contains(allowed));
     assert!(!dir.path().join("sw").exists());
 }
 
@@ -531,7 +526,7 @@ fn backend_cpu_runs_and_resume_reads_it_from_the_run() {
     assert!(kept.contains("backend = \"cpu\""), "{kept}");
     std::fs::write(
         dir.path().join("out/scene.toml"),
-        kept.replace("backend = \"cpu\"", "backend = \"gpu\""),
+        kept.replace("backend = \"cpu\"", "backend = \"quantum\""),
     )
     .unwrap();
     let out = run_in(
@@ -541,7 +536,7 @@ fn backend_cpu_runs_and_resume_reads_it_from_the_run() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("out/scene.toml") && err.contains("`run.backend`") && err.contains("gpu"),
+        err.contains("out/scene.toml") && err.contains("`run.backend`") && err.contains("quantum"),
         "{err}"
     );
 }

@@ -117,6 +117,87 @@ fn rotating_cylinder_matches_the_cpu_backend() {
     parity(&sc, 300, 5.0 * 0.1);
 }
 
+/// The vortex stage (detection on the host every 5 steps, each member's sample gathered on the
+/// device, Γ and the Magnus force and repulsion on the host, F/M added on the device) against the
+/// CPU backend in f32, from a state with four discs of normal fluid in a turning superfluid: the
+/// same clusters with the same members, Γ and forces within f32 round-off, and the state within
+/// 1e-3 dp and 1e-3 ΩR after 60 steps (the bound of the other scenes over so few steps).
+#[test]
+fn vortex_dynamics_match_the_cpu_backend() {
+    let sc = Scene::load(
+        &root("configs/vortex_lattice_small.toml"),
+        &[
+            "cylinder.resolution=60".into(),
+            "vortex.detect_every=5".into(),
+            "cylinder.initial_state=\"rigid\"".into(),
+        ],
+    )
+    .expect("scene");
+    let mut setup = scenes::build::<f32>(&sc);
+    let dp = setup.params.dp;
+    let p = &mut setup.particles;
+    let centres = [(-0.05, 0.0), (0.05, 0.0), (0.0, 0.05), (0.0, -0.05)];
+    for k in 0..p.len() {
+        if !p.kind[k].is_fluid() {
+            continue;
+        }
+        let (x, y) = (p.x[k] as f64, p.y[k] as f64);
+        let inside = centres
+            .iter()
+            .any(|&(cx, cy)| (x - cx).hypot(y - cy) < 3.2 * dp);
+        p.kind[k] = if inside {
+            he4sph::sph::state::Kind::Normal
+        } else {
+            he4sph::sph::state::Kind::Superfluid
+        };
+    }
+    let mut c = CpuBackend::new(setup.params.clone(), setup.particles.clone()).unwrap();
+    let mut g = match GpuBackend::new(setup.params, setup.particles) {
+        Ok(g) => g,
+        Err(e) => {
+            peer(false, &format!("a wgpu adapter for the GPU solver ({e})"));
+            return;
+        }
+    };
+    for _ in 0..60 {
+        c.step().unwrap();
+        g.step().unwrap();
+    }
+    let (vc, vg) = (c.vortices().unwrap(), g.vortices().unwrap());
+    eprintln!(
+        "clusters: CPU {} GPU {}; detections {} {}",
+        vc.clusters.len(),
+        vg.clusters.len(),
+        vc.detections,
+        vg.detections
+    );
+    assert_eq!(vc.clusters.len(), 4);
+    assert_eq!(vc.detections, vg.detections);
+    assert_eq!(vc.clusters.len(), vg.clusters.len());
+    let force = |c: &he4sph::vortex::Cluster| {
+        (c.magnus.0 + c.interaction.0).hypot(c.magnus.1 + c.interaction.1)
+    };
+    for (a, b) in vc.clusters.iter().zip(&vg.clusters) {
+        assert_eq!(a.ids, b.ids, "cluster {} members", a.id);
+        assert!(a.gamma > 0.0 && force(a) > 0.0, "{a:?}");
+        assert!(
+            (a.gamma - b.gamma).abs() <= 1e-5 * a.gamma,
+            "Γ {} against {}",
+            a.gamma,
+            b.gamma
+        );
+        assert!(
+            (force(a) - force(b)).abs() <= 1e-3 * force(a),
+            "force {} against {}",
+            force(a),
+            force(b)
+        );
+    }
+    let (dx, dv) = differences(&c.snapshot(), &g.snapshot(), dp, 0.5);
+    eprintln!("60 steps with vortex forces: |Δx|/dp {dx:.2e}, |Δv|/ΩR {dv:.2e}");
+    assert!(dx < 1e-3 && dv < 1e-3, "{dx} {dv}");
+}
+
 /// Σ m v of the fluid in a periodic box stays at its initial value to f32 round-off on the
 /// device, as on the CPU.
 #[test]
@@ -174,6 +255,7 @@ fn deterministic_and_resumes_bit_for_bit() {
         setup.params,
         &setup.particles,
         saved,
+        None,
         a.time(),
         a.steps(),
         a.dt(),
@@ -201,6 +283,15 @@ fn gpu_run_writes_frames_checkpoints_and_resumes_bit_for_bit() {
     if !adapter_here() {
         return;
     }
+    for scene in [
+        "configs/rotating_cylinder_small.toml",
+        "configs/vortex_lattice_small.toml",
+    ] {
+        run_and_resume(scene);
+    }
+}
+
+fn run_and_resume(scene: &str) {
     let tmp = tempfile::tempdir().unwrap();
     let a = tmp.path().join("a");
     let args = [
@@ -220,7 +311,7 @@ fn gpu_run_writes_frames_checkpoints_and_resumes_bit_for_bit() {
         "--set",
         "output.fields=[\"species\"]",
     ];
-    assert_success(&run_scene("configs/rotating_cylinder_small.toml", &a, &args));
+    assert_success(&run_scene(scene, &a, &args));
     let m = json(a.join("manifest.json"));
     assert_eq!(m["backend"], "gpu-wgpu f32", "{m}");
     assert_eq!(m["precision"], "f32");
@@ -231,6 +322,7 @@ fn gpu_run_writes_frames_checkpoints_and_resumes_bit_for_bit() {
         assert!(f.exists(), "{}", f.display());
     }
     let reference = m["final_state_sha256"].clone();
+    let vortices = std::fs::read_to_string(a.join("vortices.csv")).ok();
     std::fs::remove_file(a.join("checkpoints/checkpoint_000000000060.bin")).unwrap();
     let out = he4sph()
         .arg("resume")
@@ -241,7 +333,15 @@ fn gpu_run_writes_frames_checkpoints_and_resumes_bit_for_bit() {
     assert_success(&out);
     let m = json(a.join("manifest.json"));
     assert_eq!(m["steps"], 60);
-    assert_eq!(m["final_state_sha256"], reference, "resumed from 30 to 60");
+    assert_eq!(
+        m["final_state_sha256"], reference,
+        "{scene}: resumed from 30 to 60"
+    );
+    assert_eq!(
+        std::fs::read_to_string(a.join("vortices.csv")).ok(),
+        vortices,
+        "{scene}: vortices.csv"
+    );
 }
 
 /// Without an adapter `--backend gpu` exits 2 saying why and how to get one, and `auto` falls
@@ -302,8 +402,8 @@ fn gpu_backend_refusals_and_auto_fallback() {
     );
     refused(
         "configs/vortex_lattice_small.toml",
-        &[],
-        "vortex dynamics",
+        &["--set", "vortex.circulation=\"contour\""],
+        "contour",
     );
     assert!(!tmp.path().join("r").exists());
 }

@@ -129,13 +129,14 @@ pub fn restore<T: crate::sph::real::Real>(
     dt: f64,
 ) -> Result<Box<dyn Backend>, crate::Error> {
     match kind {
-        crate::config::BackendKind::Cpu | crate::config::BackendKind::Auto => Ok(Box::new(cpu::CpuBackend::restore(
-            params, initial, saved, vortex, time, step, dt,
-        ))),
+        crate::config::BackendKind::Cpu | crate::config::BackendKind::Auto => Ok(Box::new(
+            cpu::CpuBackend::restore(params, initial, saved, vortex, time, step, dt),
+        )),
         crate::config::BackendKind::Gpu => Ok(Box::new(gpu::GpuBackend::restore(
             params,
             &initial.clone().to_f32(),
             saved.to_f32(),
+            vortex,
             time,
             step,
             dt,

@@ -420,10 +420,7 @@ impl Scene {
             precision_set: false,
         };
         let mut run = run;
-        run.precision_set = root
-            .get("run")
-            .and_then(|r| r.get("precision"))
-            .is_some();
+        run.precision_set = root.get("run").and_then(|r| r.get("precision")).is_some();
         if run.backend == BackendKind::Gpu {
             // the GPU solver is f32; a scene that asks for f64 by name is refused, one that
             // leaves the default runs in f32

@@ -216,7 +216,10 @@ pub fn resolve_backend(scene: &mut Scene) {
         return;
     }
     let cpu_because = if scene.run.precision_set && scene.run.precision == Precision::F64 {
-        Some("the scene asks for `run.precision = \"f64\"` and the GPU solver runs in f32".to_string())
+        Some(
+            "the scene asks for `run.precision = \"f64\"` and the GPU solver runs in f32"
+                .to_string(),
+        )
     } else {
         let setup = crate::scenes::build::<f32>(scene);
         match crate::backend::gpu::unsupported(&setup.params) {

@@ -9,8 +9,16 @@
 //! back on demand (snapshots, checkpoints, hashes). Every kernel is a gather, so no float atomics
 //! are needed and a run is deterministic on a given adapter.
 //!
-//! Not on the device yet (refused with the reason before a run starts): vortex dynamics and the
-//! Hu–Adams surface stress.
+//! Vortex dynamics: the detection stays on the CPU. At a detection step the state is read back
+//! and the clusters found as on the CPU backend; their member ids go to the device. Every step
+//! the device gathers each member's record (`shaders/vortex/sample.wgsl`: position, velocity,
+//! mass, density, its superfluid neighbours' velocity sum and count, the curl), only those records
+//! come back, the host computes Γ, the centres and the forces (`vortex::Dynamics::forces`, the
+//! CPU backend's code) and uploads one acceleration per member, which the device adds before the
+//! kick and the time-step scan.
+//!
+//! Not on the device yet (refused with the reason before a run starts): the Hu–Adams surface
+//! stress and the `contour` reading of Γ.
 
 mod params;
 
@@ -22,6 +30,8 @@ use std::time::Instant;
 use super::{Backend, BlowUp, StageTimers};
 use crate::sph::params::SolverParams;
 use crate::sph::state::{Kind, Particles, Snapshot};
+use crate::vortex::sample::Sample;
+use crate::vortex::{Dynamics, Members, VortexState};
 
 /// The shared part of every pass (prepended to each file below).
 pub const COMMON: &str = include_str!("../../../shaders/sph/common.wgsl");
@@ -30,7 +40,7 @@ pub const COMMON: &str = include_str!("../../../shaders/sph/common.wgsl");
 pub const CELLS: &str = include_str!("../../../shaders/sph/cells.wgsl");
 
 /// The passes that gather over neighbour cells.
-const GATHERS: &[&str] = &["density", "pressure", "walls", "forces"];
+const GATHERS: &[&str] = &["density", "pressure", "walls", "forces", "vortex/sample"];
 
 /// (stem, source) of each solver shader, without the common part.
 pub const SHADERS: &[(&str, &str)] = &[
@@ -47,6 +57,14 @@ pub const SHADERS: &[(&str, &str)] = &[
     ),
     ("grid", include_str!("../../../shaders/sph/grid.wgsl")),
     ("reorder", include_str!("../../../shaders/sph/reorder.wgsl")),
+    (
+        "vortex/sample",
+        include_str!("../../../shaders/vortex/sample.wgsl"),
+    ),
+    (
+        "vortex/apply",
+        include_str!("../../../shaders/vortex/apply.wgsl"),
+    ),
 ];
 
 /// The prefix sum (its own uniform; no common part).
@@ -194,7 +212,17 @@ struct Buffers {
     reduce_read: wgpu::Buffer,
     /// The prefix sum's levels: (uniform with n, block sums).
     levels: Vec<(wgpu::Buffer, wgpu::Buffer, u32)>,
+    /// Vortex stage: [member count, member ids...], id → index, the members' records (and their
+    /// read-back copy), one acceleration per member.
+    members: wgpu::Buffer,
+    id_index: wgpu::Buffer,
+    vrec: wgpu::Buffer,
+    vrec_read: wgpu::Buffer,
+    vacc: wgpu::Buffer,
 }
+
+/// Bytes of one member record (`Member` in shaders/vortex/sample.wgsl).
+const MEMBER_BYTES: u64 = 48;
 
 /// The stages of a step, each timed on its own when profiling.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -207,6 +235,8 @@ enum Stage {
     Forces,
     Kick,
     Scan,
+    /// F/M of the clusters added to their members.
+    VortexApply,
 }
 
 impl Stage {
@@ -220,26 +250,30 @@ impl Stage {
             Stage::Forces => "forces",
             Stage::Kick => "integrate",
             Stage::Scan => "check",
+            Stage::VortexApply => "vortex_forces",
         }
     }
 }
 
-const STEP: [Stage; 8] = [
+/// Every stage up to the forces, of a step (with the drift) and of the first evaluation.
+const STEP_HEAD: [Stage; 6] = [
     Stage::Drift,
     Stage::Neighbours,
     Stage::Density,
     Stage::Pressure,
     Stage::Walls,
     Stage::Forces,
-    Stage::Kick,
-    Stage::Scan,
 ];
 
 /// Why a scene cannot run on the GPU backend yet, if it cannot.
 pub fn unsupported(params: &SolverParams) -> Option<String> {
-    if params.vortex.is_some() {
+    if params
+        .vortex
+        .as_ref()
+        .is_some_and(|v| v.circulation == crate::sph::params::Circulation::Contour)
+    {
         return Some(
-            "vortex dynamics (`vortex.enabled = true`) are not on the GPU backend yet; run this scene with `--backend cpu`".into(),
+            "the `contour` reading of Γ (`vortex.circulation = \"contour\"`) is not on the GPU backend yet; use \"spin\" or \"vorticity\", or run with `--backend cpu`".into(),
         );
     }
     if params
@@ -282,6 +316,10 @@ pub struct GpuBackend {
     timers: StageTimers,
     /// Submit and time each stage on its own (for `he4sph bench`); else one submission a step.
     pub profile: bool,
+    /// The clusters and their forces, when the scene has vortex dynamics.
+    vortex: Option<VortexState>,
+    /// Members on the device (of the last detection).
+    members: u32,
 }
 
 impl GpuBackend {
@@ -289,12 +327,16 @@ impl GpuBackend {
     /// accelerations and the first time step.
     pub fn new(params: SolverParams, particles: Particles<f32>) -> Result<Self, crate::Error> {
         let mut b = Self::open(params, &particles)?;
+        b.vortex = b.params.vortex.as_ref().map(|v| VortexState {
+            xi_h: v.xi_h,
+            ..Default::default()
+        });
         b.upload(&particles);
         let p = b.base.at(&b.params, 0.0, 0.0);
         b.dev
             .queue
             .write_buffer(&b.b.params, 0, bytemuck::bytes_of(&p));
-        let (vmax2, amax2, bad) = b.submit(&STEP[1..])?;
+        let (vmax2, amax2, bad) = b.evaluate(&STEP_HEAD[1..], false)?;
         b.check(bad)?;
         b.dt = b.params.time_step(vmax2.sqrt(), amax2.sqrt());
         Ok(b)
@@ -302,16 +344,25 @@ impl GpuBackend {
 
     /// Continues from a checkpointed state (internal order, accelerations of the step that wrote
     /// it), so the next step is the one the original run would have taken. `initial` is the
-    /// scene's initial state, for the rotating wall's reference positions.
+    /// scene's initial state, for the rotating wall's reference positions; `vortex` the
+    /// checkpoint's vortex state (a fresh one if it has none).
     pub fn restore(
         params: SolverParams,
         initial: &Particles<f32>,
         saved: Particles<f32>,
+        vortex: Option<VortexState>,
         time: f64,
         steps: u64,
         dt: f64,
     ) -> Result<Self, crate::Error> {
         let mut b = Self::open(params, initial)?;
+        b.vortex = b.params.vortex.as_ref().map(|v| {
+            vortex.unwrap_or(VortexState {
+                xi_h: v.xi_h,
+                ..Default::default()
+            })
+        });
+        b.upload_members();
         b.upload(&saved);
         b.time = time;
         b.steps = steps;
@@ -363,7 +414,13 @@ impl GpuBackend {
         }
         let base = Params::new(&params, n, &grid);
         let fluid = initial.kind.iter().filter(|k| k.is_fluid()).count();
-        let b = Self::buffers(&dev.device, n, ncells);
+        // members are normal particles: at most all of them, only with vortex dynamics
+        let member_cap = if params.vortex.is_some() {
+            initial.kind.iter().filter(|&&k| k == Kind::Normal).count()
+        } else {
+            0
+        };
+        let b = Self::buffers(&dev.device, n, ncells, member_cap);
         // wall reference positions relative to the rotation centre, by id (f64 → f32 once)
         let (cx, cy) = match params.wall_motion {
             crate::sph::params::WallMotion::Rotating { cx, cy, .. } => (cx, cy),
@@ -498,6 +555,35 @@ impl GpuBackend {
             ],
             &["reorder"],
         ));
+        k.extend(kernels(
+            d,
+            "vortex/sample.wgsl",
+            &source("vortex/sample"),
+            &[
+                (&b.params, U),
+                (&b.pv, R),
+                (&b.attr, R),
+                (&b.starts, R),
+                (&b.dens, R),
+                (&b.members, R),
+                (&b.id_index, W),
+                (&b.vrec, W),
+            ],
+            &["index_ids", "sample"],
+        ));
+        k.extend(kernels(
+            d,
+            "vortex/apply.wgsl",
+            &source("vortex/apply"),
+            &[
+                (&b.params, U),
+                (&b.members, R),
+                (&b.id_index, R),
+                (&b.vacc, R),
+                (&b.acc, W),
+            ],
+            &["apply"],
+        ));
         let mut scan = vec![];
         let mut data = &b.starts;
         for (uniform, sums, _) in &b.levels {
@@ -528,10 +614,12 @@ impl GpuBackend {
             dt: 0.0,
             timers: StageTimers::default(),
             profile: false,
+            vortex: None,
+            members: 0,
         })
     }
 
-    fn buffers(d: &wgpu::Device, n: usize, ncells: u32) -> Buffers {
+    fn buffers(d: &wgpu::Device, n: usize, ncells: u32, member_cap: usize) -> Buffers {
         use wgpu::BufferUsages as U;
         let buf = |label: &str, size: u64, usage: U| {
             d.create_buffer(&wgpu::BufferDescriptor {
@@ -589,6 +677,15 @@ impl GpuBackend {
             reduce: buf("reduce", 16, st),
             reduce_read: buf("reduce read", 16, U::MAP_READ | U::COPY_DST),
             levels,
+            members: buf("members", (member_cap as u64 + 1) * 4, st),
+            id_index: buf("id index", n * 4, st),
+            vrec: buf("member records", member_cap as u64 * MEMBER_BYTES, st),
+            vrec_read: buf(
+                "member records read",
+                member_cap as u64 * MEMBER_BYTES,
+                U::MAP_READ | U::COPY_DST,
+            ),
+            vacc: buf("member accelerations", member_cap as u64 * 8, st),
         }
     }
 
@@ -716,6 +813,7 @@ impl GpuBackend {
         const SCATTER: usize = 10;
         const SORT: usize = 11;
         const REORDER: usize = 12;
+        const VORTEX_APPLY: usize = 15;
         match s {
             Stage::Drift => pass(enc, &|p| {
                 self.dispatch(p, KICK_DRIFT, n);
@@ -764,21 +862,31 @@ impl GpuBackend {
                 pass(enc, &|p| self.dispatch(p, SCAN, n));
                 enc.copy_buffer_to_buffer(&b.reduce, 0, &b.reduce_read, 0, 16);
             }
+            Stage::VortexApply => {
+                if self.members > 0 {
+                    pass(enc, &|p| self.dispatch(p, VORTEX_APPLY, self.members))
+                }
+            }
         }
     }
 
-    /// Runs `stages` (the last one the scan) and returns (max v², max a², first bad index).
-    fn submit(&mut self, stages: &[Stage]) -> Result<(f64, f64, Option<usize>), crate::Error> {
+    /// Encodes and submits `stages` and waits for them: in one submission, or with `profile` one
+    /// each, timed per stage.
+    fn run_stages(&mut self, stages: &[Stage]) -> Result<(), crate::Error> {
         let d = &self.dev.device;
         let new_enc = || d.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+        let wait = || {
+            d.poll(wgpu::PollType::wait_indefinitely())
+                .map(|_| ())
+                .map_err(|e| crate::Error::Other(format!("the GPU did not finish: {e}")))
+        };
         if self.profile {
             for &s in stages {
                 let t0 = Instant::now();
                 let mut enc = new_enc();
                 self.encode(&mut enc, s);
                 self.dev.queue.submit([enc.finish()]);
-                d.poll(wgpu::PollType::wait_indefinitely())
-                    .map_err(|e| crate::Error::Other(format!("the GPU did not finish: {e}")))?;
+                wait()?;
                 *self.timers.stages.entry(s.name()).or_default() += t0.elapsed();
             }
         } else {
@@ -788,15 +896,150 @@ impl GpuBackend {
                 self.encode(&mut enc, s);
             }
             self.dev.queue.submit([enc.finish()]);
-            d.poll(wgpu::PollType::wait_indefinitely())
-                .map_err(|e| crate::Error::Other(format!("the GPU did not finish: {e}")))?;
+            wait()?;
             *self.timers.stages.entry("gpu_step").or_default() += t0.elapsed();
         }
-        let w = map_words(d, &self.b.reduce_read).map_err(crate::Error::Other)?;
+        Ok(())
+    }
+
+    /// The stages `head` (up to the forces), the vortex stage when the scene has one, then the
+    /// members' accelerations, the second kick when `kick`, and the scan: (max v², max a², first
+    /// bad index).
+    fn evaluate(
+        &mut self,
+        head: &[Stage],
+        kick: bool,
+    ) -> Result<(f64, f64, Option<usize>), crate::Error> {
+        let mut tail = vec![];
+        if self.vortex.is_some() {
+            tail.push(Stage::VortexApply);
+        }
+        if kick {
+            tail.push(Stage::Kick);
+        }
+        tail.push(Stage::Scan);
+        if self.vortex.is_some() {
+            self.run_stages(head)?;
+            self.vortex_stage()?;
+            self.run_stages(&tail)?;
+        } else {
+            let all: Vec<Stage> = head.iter().chain(&tail).copied().collect();
+            self.run_stages(&all)?;
+        }
+        let w = map_words(&self.dev.device, &self.b.reduce_read).map_err(crate::Error::Other)?;
         let v2 = f32::from_bits(w[0]) as f64;
         let a2 = f32::from_bits(w[1]) as f64;
         let bad = (w[2] != 0).then(|| self.n - w[2] as usize);
         Ok((v2, a2, bad))
+    }
+
+    /// Writes the member ids of the clusters (in cluster order) to the device.
+    fn upload_members(&mut self) {
+        let Some(state) = &self.vortex else { return };
+        let mut words: Vec<u32> = vec![0];
+        for c in &state.clusters {
+            words.extend_from_slice(&c.ids);
+        }
+        words[0] = (words.len() - 1) as u32;
+        self.members = words[0];
+        self.dev
+            .queue
+            .write_buffer(&self.b.members, 0, bytemuck::cast_slice(&words));
+    }
+
+    /// The vortex stage after the force pass: detection on the host at a detection step, then
+    /// the members' records gathered on the device and read back, Γ, centres and forces on the
+    /// host, and one acceleration per member uploaded for `Stage::VortexApply`.
+    fn vortex_stage(&mut self) -> Result<(), crate::Error> {
+        let (Some(vp), Some(mut state)) = (self.params.vortex.clone(), self.vortex.take()) else {
+            return Ok(());
+        };
+        let d = Dynamics { params: &vp };
+        if d.detects_at(self.steps) {
+            let t0 = Instant::now();
+            let p = self.download();
+            d.detect(&p, self.steps, &mut state);
+            *self.timers.stages.entry("vortex_detect").or_default() += t0.elapsed();
+        }
+        let t0 = Instant::now();
+        self.vortex = Some(state);
+        self.upload_members();
+        let m = self.members as usize;
+        let mut recs: Vec<f32> = vec![];
+        {
+            let dev = &self.dev.device;
+            let mut enc =
+                dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+            {
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("vortex sample"),
+                    timestamp_writes: None,
+                });
+                self.dispatch(&mut pass, 13, self.n as u32);
+                if m > 0 {
+                    self.dispatch(&mut pass, 14, m as u32);
+                }
+            }
+            if m > 0 {
+                enc.copy_buffer_to_buffer(
+                    &self.b.vrec,
+                    0,
+                    &self.b.vrec_read,
+                    0,
+                    m as u64 * MEMBER_BYTES,
+                );
+            }
+            self.dev.queue.submit([enc.finish()]);
+            if m > 0 {
+                let words = map_words(dev, &self.b.vrec_read).map_err(crate::Error::Other)?;
+                recs = words[..m * 12].iter().map(|&w| f32::from_bits(w)).collect();
+            } else {
+                dev.poll(wgpu::PollType::wait_indefinitely())
+                    .map_err(|e| crate::Error::Other(format!("the GPU did not finish: {e}")))?;
+            }
+        }
+        // the members alone as a particle state, in cluster order, for the CPU's own code
+        let mut p = Particles::<f32>::default();
+        let mut samples = Vec::with_capacity(m);
+        for r in recs.chunks_exact(12) {
+            p.push(
+                Kind::Normal,
+                r[0] as f64,
+                r[1] as f64,
+                r[2] as f64,
+                r[3] as f64,
+                r[4] as f64,
+                r[5] as f64,
+            );
+            samples.push(Sample {
+                svx: r[6] as f64,
+                svy: r[7] as f64,
+                count: r[8] as u32,
+                curl: r[9] as f64,
+            });
+        }
+        let state = self.vortex.as_mut().expect("vortex state");
+        let mut members = Members {
+            index: (0..m).collect(),
+            offset: vec![0],
+        };
+        for c in &state.clusters {
+            let last = members.offset[members.offset.len() - 1];
+            members.offset.push(last + c.ids.len());
+        }
+        d.forces(&p, &members, &samples, state);
+        let mut vacc: Vec<[f32; 2]> = Vec::with_capacity(m);
+        for c in &state.clusters {
+            let (ax, ay) = c.acceleration();
+            vacc.extend(std::iter::repeat_n([ax as f32, ay as f32], c.ids.len()));
+        }
+        if !vacc.is_empty() {
+            self.dev
+                .queue
+                .write_buffer(&self.b.vacc, 0, bytemuck::cast_slice(&vacc));
+        }
+        *self.timers.stages.entry("vortex_forces").or_default() += t0.elapsed();
+        Ok(())
     }
 
     fn check(&self, bad: Option<usize>) -> Result<(), BlowUp> {
@@ -869,7 +1112,7 @@ impl Backend for GpuBackend {
             .write_buffer(&self.b.params, 0, bytemuck::bytes_of(&p));
         self.time += dt;
         self.steps += 1;
-        let (vmax2, amax2, bad) = self.submit(&STEP).map_err(|e| BlowUp {
+        let (vmax2, amax2, bad) = self.evaluate(&STEP_HEAD, true).map_err(|e| BlowUp {
             step: self.steps,
             time: self.time,
             particle: 0,
@@ -897,7 +1140,15 @@ impl Backend for GpuBackend {
     }
 
     fn encode_state(&self) -> Vec<u8> {
-        self.download().encode()
+        let mut out = self.download().encode();
+        if let Some(v) = &self.vortex {
+            out.extend_from_slice(&v.encode());
+        }
+        out
+    }
+
+    fn vortices(&self) -> Option<&VortexState> {
+        self.vortex.as_ref()
     }
 
     fn adapter(&self) -> Option<String> {
