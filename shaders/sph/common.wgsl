@@ -52,7 +52,7 @@ struct Params {
     margin: f32,
     x1: f32,
     y1: f32,
-    pad_a: u32,
+    list_width: u32,
     pad0: u32,
     pad1: u32,
 }

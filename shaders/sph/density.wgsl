@@ -3,7 +3,7 @@
 
 @group(0) @binding(1) var<storage, read> pv: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> attr: array<vec4<u32>>;
-@group(0) @binding(3) var<storage, read> starts: array<u32>;
+@group(0) @binding(3) var<storage, read> nbr: array<u32>;
 @group(0) @binding(4) var<storage, read_write> dens: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read_write> dv: array<vec2<f32>>;
 
@@ -29,35 +29,23 @@ fn density(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     }
     let xi = pv[i];
     let mi = bitcast<f32>(ai.x);
-    let c = cell_xy(xi.xy);
     var wsum = 0.0;
     var s = vec2<f32>(0.0, 0.0);
-    for (var oy = -1; oy <= 1; oy++) {
-        let rg = row_ranges(c, oy);
-        for (var part = 0u; part < 2u; part++) {
-            let lo = select(rg.x, rg.z, part == 1u);
-            let end = select(rg.y, rg.w, part == 1u);
-            for (var j = lo; j < end; j++) {
-                if (j == i) {
-                    continue;
-                }
-                let xj = pv[j];
-                let d = separation(xi.xy, xj.xy);
-                let r2 = d.x * d.x + d.y * d.y;
-                if (r2 >= P.support2) {
-                    continue;
-                }
-                let r = sqrt(r2);
-                wsum += kernel_w(r);
-                if (on(F_COLLIDE)) {
-                    let rr = r * r;
-                    if (rr < P.collide2) {
-                        let aj = attr[j];
-                        let mj = bitcast<f32>(aj.x);
-                        let ratio = select(mj / (mi + mj), 1.0, aj.y == WALL);
-                        s += collision_dv(xi.z - xj.z, xi.w - xj.w, d.x, d.y, rr, P.restitution, ratio);
-                    }
-                }
+    let listed = nbr[i];
+    for (var k = 1u; k <= listed; k++) {
+        let j = nbr[k * P.n + i];
+        let xj = pv[j];
+        let d = separation(xi.xy, xj.xy);
+        let r2 = d.x * d.x + d.y * d.y;
+        let r = sqrt(r2);
+        wsum += kernel_w(r);
+        if (on(F_COLLIDE)) {
+            let rr = r * r;
+            if (rr < P.collide2) {
+                let aj = attr[j];
+                let mj = bitcast<f32>(aj.x);
+                let ratio = select(mj / (mi + mj), 1.0, aj.y == WALL);
+                s += collision_dv(xi.z - xj.z, xi.w - xj.w, d.x, d.y, rr, P.restitution, ratio);
             }
         }
     }

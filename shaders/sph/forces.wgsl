@@ -6,7 +6,7 @@
 
 @group(0) @binding(1) var<storage, read> pv: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> attr: array<vec4<u32>>;
-@group(0) @binding(3) var<storage, read> starts: array<u32>;
+@group(0) @binding(3) var<storage, read> nbr: array<u32>;
 @group(0) @binding(4) var<storage, read> dens: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read> pres: array<f32>;
 @group(0) @binding(6) var<storage, read> ghost: array<vec4<f32>>;
@@ -55,88 +55,76 @@ fn forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
     let m_i = bitcast<f32>(ai.x);
     let rho_hat_i = select(rho_i, rho_i * P.share, species);
     let has_interface = P.interface_p > 0.0;
-    let c = cell_xy(xi.xy);
     var f = vec2<f32>(0.0, 0.0);
     var av = vec2<f32>(0.0, 0.0);
     var tb = vec2<f32>(0.0, 0.0);
     var cu = vec2<f32>(0.0, 0.0);
     var tt = vec2<f32>(0.0, 0.0);
     var gr = vec2<f32>(0.0, 0.0);
-    for (var oy = -1; oy <= 1; oy++) {
-        let rg = row_ranges(c, oy);
-        for (var part = 0u; part < 2u; part++) {
-            let lo = select(rg.x, rg.z, part == 1u);
-            let end = select(rg.y, rg.w, part == 1u);
-            for (var j = lo; j < end; j++) {
-                if (j == i) {
-                    continue;
-                }
-                let xj = pv[j];
-                let d = separation(xi.xy, xj.xy);
-                let r2 = d.x * d.x + d.y * d.y;
-                if (r2 >= P.support2) {
-                    continue;
-                }
-                let r = sqrt(r2);
-                let fr = grad_factor(r);
-                let aj = attr[j];
-                let kj = aj.y;
-                let dj = dens[j];
-                let rho_j = dj.x;
-                let vol_j = dj.y;
-                let p_j = pres[j];
-                let m_j = bitcast<f32>(aj.x);
-                let wall = kj == WALL;
-                let gj = ghost[j];
-                let vj = select(xj.zw, gj.xy, wall);
-                var pt = 0.0;
-                if (on(F_RIEMANN) && r < P.dp && r > P.tiny) {
-                    let cs = 0.5 * (speed_of(ki) + speed_of(kj));
-                    pt = riemann_pressure(rho_i, p_i, vi, rho_j, p_j, vj, d, r, cs);
-                } else {
-                    pt = (rho_j * p_i + rho_i * p_j) / (rho_i + rho_j);
-                }
-                if (has_interface) {
-                    pt += select(0.0, P.interface_p, kj != ki && !wall);
-                }
-                let sp = -(vol_i * vol_i + vol_j * vol_j) * pt * fr;
-                f += vec2<f32>(sp * d.x, sp * d.y);
-                if (transport) {
-                    let st = -(vol_i * vol_i + vol_j * vol_j) * P.p_t * fr;
-                    tb += vec2<f32>(st * d.x, st * d.y);
-                }
-                if (visc) {
-                    // (η sum, ρi, ρj, velocity of j) of the pair, src/sph/passes/forces.rs `Viscosity`
-                    var es = P.eta_sum;
-                    var ri = rho_i;
-                    var rj = rho_j;
-                    var u = vj;
-                    if (species) {
-                        let rjh = rho_j * P.share;
-                        es = select(select(P.nu * (rho_hat_i + rjh), (P.nu + P.nu) * rho_j, wall), 0.0, kj == SUPERFLUID);
-                        ri = select(rho_hat_i, rho_j, wall);
-                        rj = select(rjh, rho_j, wall);
-                        u = select(vj, gj.zw, wall);
-                    }
-                    let rr = r * r;
-                    let s = m_j * es / (ri * rj) * fr * rr / (rr + P.eps);
-                    av += vec2<f32>(s * (vi.x - u.x), s * (vi.y - u.y));
-                }
-                if (rot) {
-                    let spin_j = select(P.spin, 0.0, kj == SUPERFLUID);
-                    let s = vol_j * fr * (P.spin + spin_j);
-                    cu += vec2<f32>(s * d.y, -s * d.x);
-                }
-                if (thermo) {
-                    let s = vol_j * (-P.thermo_g * d.x) * fr;
-                    tt += vec2<f32>(s * d.x, s * d.y);
-                }
-                if (reaction) {
-                    let w = select(0.0, kernel_w(r), kj == SUPERFLUID);
-                    let g = fric[j];
-                    gr += vec2<f32>(g.z * w, g.w * w);
-                }
+    let listed = nbr[i];
+    for (var k = 1u; k <= listed; k++) {
+        let j = nbr[k * P.n + i];
+        let xj = pv[j];
+        let d = separation(xi.xy, xj.xy);
+        let r2 = d.x * d.x + d.y * d.y;
+        let r = sqrt(r2);
+        let fr = grad_factor(r);
+        let aj = attr[j];
+        let kj = aj.y;
+        let dj = dens[j];
+        let rho_j = dj.x;
+        let vol_j = dj.y;
+        let p_j = pres[j];
+        let m_j = bitcast<f32>(aj.x);
+        let wall = kj == WALL;
+        let gj = ghost[j];
+        let vj = select(xj.zw, gj.xy, wall);
+        var pt = 0.0;
+        if (on(F_RIEMANN) && r < P.dp && r > P.tiny) {
+            let cs = 0.5 * (speed_of(ki) + speed_of(kj));
+            pt = riemann_pressure(rho_i, p_i, vi, rho_j, p_j, vj, d, r, cs);
+        } else {
+            pt = (rho_j * p_i + rho_i * p_j) / (rho_i + rho_j);
+        }
+        if (has_interface) {
+            pt += select(0.0, P.interface_p, kj != ki && !wall);
+        }
+        let sp = -(vol_i * vol_i + vol_j * vol_j) * pt * fr;
+        f += vec2<f32>(sp * d.x, sp * d.y);
+        if (transport) {
+            let st = -(vol_i * vol_i + vol_j * vol_j) * P.p_t * fr;
+            tb += vec2<f32>(st * d.x, st * d.y);
+        }
+        if (visc) {
+            // (η sum, ρi, ρj, velocity of j) of the pair, src/sph/passes/forces.rs `Viscosity`
+            var es = P.eta_sum;
+            var ri = rho_i;
+            var rj = rho_j;
+            var u = vj;
+            if (species) {
+                let rjh = rho_j * P.share;
+                es = select(select(P.nu * (rho_hat_i + rjh), (P.nu + P.nu) * rho_j, wall), 0.0, kj == SUPERFLUID);
+                ri = select(rho_hat_i, rho_j, wall);
+                rj = select(rjh, rho_j, wall);
+                u = select(vj, gj.zw, wall);
             }
+            let rr = r * r;
+            let s = m_j * es / (ri * rj) * fr * rr / (rr + P.eps);
+            av += vec2<f32>(s * (vi.x - u.x), s * (vi.y - u.y));
+        }
+        if (rot) {
+            let spin_j = select(P.spin, 0.0, kj == SUPERFLUID);
+            let s = vol_j * fr * (P.spin + spin_j);
+            cu += vec2<f32>(s * d.y, -s * d.x);
+        }
+        if (thermo) {
+            let s = vol_j * (-P.thermo_g * d.x) * fr;
+            tt += vec2<f32>(s * d.x, s * d.y);
+        }
+        if (reaction) {
+            let w = select(0.0, kernel_w(r), kj == SUPERFLUID);
+            let g = fric[j];
+            gr += vec2<f32>(g.z * w, g.w * w);
         }
     }
     var a = vec2<f32>(f.x / m_i + av.x, f.y / m_i + av.y);

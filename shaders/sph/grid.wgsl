@@ -1,16 +1,25 @@
-// The neighbour cells on the device (src/sph/grid.rs bins the same way on the CPU): the cell of
-// each particle, u32 atomic counts per cell, (scan.wgsl: their exclusive prefix sum), a scatter,
-// particles in id order within each cell, and the reorder of the particle arrays into cell order,
-// so that every pass reads cell c's particles at starts[c]..starts[c + 1] and a run is
-// deterministic.
+// The neighbour cells and lists on the device (src/sph/grid.rs bins the same way on the CPU): the
+// cell of each particle with u32 atomic counts per cell, (scan.wgsl: their exclusive prefix sum), a
+// scatter, particles in id order within each cell, (reorder.wgsl: the particle arrays into cell
+// order), then each particle's list of neighbours within 2h, in cell order, which every gathering
+// pass reads, slot-major so that neighbouring invocations touch neighbouring words: nbr[i] holds
+// the count of particle i, nbr[k · n + i] its k-th neighbour (k = 1 … W, W = `list_width`). A
+// run is deterministic: the order within a cell is the id order.
 
 @group(0) @binding(1) var<storage, read> pv: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> attr: array<vec4<u32>>;
-@group(0) @binding(3) var<storage, read_write> keys: array<u32>;
-@group(0) @binding(4) var<storage, read_write> counts: array<atomic<u32>>;
-@group(0) @binding(5) var<storage, read_write> fill: array<atomic<u32>>;
-@group(0) @binding(6) var<storage, read> starts: array<u32>;
-@group(0) @binding(7) var<storage, read_write> sorted: array<u32>;
+@group(0) @binding(3) var<storage, read_write> counts: array<atomic<u32>>;
+@group(0) @binding(4) var<storage, read_write> fill: array<atomic<u32>>;
+@group(0) @binding(5) var<storage, read> starts: array<u32>;
+@group(0) @binding(6) var<storage, read_write> sorted: array<u32>;
+@group(0) @binding(7) var<storage, read_write> nbr: array<u32>;
+// [3]: the largest neighbour count of the step, for the host's overflow check
+@group(0) @binding(8) var<storage, read_write> reduce: array<atomic<u32>, 4>;
+
+fn key_of(i: u32) -> u32 {
+    let c = cell_xy(pv[i].xy);
+    return u32(c.y) * P.ncx + u32(c.x);
+}
 
 @compute @workgroup_size(64)
 fn bin(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -18,10 +27,7 @@ fn bin(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) g
     if (i >= P.n) {
         return;
     }
-    let c = cell_xy(pv[i].xy);
-    let key = u32(c.y) * P.ncx + u32(c.x);
-    keys[i] = key;
-    atomicAdd(&counts[key], 1u);
+    atomicAdd(&counts[key_of(i)], 1u);
 }
 
 @compute @workgroup_size(64)
@@ -30,7 +36,7 @@ fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     if (i >= P.n) {
         return;
     }
-    let key = keys[i];
+    let key = key_of(i);
     sorted[starts[key] + atomicAdd(&fill[key], 1u)] = i;
 }
 
@@ -52,5 +58,49 @@ fn sort_cells(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
             b--;
         }
         sorted[b] = v;
+    }
+}
+
+var<workgroup> wg_most: atomic<u32>;
+
+// The neighbours within 2h of each particle (after the reorder: indices are cell order), and the
+// largest count (one atomic per work group).
+@compute @workgroup_size(64)
+fn list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>, @builtin(local_invocation_index) li: u32) {
+    if (li == 0u) {
+        atomicStore(&wg_most, 0u);
+    }
+    workgroupBarrier();
+    let i = index_of(gid, groups);
+    if (i < P.n) {
+        let xi = pv[i].xy;
+        let c = cell_xy(xi);
+        var count = 0u;
+        for (var oy = -1; oy <= 1; oy++) {
+            let rg = row_ranges(c, oy);
+            for (var part = 0u; part < 2u; part++) {
+                let lo = select(rg.x, rg.z, part == 1u);
+                let end = select(rg.y, rg.w, part == 1u);
+                for (var j = lo; j < end; j++) {
+                    if (j == i) {
+                        continue;
+                    }
+                    let d = separation(xi, pv[j].xy);
+                    if (d.x * d.x + d.y * d.y >= P.support2) {
+                        continue;
+                    }
+                    count++;
+                    if (count <= P.list_width) {
+                        nbr[count * P.n + i] = j;
+                    }
+                }
+            }
+        }
+        nbr[i] = min(count, P.list_width);
+        atomicMax(&wg_most, count);
+    }
+    workgroupBarrier();
+    if (li == 0u) {
+        atomicMax(&reduce[3], atomicLoad(&wg_most));
     }
 }

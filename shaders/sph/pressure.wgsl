@@ -5,7 +5,7 @@
 
 @group(0) @binding(1) var<storage, read> pv: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> attr: array<vec4<u32>>;
-@group(0) @binding(3) var<storage, read> starts: array<u32>;
+@group(0) @binding(3) var<storage, read> nbr: array<u32>;
 @group(0) @binding(4) var<storage, read> dens: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read_write> pres: array<f32>;
 @group(0) @binding(6) var<storage, read_write> fric: array<vec4<f32>>;
@@ -30,39 +30,27 @@ fn pressure(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
     }
     let walls = on(F_FRIC_WALLS);
     let xi = pv[i];
-    let c = cell_xy(xi.xy);
     var num = di.z * di.y * P.w0;
     var den = di.y * P.w0;
     var s = vec2<f32>(0.0, 0.0);
     var sw = 0.0;
-    for (var oy = -1; oy <= 1; oy++) {
-        let rg = row_ranges(c, oy);
-        for (var part = 0u; part < 2u; part++) {
-            let lo = select(rg.x, rg.z, part == 1u);
-            let end = select(rg.y, rg.w, part == 1u);
-            for (var j = lo; j < end; j++) {
-                if (j == i) {
-                    continue;
-                }
-                let xj = pv[j];
-                let d = separation(xi.xy, xj.xy);
-                let r2 = d.x * d.x + d.y * d.y;
-                if (r2 >= P.support2) {
-                    continue;
-                }
-                let w = kernel_w(sqrt(r2));
-                let kj = attr[j].y;
-                if (interpolate && kj != WALL) {
-                    let dj = dens[j];
-                    num += dj.z * dj.y * w;
-                    den += dj.y * w;
-                }
-                if (friction) {
-                    let wc = select(0.0, w, kj == NORMAL || (walls && kj == WALL));
-                    s += vec2<f32>(wc * (xi.z - xj.z), wc * (xi.w - xj.w));
-                    sw += wc;
-                }
-            }
+    let listed = nbr[i];
+    for (var k = 1u; k <= listed; k++) {
+        let j = nbr[k * P.n + i];
+        let xj = pv[j];
+        let d = separation(xi.xy, xj.xy);
+        let r2 = d.x * d.x + d.y * d.y;
+        let w = kernel_w(sqrt(r2));
+        let kj = attr[j].y;
+        if (interpolate && kj != WALL) {
+            let dj = dens[j];
+            num += dj.z * dj.y * w;
+            den += dj.y * w;
+        }
+        if (friction) {
+            let wc = select(0.0, w, kj == NORMAL || (walls && kj == WALL));
+            s += vec2<f32>(wc * (xi.z - xj.z), wc * (xi.w - xj.w));
+            sw += wc;
         }
     }
     var out = vec4<f32>(0.0);

@@ -6,7 +6,7 @@
 @group(0) @binding(1) var<storage, read> pv: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> acc: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> attr: array<vec4<u32>>;
-@group(0) @binding(4) var<storage, read> starts: array<u32>;
+@group(0) @binding(4) var<storage, read> nbr: array<u32>;
 @group(0) @binding(5) var<storage, read_write> dens: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read_write> pres: array<f32>;
 @group(0) @binding(7) var<storage, read_write> ghost: array<vec4<f32>>;
@@ -22,7 +22,6 @@ fn walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
         return;
     }
     let xi = pv[i];
-    let c = cell_xy(xi.xy);
     // Σw, Σv w, Σp w, Σρ (xw − xf) w over fluid neighbours; Σw, Σv w over normal ones
     var sw = 0.0;
     var sv = vec2<f32>(0.0, 0.0);
@@ -31,36 +30,25 @@ fn walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
     var nw = 0.0;
     var nv = vec2<f32>(0.0, 0.0);
     let normal_ghost = on(F_NORMAL_GHOST);
-    for (var oy = -1; oy <= 1; oy++) {
-        let rg = row_ranges(c, oy);
-        for (var part = 0u; part < 2u; part++) {
-            let lo = select(rg.x, rg.z, part == 1u);
-            let end = select(rg.y, rg.w, part == 1u);
-            for (var j = lo; j < end; j++) {
-                if (j == i) {
-                    continue;
-                }
-                let kj = attr[j].y;
-                if (kj == WALL) {
-                    continue;
-                }
-                let xj = pv[j];
-                let d = separation(xi.xy, xj.xy);
-                let r2 = d.x * d.x + d.y * d.y;
-                if (r2 >= P.support2) {
-                    continue;
-                }
-                let w = kernel_w(sqrt(r2));
-                let rho = dens[j].x;
-                sw += w;
-                sv += vec2<f32>(xj.z * w, xj.w * w);
-                sp += pres[j] * w;
-                sr += vec2<f32>(rho * d.x * w, rho * d.y * w);
-                if (normal_ghost && kj == NORMAL) {
-                    nw += w;
-                    nv += vec2<f32>(xj.z * w, xj.w * w);
-                }
-            }
+    let listed = nbr[i];
+    for (var k = 1u; k <= listed; k++) {
+        let j = nbr[k * P.n + i];
+        let kj = attr[j].y;
+        if (kj == WALL) {
+            continue;
+        }
+        let xj = pv[j];
+        let d = separation(xi.xy, xj.xy);
+        let r2 = d.x * d.x + d.y * d.y;
+        let w = kernel_w(sqrt(r2));
+        let rho = dens[j].x;
+        sw += w;
+        sv += vec2<f32>(xj.z * w, xj.w * w);
+        sp += pres[j] * w;
+        sr += vec2<f32>(rho * d.x * w, rho * d.y * w);
+        if (normal_ghost && kj == NORMAL) {
+            nw += w;
+            nv += vec2<f32>(xj.z * w, xj.w * w);
         }
     }
     let vw = xi.zw;

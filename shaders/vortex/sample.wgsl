@@ -20,7 +20,7 @@ struct Member {
 
 @group(0) @binding(1) var<storage, read> pv: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> attr: array<vec4<u32>>;
-@group(0) @binding(3) var<storage, read> starts: array<u32>;
+@group(0) @binding(3) var<storage, read> nbr: array<u32>;
 @group(0) @binding(4) var<storage, read> dens: array<vec4<f32>>;
 // [0] the member count, then the members' particle ids
 @group(0) @binding(5) var<storage, read> members: array<u32>;
@@ -45,34 +45,22 @@ fn sample(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
     }
     let i = id_index[members[m + 1u]];
     let xi = pv[i];
-    let c = cell_xy(xi.xy);
     var sv = vec2<f32>(0.0, 0.0);
     var count = 0.0;
     var curl = 0.0;
-    for (var oy = -1; oy <= 1; oy++) {
-        let rg = row_ranges(c, oy);
-        for (var part = 0u; part < 2u; part++) {
-            let lo = select(rg.x, rg.z, part == 1u);
-            let end = select(rg.y, rg.w, part == 1u);
-            for (var j = lo; j < end; j++) {
-                if (j == i) {
-                    continue;
-                }
-                let xj = pv[j];
-                let d = separation(xi.xy, xj.xy);
-                let r2 = d.x * d.x + d.y * d.y;
-                if (r2 >= P.support2) {
-                    continue;
-                }
-                if (attr[j].y == SUPERFLUID) {
-                    sv += xj.zw;
-                    count += 1.0;
-                }
-                // ∂x vy − ∂y vx with ∇ᵢWᵢⱼ = f (rᵢ − rⱼ)
-                let f = grad_factor(sqrt(r2)) * dens[j].y;
-                curl += f * ((xj.w - xi.w) * d.x - (xj.z - xi.z) * d.y);
-            }
+    let listed = nbr[i];
+    for (var k = 1u; k <= listed; k++) {
+        let j = nbr[k * P.n + i];
+        let xj = pv[j];
+        let d = separation(xi.xy, xj.xy);
+        let r2 = d.x * d.x + d.y * d.y;
+        if (attr[j].y == SUPERFLUID) {
+            sv += xj.zw;
+            count += 1.0;
         }
+        // ∂x vy − ∂y vx with ∇ᵢWᵢⱼ = f (rᵢ − rⱼ)
+        let f = grad_factor(sqrt(r2)) * dens[j].y;
+        curl += f * ((xj.w - xi.w) * d.x - (xj.z - xi.z) * d.y);
     }
     let di = dens[i];
     out[m] = Member(xi.x, xi.y, xi.z, xi.w, bitcast<f32>(attr[i].x), di.x, sv.x, sv.y, count, curl, 0.0, 0.0);

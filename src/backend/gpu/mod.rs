@@ -40,7 +40,7 @@ pub const COMMON: &str = include_str!("../../../shaders/sph/common.wgsl");
 pub const CELLS: &str = include_str!("../../../shaders/sph/cells.wgsl");
 
 /// The passes that gather over neighbour cells.
-const GATHERS: &[&str] = &["density", "pressure", "walls", "forces", "vortex/sample"];
+const GATHERS: &[&str] = &["grid"];
 
 /// (stem, source) of each solver shader, without the common part.
 pub const SHADERS: &[(&str, &str)] = &[
@@ -89,8 +89,10 @@ const SCAN_BLOCK: u32 = 1024;
 
 /// Bytes the GPU backend holds on the device per particle: the state (position and velocity,
 /// accelerations, mass/kind/id) and its reorder copy, the wall reference, density, pressure,
-/// collision, ghost and friction outputs, cell keys and slots.
-pub const DEVICE_BYTES_PER_PARTICLE: usize = 3 * 16 * 2 + 8 + 16 + 4 + 8 + 16 + 16 + 4 + 4;
+/// collision, ghost and friction outputs, cell slots and the neighbour list.
+pub fn device_bytes_per_particle(params: &SolverParams) -> usize {
+    3 * 16 * 2 + 8 + 16 + 4 + 8 + 16 + 16 + 4 + 4 * (params::list_width(params) as usize + 1)
+}
 
 /// Work groups for `items` items of `per` each: (x, y), two-dimensional past 65 535.
 fn groups(items: u32, per: u32) -> (u32, u32) {
@@ -203,8 +205,9 @@ struct Buffers {
     ghost: wgpu::Buffer,
     /// (fax, fay, share x, share y).
     fric: wgpu::Buffer,
-    keys: wgpu::Buffer,
     sorted: wgpu::Buffer,
+    /// Neighbour lists: per particle a count and `list_width` indices.
+    nbr: wgpu::Buffer,
     counts: wgpu::Buffer,
     fill: wgpu::Buffer,
     starts: wgpu::Buffer,
@@ -388,7 +391,9 @@ impl GpuBackend {
         let n = initial.len();
         let grid = params::grid(&params);
         let ncells = grid.ncx * grid.ncy;
-        let need_binding = (n as u64 * 16).max(ncells as u64 * 4 + 4);
+        let need_binding = (n as u64 * 16)
+            .max(ncells as u64 * 4 + 4)
+            .max(n as u64 * (params::list_width(&params) as u64 + 1) * 4);
         let lim = &dev.limits;
         if lim.max_storage_buffers_per_shader_stage < 8 {
             return Err(crate::Error::Refused(format!(
@@ -420,7 +425,8 @@ impl GpuBackend {
         } else {
             0
         };
-        let b = Self::buffers(&dev.device, n, ncells, member_cap);
+        let list_width = params::list_width(&params);
+        let b = Self::buffers(&dev.device, n, ncells, member_cap, list_width);
         // wall reference positions relative to the rotation centre, by id (f64 → f32 once)
         let (cx, cy) = match params.wall_motion {
             crate::sph::params::WallMotion::Rotating { cx, cy, .. } => (cx, cy),
@@ -446,7 +452,7 @@ impl GpuBackend {
                 (&b.params, U),
                 (&b.pv, R),
                 (&b.attr, R),
-                (&b.starts, R),
+                (&b.nbr, R),
                 (&b.dens, W),
                 (&b.dv, W),
             ],
@@ -460,7 +466,7 @@ impl GpuBackend {
                 (&b.params, U),
                 (&b.pv, R),
                 (&b.attr, R),
-                (&b.starts, R),
+                (&b.nbr, R),
                 (&b.dens, R),
                 (&b.pres, W),
                 (&b.fric, W),
@@ -476,7 +482,7 @@ impl GpuBackend {
                 (&b.pv, R),
                 (&b.acc, R),
                 (&b.attr, R),
-                (&b.starts, R),
+                (&b.nbr, R),
                 (&b.dens, W),
                 (&b.pres, W),
                 (&b.ghost, W),
@@ -491,7 +497,7 @@ impl GpuBackend {
                 (&b.params, U),
                 (&b.pv, R),
                 (&b.attr, R),
-                (&b.starts, R),
+                (&b.nbr, R),
                 (&b.dens, R),
                 (&b.pres, R),
                 (&b.ghost, R),
@@ -531,13 +537,14 @@ impl GpuBackend {
                 (&b.params, U),
                 (&b.pv, R),
                 (&b.attr, R),
-                (&b.keys, W),
                 (&b.counts, W),
                 (&b.fill, W),
                 (&b.starts, R),
                 (&b.sorted, W),
+                (&b.nbr, W),
+                (&b.reduce, W),
             ],
-            &["bin", "scatter", "sort_cells"],
+            &["bin", "scatter", "sort_cells", "list"],
         ));
         k.extend(kernels(
             d,
@@ -563,7 +570,7 @@ impl GpuBackend {
                 (&b.params, U),
                 (&b.pv, R),
                 (&b.attr, R),
-                (&b.starts, R),
+                (&b.nbr, R),
                 (&b.dens, R),
                 (&b.members, R),
                 (&b.id_index, W),
@@ -619,7 +626,13 @@ impl GpuBackend {
         })
     }
 
-    fn buffers(d: &wgpu::Device, n: usize, ncells: u32, member_cap: usize) -> Buffers {
+    fn buffers(
+        d: &wgpu::Device,
+        n: usize,
+        ncells: u32,
+        member_cap: usize,
+        list_width: u32,
+    ) -> Buffers {
         use wgpu::BufferUsages as U;
         let buf = |label: &str, size: u64, usage: U| {
             d.create_buffer(&wgpu::BufferDescriptor {
@@ -669,8 +682,8 @@ impl GpuBackend {
             dv: buf("dv", n * 8, st),
             ghost: buf("ghost", n * 16, st),
             fric: buf("fric", n * 16, st),
-            keys: buf("keys", n * 4, st),
             sorted: buf("sorted", n * 4, st),
+            nbr: buf("neighbour lists", n * (list_width as u64 + 1) * 4, st),
             counts: buf("counts", cells * 4, st),
             fill: buf("fill", cells * 4, st),
             starts: buf("starts", cells * 4, st),
@@ -812,8 +825,9 @@ impl GpuBackend {
         const BIN: usize = 9;
         const SCATTER: usize = 10;
         const SORT: usize = 11;
-        const REORDER: usize = 12;
-        const VORTEX_APPLY: usize = 15;
+        const LIST: usize = 12;
+        const REORDER: usize = 13;
+        const VORTEX_APPLY: usize = 16;
         match s {
             Stage::Drift => pass(enc, &|p| {
                 self.dispatch(p, KICK_DRIFT, n);
@@ -822,6 +836,8 @@ impl GpuBackend {
                 }
             }),
             Stage::Neighbours => {
+                // reduce[3]: the largest neighbour count, kept to the end of the step
+                enc.clear_buffer(&b.reduce, 12, Some(4));
                 enc.clear_buffer(&b.counts, 0, None);
                 enc.clear_buffer(&b.fill, 0, None);
                 pass(enc, &|p| self.dispatch(p, BIN, n));
@@ -846,6 +862,7 @@ impl GpuBackend {
                 for (src, dst) in [(&b.pv2, &b.pv), (&b.acc2, &b.acc), (&b.attr2, &b.attr)] {
                     enc.copy_buffer_to_buffer(src, 0, dst, 0, n as u64 * 16);
                 }
+                pass(enc, &|p| self.dispatch(p, LIST, n));
             }
             Stage::Density => pass(enc, &|p| {
                 self.dispatch(p, DENSITY, n);
@@ -858,7 +875,7 @@ impl GpuBackend {
             Stage::Forces => pass(enc, &|p| self.dispatch(p, FORCES, n)),
             Stage::Kick => pass(enc, &|p| self.dispatch(p, KICK, n)),
             Stage::Scan => {
-                enc.clear_buffer(&b.reduce, 0, None);
+                enc.clear_buffer(&b.reduce, 0, Some(12));
                 pass(enc, &|p| self.dispatch(p, SCAN, n));
                 enc.copy_buffer_to_buffer(&b.reduce, 0, &b.reduce_read, 0, 16);
             }
@@ -930,6 +947,12 @@ impl GpuBackend {
         let v2 = f32::from_bits(w[0]) as f64;
         let a2 = f32::from_bits(w[1]) as f64;
         let bad = (w[2] != 0).then(|| self.n - w[2] as usize);
+        if w[3] > self.base.list_width {
+            return Err(crate::Error::Other(format!(
+                "a particle has {} neighbours within 2h, more than the {} its list holds (about 2.5 times the rest count): the fluid is compressed far beyond its rest density",
+                w[3], self.base.list_width
+            )));
+        }
         Ok((v2, a2, bad))
     }
 
@@ -975,9 +998,9 @@ impl GpuBackend {
                     label: Some("vortex sample"),
                     timestamp_writes: None,
                 });
-                self.dispatch(&mut pass, 13, self.n as u32);
+                self.dispatch(&mut pass, 14, self.n as u32);
                 if m > 0 {
-                    self.dispatch(&mut pass, 14, m as u32);
+                    self.dispatch(&mut pass, 15, m as u32);
                 }
             }
             if m > 0 {

@@ -75,7 +75,8 @@ pub struct Params {
     pub margin: f32,
     pub x1: f32,
     pub y1: f32,
-    pub pad_a: u32,
+    /// Slots of each particle's neighbour list (grid.wgsl `list`).
+    pub list_width: u32,
     pub pad0: u32,
     pub pad1: u32,
 }
@@ -84,6 +85,13 @@ pub struct Params {
 /// hair more, so that a position rounded in f32 never puts a neighbour within 2h two cells away).
 pub fn grid(params: &SolverParams) -> Grid {
     Grid::new(params.domain, 2.0 * params.h * (1.0 + 1e-4))
+}
+
+/// Slots of a neighbour list: 2.5 times the neighbours within 2h at the rest spacing, so that only
+/// a fluid compressed far beyond its rest density fills it (the host then stops the run).
+pub fn list_width(params: &SolverParams) -> u32 {
+    let support = 2.0 * params.h / params.dp;
+    (2.5 * std::f64::consts::PI * support * support).ceil() as u32 + 8
 }
 
 impl Params {
@@ -178,7 +186,7 @@ impl Params {
             margin: f(2.0 * params.h),
             x1: f(d.x1),
             y1: f(d.y1),
-            pad_a: 0,
+            list_width: list_width(params),
             pad0: 0,
             pad1: 0,
         }
