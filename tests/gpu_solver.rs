@@ -407,3 +407,46 @@ fn gpu_backend_refusals_and_auto_fallback() {
     );
     assert!(!tmp.path().join("r").exists());
 }
+
+/// `he4sph bench` measures each backend at each size and writes its JSON report: particle-steps
+/// per second, per-pass times, the machine and the adapter; bad lists exit 2.
+#[test]
+fn bench_writes_a_report_per_backend_and_size() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("bench.json");
+    let gpu_here = adapter_here();
+    let o = he4sph()
+        .args(["bench", "--sizes", "1500,3000", "--seconds", "0.2", "--threads", "1"])
+        .args(["--backend", if gpu_here { "cpu,gpu" } else { "cpu" }])
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_success(&o);
+    let r = json(&out);
+    let results = r["results"].as_array().unwrap();
+    assert_eq!(results.len(), if gpu_here { 4 } else { 2 }, "{r}");
+    for m in results {
+        assert!(m["particles"].as_u64().unwrap() >= 1500, "{m}");
+        assert!(m["particle_steps_per_second"].as_f64().unwrap() > 0.0, "{m}");
+        let stages = m["stages_ms_per_step"].as_object().unwrap();
+        for s in ["neighbours", "density", "forces"] {
+            assert!(stages[s].as_f64().unwrap() > 0.0, "{s}: {m}");
+        }
+    }
+    assert!(r["machine"]["cores"].as_u64().unwrap() >= 1);
+    if gpu_here {
+        assert!(results[1]["backend"].as_str().unwrap().starts_with("gpu"));
+    }
+    for bad in [["--sizes", "ten"], ["--backend", "quantum"], ["--seconds", "0"]] {
+        let o = he4sph()
+            .arg("bench")
+            .args(bad)
+            .arg("-o")
+            .arg(tmp.path().join("x.json"))
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{bad:?}");
+        assert!(!tmp.path().join("x.json").exists());
+    }
+}
