@@ -44,8 +44,9 @@ fn differences(a: &Snapshot, b: &Snapshot, dp: f64, v_ref: f64) -> (f64, f64) {
 }
 
 /// Steps the GPU backend, the CPU backend in f32 and the CPU backend in f64 `steps` times and
-/// checks that the GPU state differs from the CPU f32 one by no more than twice what f32 round-off
-/// alone makes of the same steps (the CPU's own f64 against f32), with a floor of 1e-4 dp and 1e-4
+/// checks, after 20 steps and at the end, that the GPU state differs from the CPU f32 one by no
+/// more than twice what f32 round-off
+/// alone makes of the same steps (the CPU's own f64 against f32), with a floor of 1e-5 dp and 1e-5
 /// v_ref for the first steps, where both are near zero.
 ///
 /// Why this tolerance: the two f32 backends sum the same terms in another order (cells against
@@ -62,24 +63,30 @@ fn parity(sc: &Scene, steps: usize, v_ref: f64) {
     let dp = c.params().dp;
     let (x0, v0) = differences(&c.snapshot(), &g.snapshot(), dp, v_ref);
     assert!(x0 == 0.0 && v0 < 1e-5, "initial state: {x0} {v0}");
-    for _ in 0..steps {
-        c.step().expect("cpu step");
-        g.step().expect("gpu step");
-        d.step().expect("cpu f64 step");
+    // early (before chaotic growth can hide a wrong term) and at the end
+    for (from, to) in [(0, 20), (20, steps)] {
+        for _ in from..to {
+            c.step().expect("cpu step");
+            g.step().expect("gpu step");
+            d.step().expect("cpu f64 step");
+        }
+        let cs = c.snapshot();
+        let (dx, dv) = differences(&cs, &g.snapshot(), dp, v_ref);
+        let (rx, rv) = differences(&cs, &d.snapshot(), dp, v_ref);
+        let dt = (c.time() - g.time()).abs() / c.time();
+        eprintln!(
+            "{to} steps: GPU against CPU f32 |Δx|/dp {dx:.2e}, |Δv|/v_ref {dv:.2e}, Δt/t {dt:.2e}; CPU f64 against f32 {rx:.2e}, {rv:.2e}"
+        );
+        assert!(
+            dx <= 2.0 * rx.max(1e-5),
+            "{to} steps, positions: {dx:e} against {rx:e}"
+        );
+        assert!(
+            dv <= 2.0 * rv.max(1e-5),
+            "{to} steps, velocities: {dv:e} against {rv:e}"
+        );
+        assert!(dt < 1e-4, "time: {dt:e}");
     }
-    let cs = c.snapshot();
-    let (dx, dv) = differences(&cs, &g.snapshot(), dp, v_ref);
-    let (rx, rv) = differences(&cs, &d.snapshot(), dp, v_ref);
-    let dt = (c.time() - g.time()).abs() / c.time();
-    eprintln!(
-        "{steps} steps: GPU against CPU f32 |Δx|/dp {dx:.2e}, |Δv|/v_ref {dv:.2e}, Δt/t {dt:.2e}; CPU f64 against f32 {rx:.2e}, {rv:.2e}"
-    );
-    assert!(dx <= 2.0 * rx.max(1e-4), "positions: {dx:e} against {rx:e}");
-    assert!(
-        dv <= 2.0 * rv.max(1e-4),
-        "velocities: {dv:e} against {rv:e}"
-    );
-    assert!(dt < 1e-4, "time: {dt:e}");
 }
 
 /// The lid-driven cavity: fixed walls and a moving lid (Adami ghosts), viscosity over all pairs,
@@ -114,6 +121,25 @@ fn rotating_cylinder_matches_the_cpu_backend() {
         &["cylinder.resolution=40".into()],
     )
     .expect("scene");
+    parity(&sc, 300, 5.0 * 0.1);
+}
+
+/// The small rotating scene with the Hu–Adams surface stress instead of the pair pressure: the
+/// colour pass and the surface force on the device.
+#[test]
+fn surface_stress_matches_the_cpu_backend() {
+    let sc = Scene::load(
+        &root("configs/rotating_cylinder_small.toml"),
+        &[
+            "cylinder.resolution=40".into(),
+            "two_fluid.interface_model=\"hu_adams_csf\"".into(),
+        ],
+    )
+    .expect("scene");
+    assert!(scenes::build::<f32>(&sc)
+        .params
+        .two_fluid
+        .is_some_and(|t| t.surface_tension > 0.0));
     parity(&sc, 300, 5.0 * 0.1);
 }
 
@@ -416,7 +442,15 @@ fn bench_writes_a_report_per_backend_and_size() {
     let out = tmp.path().join("bench.json");
     let gpu_here = adapter_here();
     let o = he4sph()
-        .args(["bench", "--sizes", "1500,3000", "--seconds", "0.2", "--threads", "1"])
+        .args([
+            "bench",
+            "--sizes",
+            "1500,3000",
+            "--seconds",
+            "0.2",
+            "--threads",
+            "1",
+        ])
         .args(["--backend", if gpu_here { "cpu,gpu" } else { "cpu" }])
         .arg("-o")
         .arg(&out)
@@ -428,7 +462,10 @@ fn bench_writes_a_report_per_backend_and_size() {
     assert_eq!(results.len(), if gpu_here { 4 } else { 2 }, "{r}");
     for m in results {
         assert!(m["particles"].as_u64().unwrap() >= 1500, "{m}");
-        assert!(m["particle_steps_per_second"].as_f64().unwrap() > 0.0, "{m}");
+        assert!(
+            m["particle_steps_per_second"].as_f64().unwrap() > 0.0,
+            "{m}"
+        );
         let stages = m["stages_ms_per_step"].as_object().unwrap();
         for s in ["neighbours", "density", "forces"] {
             assert!(stages[s].as_f64().unwrap() > 0.0, "{s}: {m}");
@@ -438,7 +475,11 @@ fn bench_writes_a_report_per_backend_and_size() {
     if gpu_here {
         assert!(results[1]["backend"].as_str().unwrap().starts_with("gpu"));
     }
-    for bad in [["--sizes", "ten"], ["--backend", "quantum"], ["--seconds", "0"]] {
+    for bad in [
+        ["--sizes", "ten"],
+        ["--backend", "quantum"],
+        ["--seconds", "0"],
+    ] {
         let o = he4sph()
             .arg("bench")
             .args(bad)

@@ -53,7 +53,7 @@ struct Params {
     x1: f32,
     y1: f32,
     list_width: u32,
-    pad0: u32,
+    alpha: f32,
     pad1: u32,
 }
 
@@ -75,6 +75,7 @@ const F_TRANSPORT: u32 = 1024u;
 const F_VISC_ALL: u32 = 2048u;
 const F_VISC_SPECIES: u32 = 4096u;
 const F_ROTATING: u32 = 8192u;
+const F_SURFACE: u32 = 16384u;
 
 @group(0) @binding(0) var<uniform> P: Params;
 

@@ -9,8 +9,10 @@
 @group(0) @binding(3) var<storage, read> nbr: array<u32>;
 @group(0) @binding(4) var<storage, read> dens: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read> pres: array<f32>;
-@group(0) @binding(6) var<storage, read> ghost: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read> fric: array<vec4<f32>>;
+// a wall's ghost velocities (gx, gy, gnx, gny); a fluid particle's friction (fax, fay, share)
+@group(0) @binding(6) var<storage, read> aux: array<vec4<f32>>;
+// the Hu–Adams surface stress (sxx, sxy, syy, 0) of pass 4, when surface tension is on
+@group(0) @binding(7) var<storage, read> stress: array<vec4<f32>>;
 @group(0) @binding(8) var<storage, read_write> acc: array<vec4<f32>>;
 
 // src/sph/terms/riemann_zhang2017.rs
@@ -60,7 +62,10 @@ fn forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
     var tb = vec2<f32>(0.0, 0.0);
     var cu = vec2<f32>(0.0, 0.0);
     var tt = vec2<f32>(0.0, 0.0);
+    var sf = vec2<f32>(0.0, 0.0);
     var gr = vec2<f32>(0.0, 0.0);
+    let surface = on(F_SURFACE);
+    let si = stress[i];
     let listed = nbr[i];
     for (var k = 1u; k <= listed; k++) {
         let j = nbr[k * P.n + i];
@@ -77,7 +82,7 @@ fn forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
         let p_j = pres[j];
         let m_j = bitcast<f32>(aj.x);
         let wall = kj == WALL;
-        let gj = ghost[j];
+        let gj = aux[j];
         let vj = select(xj.zw, gj.xy, wall);
         var pt = 0.0;
         if (on(F_RIEMANN) && r < P.dp && r > P.tiny) {
@@ -121,10 +126,21 @@ fn forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
             let s = vol_j * (-P.thermo_g * d.x) * fr;
             tt += vec2<f32>(s * d.x, s * d.y);
         }
+        if (surface && !wall) {
+            // src/sph/terms/surface_tension_hu_adams2006.rs `surface_force_pair`
+            let sj = stress[j];
+            let a2 = vol_i * vol_i;
+            let b2 = vol_j * vol_j;
+            let sxx = a2 * si.x + b2 * sj.x;
+            let sxy = a2 * si.y + b2 * sj.y;
+            let syy = a2 * si.z + b2 * sj.z;
+            let gx = fr * d.x;
+            let gy = fr * d.y;
+            sf += vec2<f32>(sxx * gx + sxy * gy, sxy * gx + syy * gy);
+        }
         if (reaction) {
             let w = select(0.0, kernel_w(r), kj == SUPERFLUID);
-            let g = fric[j];
-            gr += vec2<f32>(g.z * w, g.w * w);
+            gr += vec2<f32>(gj.z * w, gj.w * w);
         }
     }
     var a = vec2<f32>(f.x / m_i + av.x, f.y / m_i + av.y);
@@ -135,12 +151,15 @@ fn forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
         let s = select(P.thermo_sn, P.thermo_ss, ki == SUPERFLUID);
         a += vec2<f32>(s * tt.x, s * tt.y);
     }
+    if (surface) {
+        a += vec2<f32>(sf.x / m_i, sf.y / m_i);
+    }
     if (on(F_FRICTION)) {
         var rx = vec2<f32>(0.0, 0.0);
         if (reaction) {
             rx = vec2<f32>(gr.x / m_i, gr.y / m_i);
         }
-        let own = fric[i];
+        let own = aux[i];
         a += vec2<f32>(rx.x + own.x, rx.y + own.y);
     }
     var b = acc[i].zw;

@@ -8,7 +8,9 @@
 @group(0) @binding(3) var<storage, read> nbr: array<u32>;
 @group(0) @binding(4) var<storage, read> dens: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read_write> pres: array<f32>;
-@group(0) @binding(6) var<storage, read_write> fric: array<vec4<f32>>;
+// the superfluid's friction and reaction share (fluid entries of the buffer the walls pass fills
+// with ghost velocities)
+@group(0) @binding(6) var<storage, read_write> aux: array<vec4<f32>>;
 
 @compute @workgroup_size(64)
 fn pressure(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -25,7 +27,7 @@ fn pressure(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
     let friction = on(F_FRICTION) && ai.y == SUPERFLUID;
     if (!interpolate && !friction) {
         pres[i] = di.z;
-        fric[i] = vec4<f32>(0.0);
+        aux[i] = vec4<f32>(0.0);
         return;
     }
     let walls = on(F_FRIC_WALLS);
@@ -60,5 +62,5 @@ fn pressure(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
         out = vec4<f32>(-f.x, -f.y, f.x * mi / sw, f.y * mi / sw);
     }
     pres[i] = select(di.z, num / den, interpolate);
-    fric[i] = out;
+    aux[i] = out;
 }

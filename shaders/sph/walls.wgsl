@@ -9,7 +9,8 @@
 @group(0) @binding(4) var<storage, read> nbr: array<u32>;
 @group(0) @binding(5) var<storage, read_write> dens: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read_write> pres: array<f32>;
-@group(0) @binding(7) var<storage, read_write> ghost: array<vec4<f32>>;
+// (gx, gy, gnx, gny): wall entries of the buffer whose fluid entries hold the friction
+@group(0) @binding(7) var<storage, read_write> aux: array<vec4<f32>>;
 
 @compute @workgroup_size(64)
 fn walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -69,5 +70,5 @@ fn walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
     let rho = tait_density_rest(pw, P.rest2);
     pres[i] = pw;
     dens[i] = vec4<f32>(rho, bitcast<f32>(ai.x) / rho, 0.0, 0.0);
-    ghost[i] = vec4<f32>(g, gn);
+    aux[i] = vec4<f32>(g, gn);
 }

@@ -17,8 +17,8 @@
 //! CPU backend's code) and uploads one acceleration per member, which the device adds before the
 //! kick and the time-step scan.
 //!
-//! Not on the device yet (refused with the reason before a run starts): the Hu–Adams surface
-//! stress and the `contour` reading of Γ.
+//! Not on the device yet (refused with the reason before a run starts): the `contour` reading of
+//! Γ.
 
 mod params;
 
@@ -50,6 +50,7 @@ pub const SHADERS: &[(&str, &str)] = &[
         include_str!("../../../shaders/sph/pressure.wgsl"),
     ),
     ("walls", include_str!("../../../shaders/sph/walls.wgsl")),
+    ("colour", include_str!("../../../shaders/sph/colour.wgsl")),
     ("forces", include_str!("../../../shaders/sph/forces.wgsl")),
     (
         "integrate",
@@ -89,7 +90,7 @@ const SCAN_BLOCK: u32 = 1024;
 
 /// Bytes the GPU backend holds on the device per particle: the state (position and velocity,
 /// accelerations, mass/kind/id) and its reorder copy, the wall reference, density, pressure,
-/// collision, ghost and friction outputs, cell slots and the neighbour list.
+/// collision, ghost-or-friction and surface-stress outputs, cell slots and the neighbour list.
 pub fn device_bytes_per_particle(params: &SolverParams) -> usize {
     3 * 16 * 2 + 8 + 16 + 4 + 8 + 16 + 16 + 4 + 4 * (params::list_width(params) as usize + 1)
 }
@@ -201,10 +202,11 @@ struct Buffers {
     dens: wgpu::Buffer,
     pres: wgpu::Buffer,
     dv: wgpu::Buffer,
-    /// (gx, gy, gnx, gny).
-    ghost: wgpu::Buffer,
-    /// (fax, fay, share x, share y).
-    fric: wgpu::Buffer,
+    /// Walls: the ghost velocities (gx, gy, gnx, gny); fluid particles: the superfluid's
+    /// friction (fax, fay, share x, share y), zero on normal particles.
+    aux: wgpu::Buffer,
+    /// The Hu–Adams surface stress (sxx, sxy, syy, 0), when surface tension is on.
+    stress: wgpu::Buffer,
     sorted: wgpu::Buffer,
     /// Neighbour lists: per particle a count and `list_width` indices.
     nbr: wgpu::Buffer,
@@ -277,15 +279,6 @@ pub fn unsupported(params: &SolverParams) -> Option<String> {
     {
         return Some(
             "the `contour` reading of Γ (`vortex.circulation = \"contour\"`) is not on the GPU backend yet; use \"spin\" or \"vorticity\", or run with `--backend cpu`".into(),
-        );
-    }
-    if params
-        .two_fluid
-        .as_ref()
-        .is_some_and(|t| t.surface_tension > 0.0)
-    {
-        return Some(
-            "the Hu–Adams surface stress (`two_fluid.surface_tension` > 0) is not on the GPU backend yet; run this scene with `--backend cpu`".into(),
         );
     }
     let grid = params::grid(params);
@@ -469,7 +462,7 @@ impl GpuBackend {
                 (&b.nbr, R),
                 (&b.dens, R),
                 (&b.pres, W),
-                (&b.fric, W),
+                (&b.aux, W),
             ],
             &["pressure"],
         ));
@@ -485,7 +478,7 @@ impl GpuBackend {
                 (&b.nbr, R),
                 (&b.dens, W),
                 (&b.pres, W),
-                (&b.ghost, W),
+                (&b.aux, W),
             ],
             &["walls"],
         ));
@@ -500,8 +493,8 @@ impl GpuBackend {
                 (&b.nbr, R),
                 (&b.dens, R),
                 (&b.pres, R),
-                (&b.ghost, R),
-                (&b.fric, R),
+                (&b.aux, R),
+                (&b.stress, R),
                 (&b.acc, W),
             ],
             &["forces"],
@@ -561,6 +554,20 @@ impl GpuBackend {
                 (&b.attr2, W),
             ],
             &["reorder"],
+        ));
+        k.extend(kernels(
+            d,
+            "colour.wgsl",
+            &source("colour"),
+            &[
+                (&b.params, U),
+                (&b.pv, R),
+                (&b.attr, R),
+                (&b.nbr, R),
+                (&b.dens, R),
+                (&b.stress, W),
+            ],
+            &["colour"],
         ));
         k.extend(kernels(
             d,
@@ -680,8 +687,8 @@ impl GpuBackend {
             dens: buf("dens", n * 16, st),
             pres: buf("pres", n * 4, st),
             dv: buf("dv", n * 8, st),
-            ghost: buf("ghost", n * 16, st),
-            fric: buf("fric", n * 16, st),
+            aux: buf("ghost velocities and friction", n * 16, st),
+            stress: buf("surface stress", n * 16, st),
             sorted: buf("sorted", n * 4, st),
             nbr: buf("neighbour lists", n * (list_width as u64 + 1) * 4, st),
             counts: buf("counts", cells * 4, st),
@@ -709,13 +716,17 @@ impl GpuBackend {
         let mut acc = Vec::with_capacity(n);
         let mut attr = Vec::with_capacity(n);
         let mut dens = Vec::with_capacity(n);
-        let mut ghost = Vec::with_capacity(n);
+        let mut aux = Vec::with_capacity(n);
         for k in 0..n {
             pv.push([p.x[k], p.y[k], p.vx[k], p.vy[k]]);
             acc.push([p.ax[k], p.ay[k], p.bx[k], p.by[k]]);
             attr.push([p.mass[k].to_bits(), p.kind[k] as u32, p.id[k], 0]);
             dens.push([p.rho[k], p.vol[k], p.p[k], 0.0]);
-            ghost.push([p.gx[k], p.gy[k], p.gx[k], p.gy[k]]);
+            aux.push(if p.kind[k] == Kind::Wall {
+                [p.gx[k], p.gy[k], p.gx[k], p.gy[k]]
+            } else {
+                [0.0; 4]
+            });
         }
         let q = &self.dev.queue;
         q.write_buffer(&self.b.pv, 0, bytemuck::cast_slice(&pv));
@@ -723,7 +734,7 @@ impl GpuBackend {
         q.write_buffer(&self.b.attr, 0, bytemuck::cast_slice(&attr));
         q.write_buffer(&self.b.dens, 0, bytemuck::cast_slice(&dens));
         q.write_buffer(&self.b.pres, 0, bytemuck::cast_slice(&p.p));
-        q.write_buffer(&self.b.ghost, 0, bytemuck::cast_slice(&ghost));
+        q.write_buffer(&self.b.aux, 0, bytemuck::cast_slice(&aux));
     }
 
     /// Reads the state back (internal order).
@@ -735,10 +746,10 @@ impl GpuBackend {
             (&self.b.attr, n * 16),
             (&self.b.dens, n * 16),
             (&self.b.pres, n * 4),
-            (&self.b.ghost, n * 16),
+            (&self.b.aux, n * 16),
         ];
         let words = self.read(&parts);
-        let [pv, acc, attr, dens, pres, ghost] = words;
+        let [pv, acc, attr, dens, pres, aux] = words;
         let f = |w: u32| f32::from_bits(w);
         let mut p = Particles::<f32>::default();
         for k in 0..self.n {
@@ -760,8 +771,10 @@ impl GpuBackend {
             p.rho.push(f(dens[4 * k]));
             p.vol.push(f(dens[4 * k + 1]));
             p.p.push(f(pres[k]));
-            p.gx.push(f(ghost[4 * k]));
-            p.gy.push(f(ghost[4 * k + 1]));
+            // ghost velocities are the walls'; a fluid particle's entry holds its friction
+            let wall = attr[4 * k + 1] == Kind::Wall as u32;
+            p.gx.push(if wall { f(aux[4 * k]) } else { 0.0 });
+            p.gy.push(if wall { f(aux[4 * k + 1]) } else { 0.0 });
         }
         p
     }
@@ -827,7 +840,8 @@ impl GpuBackend {
         const SORT: usize = 11;
         const LIST: usize = 12;
         const REORDER: usize = 13;
-        const VORTEX_APPLY: usize = 16;
+        const COLOUR: usize = 14;
+        const VORTEX_APPLY: usize = 17;
         match s {
             Stage::Drift => pass(enc, &|p| {
                 self.dispatch(p, KICK_DRIFT, n);
@@ -871,7 +885,12 @@ impl GpuBackend {
                 }
             }),
             Stage::Pressure => pass(enc, &|p| self.dispatch(p, PRESSURE, n)),
-            Stage::Walls => pass(enc, &|p| self.dispatch(p, WALLS, n)),
+            Stage::Walls => pass(enc, &|p| {
+                self.dispatch(p, WALLS, n);
+                if self.base.flags & params::F_SURFACE != 0 {
+                    self.dispatch(p, COLOUR, n);
+                }
+            }),
             Stage::Forces => pass(enc, &|p| self.dispatch(p, FORCES, n)),
             Stage::Kick => pass(enc, &|p| self.dispatch(p, KICK, n)),
             Stage::Scan => {
@@ -998,9 +1017,9 @@ impl GpuBackend {
                     label: Some("vortex sample"),
                     timestamp_writes: None,
                 });
-                self.dispatch(&mut pass, 14, self.n as u32);
+                self.dispatch(&mut pass, 15, self.n as u32);
                 if m > 0 {
-                    self.dispatch(&mut pass, 15, m as u32);
+                    self.dispatch(&mut pass, 16, m as u32);
                 }
             }
             if m > 0 {

@@ -21,6 +21,7 @@ pub const F_TRANSPORT: u32 = 1024;
 pub const F_VISC_ALL: u32 = 2048;
 pub const F_VISC_SPECIES: u32 = 4096;
 pub const F_ROTATING: u32 = 8192;
+pub const F_SURFACE: u32 = 16384;
 
 /// Mirror of the WGSL `Params` (all 4-byte members, so no padding between them).
 #[repr(C)]
@@ -77,7 +78,8 @@ pub struct Params {
     pub y1: f32,
     /// Slots of each particle's neighbour list (grid.wgsl `list`).
     pub list_width: u32,
-    pub pad0: u32,
+    /// The Hu–Adams surface-stress coefficient α (dyn/cm), when surface tension is on.
+    pub alpha: f32,
     pub pad1: u32,
 }
 
@@ -121,6 +123,7 @@ impl Params {
         set(tf.is_some_and(|t| t.rotational.is_some()), F_ROT);
         set(tf.is_some_and(|t| t.thermomechanical.is_some()), F_THERMO);
         set(params.transport_pressure > 0.0, F_TRANSPORT);
+        set(tf.is_some_and(|t| t.surface_tension > 0.0), F_SURFACE);
         let all_pairs = tf.is_none_or(|t| t.viscosity_all_pairs);
         set(params.nu > 0.0 && all_pairs, F_VISC_ALL);
         set(params.nu > 0.0 && !all_pairs, F_VISC_SPECIES);
@@ -187,7 +190,7 @@ impl Params {
             x1: f(d.x1),
             y1: f(d.y1),
             list_width: list_width(params),
-            pad0: 0,
+            alpha: f(tf.map_or(0.0, |t| t.surface_tension)),
             pad1: 0,
         }
     }
