@@ -10,6 +10,8 @@ pub struct Device {
     /// buffers at 128–256 MiB).
     pub limits: wgpu::Limits,
     pub info: wgpu::AdapterInfo,
+    /// The features the device was opened with.
+    pub features: wgpu::Features,
 }
 
 impl Device {
@@ -48,6 +50,15 @@ pub fn no_adapter_help(detail: &str) -> String {
 /// Opens the first adapter wgpu offers (`WGPU_BACKEND` honoured), with its own limits and
 /// `features`; `label` names the device in driver messages.
 pub fn open(label: &str, features: wgpu::Features) -> Result<Device, String> {
+    open_with(label, features, wgpu::Features::empty())
+}
+
+/// As [`open`], with also those of `optional` that the adapter has (see `Device::features`).
+pub fn open_with(
+    label: &str,
+    features: wgpu::Features,
+    optional: wgpu::Features,
+) -> Result<Device, String> {
     // Vulkan (or Metal/DX12) first; GL only where none serves, since probing EGL prints display
     // warnings on headless machines. `WGPU_BACKEND` overrides both.
     let tries = match wgpu::Backends::from_env() {
@@ -76,6 +87,7 @@ pub fn open(label: &str, features: wgpu::Features) -> Result<Device, String> {
     let adapter = found.ok_or_else(|| no_adapter_help(&last))?;
     let info = adapter.get_info();
     let limits = adapter.limits();
+    let features = features | (optional & adapter.features());
     let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
         label: Some(label),
         required_features: features,
@@ -90,5 +102,6 @@ pub fn open(label: &str, features: wgpu::Features) -> Result<Device, String> {
         queue,
         limits,
         info,
+        features,
     })
 }

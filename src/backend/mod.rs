@@ -93,6 +93,10 @@ pub trait Backend: Send {
     fn set_profile(&mut self, _on: bool) -> bool {
         false
     }
+    /// How the per-stage times are measured.
+    fn timing_method(&self) -> &'static str {
+        "host timing of each stage"
+    }
 }
 
 /// Builds the backend `kind` (a scene's `[run] backend`) over an initial state: with

@@ -101,6 +101,7 @@ fn measure(scene: &Scene, seconds: f64, threads: u64) -> Result<serde_json::Valu
             "ns_per_particle_step": 1e9 / ps,
             "stages_ms_per_step": stages,
             "stages_steps": stage_steps,
+            "stages_timing": b.timing_method(),
         }))
     })
 }

@@ -316,6 +316,56 @@ pub struct GpuBackend {
     vortex: Option<VortexState>,
     /// Members on the device (of the last detection).
     members: u32,
+    /// Timestamp queries, where the adapter has them (profiling only).
+    stamps: Option<Stamps>,
+}
+
+/// Timestamps at the start and end of every compute pass of a profiled step, by stage.
+struct Stamps {
+    set: wgpu::QuerySet,
+    resolve: wgpu::Buffer,
+    read: wgpu::Buffer,
+    /// Pairs of slots.
+    cap: u32,
+    /// The stage of each pair written so far this step.
+    owners: std::cell::RefCell<Vec<&'static str>>,
+    /// Nanoseconds per tick.
+    period: f64,
+}
+
+impl Stamps {
+    fn new(d: &crate::device::Device) -> Option<Stamps> {
+        if !d.features.contains(wgpu::Features::TIMESTAMP_QUERY) {
+            return None;
+        }
+        let cap = 64u32;
+        let buf = |label: &str, usage: wgpu::BufferUsages| {
+            d.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: cap as u64 * 16,
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        Some(Stamps {
+            set: d.device.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some("pass timestamps"),
+                ty: wgpu::QueryType::Timestamp,
+                count: 2 * cap,
+            }),
+            resolve: buf(
+                "timestamps",
+                wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+            ),
+            read: buf(
+                "timestamps read",
+                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            ),
+            cap,
+            owners: std::cell::RefCell::new(vec![]),
+            period: d.queue.get_timestamp_period() as f64,
+        })
+    }
 }
 
 impl GpuBackend {
@@ -375,7 +425,12 @@ impl GpuBackend {
         if let Some(why) = unsupported(&params) {
             return Err(crate::Error::Refused(why));
         }
-        let dev = crate::device::open("he4sph solver", wgpu::Features::empty()).map_err(|e| {
+        let dev = crate::device::open_with(
+            "he4sph solver",
+            wgpu::Features::empty(),
+            wgpu::Features::TIMESTAMP_QUERY,
+        )
+        .map_err(|e| {
             crate::Error::Refused(format!(
                 "`--backend gpu`: {}",
                 e.replace("for rendering", "for the GPU solver")
@@ -630,6 +685,7 @@ impl GpuBackend {
             profile: false,
             vortex: None,
             members: 0,
+            stamps: None,
         })
     }
 
@@ -818,10 +874,26 @@ impl GpuBackend {
     fn encode(&self, enc: &mut wgpu::CommandEncoder, s: Stage) {
         let n = self.n as u32;
         let b = &self.b;
+        // with timestamps (profiling on an adapter that has them), each pass writes a pair
+        let stamps = self.stamps.as_ref().filter(|_| self.profile);
         let pass = |enc: &mut wgpu::CommandEncoder, f: &dyn Fn(&mut wgpu::ComputePass)| {
+            let slot = stamps.and_then(|t| {
+                let mut o = t.owners.borrow_mut();
+                (o.len() < t.cap as usize).then(|| {
+                    o.push(s.name());
+                    (o.len() - 1) as u32
+                })
+            });
+            let writes = stamps
+                .zip(slot)
+                .map(|(t, k)| wgpu::ComputePassTimestampWrites {
+                    query_set: &t.set,
+                    beginning_of_pass_write_index: Some(2 * k),
+                    end_of_pass_write_index: Some(2 * k + 1),
+                });
             let mut p = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: None,
-                timestamp_writes: None,
+                timestamp_writes: writes,
             });
             f(&mut p);
         };
@@ -916,7 +988,30 @@ impl GpuBackend {
                 .map(|_| ())
                 .map_err(|e| crate::Error::Other(format!("the GPU did not finish: {e}")))
         };
-        if self.profile {
+        if self.profile && self.stamps.is_some() {
+            // one submission; each pass's time from its timestamps
+            let t = self.stamps.as_ref().expect("stamps");
+            t.owners.borrow_mut().clear();
+            let mut enc = new_enc();
+            for &s in stages {
+                self.encode(&mut enc, s);
+            }
+            let used = t.owners.borrow().len() as u32;
+            if used > 0 {
+                enc.resolve_query_set(&t.set, 0..2 * used, &t.resolve, 0);
+                enc.copy_buffer_to_buffer(&t.resolve, 0, &t.read, 0, used as u64 * 16);
+            }
+            self.dev.queue.submit([enc.finish()]);
+            wait()?;
+            let words = map_words(d, &t.read).map_err(crate::Error::Other)?;
+            let owners = t.owners.borrow().clone();
+            for (k, name) in owners.iter().enumerate() {
+                let tick = |w: usize| words[2 * w] as u64 | (words[2 * w + 1] as u64) << 32;
+                let ns = tick(2 * k + 1).saturating_sub(tick(2 * k)) as f64 * t.period;
+                *self.timers.stages.entry(name).or_default() +=
+                    std::time::Duration::from_nanos(ns as u64);
+            }
+        } else if self.profile {
             for &s in stages {
                 let t0 = Instant::now();
                 let mut enc = new_enc();
@@ -1199,7 +1294,18 @@ impl Backend for GpuBackend {
 
     fn set_profile(&mut self, on: bool) -> bool {
         self.profile = on;
+        if on && self.stamps.is_none() {
+            self.stamps = Stamps::new(&self.dev);
+        }
         true
+    }
+
+    fn timing_method(&self) -> &'static str {
+        if self.stamps.is_some() {
+            "timestamp queries"
+        } else {
+            "host timing of each pass's submission"
+        }
     }
 }
 
