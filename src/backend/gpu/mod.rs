@@ -988,9 +988,8 @@ impl GpuBackend {
                 .map(|_| ())
                 .map_err(|e| crate::Error::Other(format!("the GPU did not finish: {e}")))
         };
-        if self.profile && self.stamps.is_some() {
+        if let Some(t) = self.stamps.as_ref().filter(|_| self.profile) {
             // one submission; each pass's time from its timestamps
-            let t = self.stamps.as_ref().expect("stamps");
             t.owners.borrow_mut().clear();
             let mut enc = new_enc();
             for &s in stages {
