@@ -29,32 +29,46 @@ fn cpu(sc: &Scene) -> CpuBackend<f32> {
     CpuBackend::new(setup.params, setup.particles).expect("cpu backend")
 }
 
-/// Largest differences between two states (original order): positions over dp, velocities over
-/// `v_ref`, fluid particles only.
-fn differences(a: &Snapshot, b: &Snapshot, dp: f64, v_ref: f64) -> (f64, f64) {
-    let (mut dx, mut dv) = (0.0f64, 0.0f64);
+/// Differences between two states (original order) over the fluid particles: positions over dp,
+/// velocities over `v_ref`, as the largest (`quantile` = 1) or the given quantile of the
+/// particles' differences.
+fn differences_q(a: &Snapshot, b: &Snapshot, dp: f64, v_ref: f64, quantile: f64) -> (f64, f64) {
+    let (mut dx, mut dv) = (vec![], vec![]);
     for k in 0..a.x.len() {
         if !a.kind[k].is_fluid() {
             continue;
         }
-        dx = dx.max((a.x[k] - b.x[k]).hypot(a.y[k] - b.y[k]) / dp);
-        dv = dv.max((a.vx[k] - b.vx[k]).hypot(a.vy[k] - b.vy[k]) / v_ref);
+        dx.push((a.x[k] - b.x[k]).hypot(a.y[k] - b.y[k]) / dp);
+        dv.push((a.vx[k] - b.vx[k]).hypot(a.vy[k] - b.vy[k]) / v_ref);
     }
-    (dx, dv)
+    let at = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[((v.len() - 1) as f64 * quantile).round() as usize]
+    };
+    (at(dx), at(dv))
 }
 
-/// Steps the GPU backend, the CPU backend in f32 and the CPU backend in f64 `steps` times and
-/// checks, after 20 steps and at the end, that the GPU state differs from the CPU f32 one by no
-/// more than twice what f32 round-off
-/// alone makes of the same steps (the CPU's own f64 against f32), with a floor of 1e-5 dp and 1e-5
-/// v_ref for the first steps, where both are near zero.
+/// The largest differences (see [`differences_q`]).
+fn differences(a: &Snapshot, b: &Snapshot, dp: f64, v_ref: f64) -> (f64, f64) {
+    differences_q(a, b, dp, v_ref, 1.0)
+}
+
+/// Steps the GPU backend, the CPU backend in f32 and the CPU backend in f64 and checks, after 20
+/// steps and after `steps`, that the GPU state differs from the CPU f32 one by no more than twice
+/// what f32 round-off alone makes of the same steps (the CPU's own f64 against f32), with a floor
+/// of 1e-5 dp and 1e-5 v_ref where both are near zero. After 20 steps the largest difference over
+/// the particles is compared; at the end the 99th percentile, because by then a pair collision
+/// (Δv set by the sign of the approach speed) may fire on one side of a rounding and not the
+/// other, for a particle or two, in any pair of runs (measured: without collisions the GPU stays
+/// within the f64 gap over 300 steps of the rotating scene, with them one particle jumps at step
+/// 100 and another at 280).
 ///
 /// Why this tolerance: the two f32 backends sum the same terms in another order (cells against
 /// candidate lists) with the device's own square root, division and pow, so they differ by
 /// round-off, and a flow amplifies round-off the same way whichever code makes it. A fixed bound
-/// would either hide a wrong term in a short run or fail on a chaotic one (a pair collision that
-/// one rounding triggers and another not); the f64 run measures the amplification of this scene
-/// over these steps. A wrong factor in any term gives differences of order one, far above it.
+/// would either hide a wrong term in a short run or fail on a chaotic one; the f64 run measures
+/// the amplification of this scene over these steps. A wrong factor in any term moves every
+/// particle by orders of magnitude more, from the first steps.
 fn parity(sc: &Scene, steps: usize, v_ref: f64) {
     let Some(mut g) = gpu(sc) else { return };
     let mut c = cpu(sc);
@@ -64,18 +78,18 @@ fn parity(sc: &Scene, steps: usize, v_ref: f64) {
     let (x0, v0) = differences(&c.snapshot(), &g.snapshot(), dp, v_ref);
     assert!(x0 == 0.0 && v0 < 1e-5, "initial state: {x0} {v0}");
     // early (before chaotic growth can hide a wrong term) and at the end
-    for (from, to) in [(0, 20), (20, steps)] {
+    for (from, to, q) in [(0, 20, 1.0), (20, steps, 0.99)] {
         for _ in from..to {
             c.step().expect("cpu step");
             g.step().expect("gpu step");
             d.step().expect("cpu f64 step");
         }
         let cs = c.snapshot();
-        let (dx, dv) = differences(&cs, &g.snapshot(), dp, v_ref);
-        let (rx, rv) = differences(&cs, &d.snapshot(), dp, v_ref);
+        let (dx, dv) = differences_q(&cs, &g.snapshot(), dp, v_ref, q);
+        let (rx, rv) = differences_q(&cs, &d.snapshot(), dp, v_ref, q);
         let dt = (c.time() - g.time()).abs() / c.time();
         eprintln!(
-            "{to} steps: GPU against CPU f32 |Δx|/dp {dx:.2e}, |Δv|/v_ref {dv:.2e}, Δt/t {dt:.2e}; CPU f64 against f32 {rx:.2e}, {rv:.2e}"
+            "{to} steps (quantile {q}): GPU against CPU f32 |Δx|/dp {dx:.2e}, |Δv|/v_ref {dv:.2e}, Δt/t {dt:.2e}; CPU f64 against f32 {rx:.2e}, {rv:.2e}"
         );
         assert!(
             dx <= 2.0 * rx.max(1e-5),

@@ -1,9 +1,13 @@
-// The neighbour cells of a gathering pass (appended after common.wgsl to the passes that declare
-// `starts`, the first particle of each cell in cell order).
+// The neighbour cells of the list pass (appended after common.wgsl to grid.wgsl, which declares
+// `starts`, the first particle of each cell in cell order). Cells are at least h wide, so the
+// neighbours within 2h of a particle lie in the 5 × 5 block of cells around its own (REACH = 2):
+// about 30 % fewer candidates than the 3 × 3 block of 2h cells.
 
-// Particle index ranges of the three cells of row cy + oy around column cx: (lo0, hi0, lo1, hi1),
-// the second one empty unless the row wraps a periodic side. Cells of a row are contiguous in
-// row-major order, so the 3 × 3 block is three ranges, not nine.
+const REACH: i32 = 2;
+
+// Particle index ranges of the 2 REACH + 1 cells of row cy + oy around column cx: (lo0, hi0, lo1,
+// hi1), the second one empty unless the row wraps a periodic side. Cells of a row are contiguous
+// in row-major order, so the block is one or two ranges a row.
 fn row_ranges(c: vec2<i32>, oy: i32) -> vec4<u32> {
     let ncx = i32(P.ncx);
     let ncy = i32(P.ncy);
@@ -15,17 +19,17 @@ fn row_ranges(c: vec2<i32>, oy: i32) -> vec4<u32> {
         ny = (ny + ncy) % ncy;
     }
     let row = u32(ny * ncx);
-    var a = c.x - 1;
-    var b = c.x + 1;
+    var a = c.x - REACH;
+    var b = c.x + REACH;
     var wrap = vec2<u32>(0u, 0u);
-    if (on(F_PX) && ncx >= 3) {
+    if (on(F_PX)) {
         if (a < 0) {
-            // the row's last cell, then cells 0..b
-            wrap = vec2<u32>(starts[row + u32(ncx - 1)], starts[row + u32(ncx)]);
+            // cells ncx + a … ncx − 1 of the row, then 0 … b
+            wrap = vec2<u32>(starts[row + u32(ncx + a)], starts[row + u32(ncx)]);
             a = 0;
         } else if (b >= ncx) {
-            // cells a..ncx−1, then cell 0
-            wrap = vec2<u32>(starts[row], starts[row + 1u]);
+            // cells a … ncx − 1, then 0 … b − ncx
+            wrap = vec2<u32>(starts[row], starts[row + u32(b - ncx) + 1u]);
             b = ncx - 1;
         }
     } else {

@@ -76,7 +76,7 @@ fn list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         let xi = pv[i].xy;
         let c = cell_xy(xi);
         var count = 0u;
-        for (var oy = -1; oy <= 1; oy++) {
+        for (var oy = -REACH; oy <= REACH; oy++) {
             let rg = row_ranges(c, oy);
             for (var part = 0u; part < 2u; part++) {
                 let lo = select(rg.x, rg.z, part == 1u);

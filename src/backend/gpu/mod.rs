@@ -283,9 +283,10 @@ pub fn unsupported(params: &SolverParams) -> Option<String> {
     }
     let grid = params::grid(params);
     let d = params.domain;
-    if (d.periodic_x && grid.ncx < 3) || (d.periodic_y && grid.ncy < 3) {
+    let least = 2 * params::REACH + 1;
+    if (d.periodic_x && grid.ncx < least) || (d.periodic_y && grid.ncy < least) {
         return Some(format!(
-            "a periodic side of the domain holds fewer than three cells of 2h ({} × {}); the GPU backend needs at least three (lower `sph.h_over_dp` or enlarge the domain)",
+            "a periodic side of the domain holds fewer than {least} cells of h ({} × {}); the GPU backend needs at least {least} (lower `sph.h_over_dp` or enlarge the domain)",
             grid.ncx, grid.ncy
         ));
     }

@@ -83,10 +83,13 @@ pub struct Params {
     pub pad1: u32,
 }
 
-/// The cell grid of the device's neighbour search: cells of at least the kernel support 2h (a
-/// hair more, so that a position rounded in f32 never puts a neighbour within 2h two cells away).
+/// Cells a neighbour within 2h can be away (`REACH` in shaders/sph/cells.wgsl).
+pub const REACH: u32 = 2;
+
+/// The cell grid of the device's neighbour search: cells of at least 2h / REACH (a hair more, so
+/// that a position rounded in f32 never puts a neighbour within 2h a cell farther away).
 pub fn grid(params: &SolverParams) -> Grid {
-    Grid::new(params.domain, 2.0 * params.h * (1.0 + 1e-4))
+    Grid::new(params.domain, 2.0 * params.h / REACH as f64 * (1.0 + 1e-4))
 }
 
 /// Slots of a neighbour list: 2.5 times the neighbours within 2h at the rest spacing, so that only
