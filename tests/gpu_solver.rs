@@ -164,12 +164,19 @@ fn surface_stress_matches_the_cpu_backend() {
 /// 1e-3 dp and 1e-3 ΩR after 60 steps (the bound of the other scenes over so few steps).
 #[test]
 fn vortex_dynamics_match_the_cpu_backend() {
+    for circulation in ["spin", "vorticity", "contour"] {
+        vortex_parity(circulation);
+    }
+}
+
+fn vortex_parity(circulation: &str) {
     let sc = Scene::load(
         &root("configs/vortex_lattice_small.toml"),
         &[
             "cylinder.resolution=60".into(),
             "vortex.detect_every=5".into(),
             "cylinder.initial_state=\"rigid\"".into(),
+            format!("vortex.circulation=\"{circulation}\""),
         ],
     )
     .expect("scene");
@@ -205,7 +212,7 @@ fn vortex_dynamics_match_the_cpu_backend() {
     }
     let (vc, vg) = (c.vortices().unwrap(), g.vortices().unwrap());
     eprintln!(
-        "clusters: CPU {} GPU {}; detections {} {}",
+        "{circulation}: clusters: CPU {} GPU {}; detections {} {}",
         vc.clusters.len(),
         vg.clusters.len(),
         vc.detections,
@@ -220,8 +227,10 @@ fn vortex_dynamics_match_the_cpu_backend() {
     for (a, b) in vc.clusters.iter().zip(&vg.clusters) {
         assert_eq!(a.ids, b.ids, "cluster {} members", a.id);
         assert!(a.gamma > 0.0 && force(a) > 0.0, "{a:?}");
+        // the `spin` reading is exact; the curl and the contour sum f32 velocities
+        let tol = if circulation == "spin" { 1e-5 } else { 1e-3 };
         assert!(
-            (a.gamma - b.gamma).abs() <= 1e-5 * a.gamma,
+            (a.gamma - b.gamma).abs() <= tol * a.gamma,
             "Γ {} against {}",
             a.gamma,
             b.gamma
@@ -234,7 +243,7 @@ fn vortex_dynamics_match_the_cpu_backend() {
         );
     }
     let (dx, dv) = differences(&c.snapshot(), &g.snapshot(), dp, 0.5);
-    eprintln!("60 steps with vortex forces: |Δx|/dp {dx:.2e}, |Δv|/ΩR {dv:.2e}");
+    eprintln!("{circulation}: 60 steps with vortex forces: |Δx|/dp {dx:.2e}, |Δv|/ΩR {dv:.2e}");
     assert!(dx < 1e-3 && dv < 1e-3, "{dx} {dv}");
 }
 
@@ -385,8 +394,8 @@ fn run_and_resume(scene: &str) {
 }
 
 /// Without an adapter `--backend gpu` exits 2 saying why and how to get one, and `auto` falls
-/// back to the CPU with a warning. Scenes with terms the GPU backend lacks, or an f64 request,
-/// are refused with exit 2 before a run directory is made.
+/// back to the CPU with a warning. An f64 request with the GPU backend is refused with exit 2
+/// before a run directory is made.
 #[test]
 fn gpu_backend_refusals_and_auto_fallback() {
     let tmp = tempfile::tempdir().unwrap();
@@ -439,11 +448,6 @@ fn gpu_backend_refusals_and_auto_fallback() {
         "configs/taylor_green.toml",
         &["--precision", "f64"],
         "run.precision",
-    );
-    refused(
-        "configs/vortex_lattice_small.toml",
-        &["--set", "vortex.circulation=\"contour\""],
-        "contour",
     );
     assert!(!tmp.path().join("r").exists());
 }

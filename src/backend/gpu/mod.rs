@@ -17,8 +17,8 @@
 //! CPU backend's code) and uploads one acceleration per member, which the device adds before the
 //! kick and the time-step scan.
 //!
-//! Not on the device yet (refused with the reason before a run starts): the `contour` reading of
-//! Γ.
+//! The `contour` reading of Γ needs the superfluid's velocity field around each cluster: with it
+//! the whole state is read back every step.
 
 mod params;
 
@@ -270,17 +270,8 @@ const STEP_HEAD: [Stage; 6] = [
     Stage::Forces,
 ];
 
-/// Why a scene cannot run on the GPU backend yet, if it cannot.
+/// Why a scene cannot run on the GPU backend, if it cannot.
 pub fn unsupported(params: &SolverParams) -> Option<String> {
-    if params
-        .vortex
-        .as_ref()
-        .is_some_and(|v| v.circulation == crate::sph::params::Circulation::Contour)
-    {
-        return Some(
-            "the `contour` reading of Γ (`vortex.circulation = \"contour\"`) is not on the GPU backend yet; use \"spin\" or \"vorticity\", or run with `--backend cpu`".into(),
-        );
-    }
     let grid = params::grid(params);
     let d = params.domain;
     let least = 2 * params::REACH + 1;
@@ -1155,16 +1146,31 @@ impl GpuBackend {
                 curl: r[9] as f64,
             });
         }
+        // the `contour` reading needs the superfluid's velocity field: the whole state then
+        let full =
+            (vp.circulation == crate::sph::params::Circulation::Contour).then(|| self.download());
         let state = self.vortex.as_mut().expect("vortex state");
-        let mut members = Members {
-            index: (0..m).collect(),
-            offset: vec![0],
-        };
-        for c in &state.clusters {
-            let last = members.offset[members.offset.len() - 1];
-            members.offset.push(last + c.ids.len());
+        match full {
+            Some(full) => {
+                let mut id_index = vec![0u32; full.len()];
+                for (i, &id) in full.id.iter().enumerate() {
+                    id_index[id as usize] = i as u32;
+                }
+                let members = d.members(state, &id_index);
+                d.forces(&full, &members, &samples, state);
+            }
+            None => {
+                let mut members = Members {
+                    index: (0..m).collect(),
+                    offset: vec![0],
+                };
+                for c in &state.clusters {
+                    let last = members.offset[members.offset.len() - 1];
+                    members.offset.push(last + c.ids.len());
+                }
+                d.forces(&p, &members, &samples, state);
+            }
         }
-        d.forces(&p, &members, &samples, state);
         let mut vacc: Vec<[f32; 2]> = Vec::with_capacity(m);
         for c in &state.clusters {
             let (ax, ay) = c.acceleration();
