@@ -216,3 +216,16 @@ pub fn golden_rgb(name: &str, w: u32, h: u32, actual: &[u8]) {
         ));
     }
 }
+
+/// Σ m vx, Σ m vy and Σ m |v| of the fluid particles of a state.
+pub fn fluid_momentum(s: &he4sph::sph::state::Snapshot) -> (f64, f64, f64) {
+    let (mut px, mut py, mut scale) = (0.0, 0.0, 0.0);
+    for k in 0..s.x.len() {
+        if s.kind[k].is_fluid() {
+            px += s.mass[k] * s.vx[k];
+            py += s.mass[k] * s.vy[k];
+            scale += s.mass[k] * s.vx[k].hypot(s.vy[k]);
+        }
+    }
+    (px, py, scale)
+}

@@ -261,17 +261,7 @@ fn momentum_is_conserved_on_the_device() {
         ],
     );
     let Some(mut g) = gpu(&sc) else { return };
-    let momentum = |s: &Snapshot| {
-        let (mut px, mut py, mut scale) = (0.0, 0.0, 0.0);
-        for k in 0..s.x.len() {
-            if s.kind[k].is_fluid() {
-                px += s.mass[k] * s.vx[k];
-                py += s.mass[k] * s.vy[k];
-                scale += s.mass[k] * s.vx[k].hypot(s.vy[k]);
-            }
-        }
-        (px, py, scale)
-    };
+    let momentum = fluid_momentum;
     let (px0, py0, scale) = momentum(&g.snapshot());
     for _ in 0..200 {
         g.step().unwrap();

@@ -13,16 +13,7 @@ use he4sph::scenes;
 use he4sph::sph::state::Kind;
 
 fn momentum(b: &dyn Backend) -> (f64, f64, f64) {
-    let s = b.snapshot();
-    let (mut px, mut py, mut scale) = (0.0, 0.0, 0.0);
-    for k in 0..s.x.len() {
-        if s.kind[k].is_fluid() {
-            px += s.mass[k] * s.vx[k];
-            py += s.mass[k] * s.vy[k];
-            scale += s.mass[k] * s.vx[k].hypot(s.vy[k]);
-        }
-    }
-    (px, py, scale)
+    fluid_momentum(&b.snapshot())
 }
 
 /// In a periodic box every pair term (pressure, Riemann, viscosity, collision) is equal and
