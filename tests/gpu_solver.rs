@@ -499,3 +499,36 @@ fn bench_writes_a_report_per_backend_and_size() {
         assert!(!tmp.path().join("x.json").exists());
     }
 }
+
+/// Neighbour lists split over four buffers (as where one binding would pass the adapter's
+/// `max_storage_buffer_binding_size`: lavapipe allows 128 MiB, the lists of 1M particles need
+/// 320 MB) give the same state, bit for bit, as one buffer; a split that four buffers cannot hold
+/// is refused naming the sizes.
+#[test]
+fn split_neighbour_lists_give_the_same_state() {
+    let sc = Scene::load(
+        &root("configs/rotating_cylinder_small.toml"),
+        &["cylinder.resolution=40".into()],
+    )
+    .expect("scene");
+    let Some(mut whole) = gpu(&sc) else { return };
+    let setup = scenes::build::<f32>(&sc);
+    let n = setup.particles.len() as u64;
+    // 25 slots a buffer: the 80 slots of h = 1.5 dp take four buffers
+    let mut split =
+        GpuBackend::new_with_binding_limit(setup.params, setup.particles, Some(25 * 4 * n))
+            .expect("split lists");
+    for _ in 0..100 {
+        whole.step().unwrap();
+        split.step().unwrap();
+    }
+    assert_eq!(whole.state_hash(), split.state_hash());
+    let setup = scenes::build::<f32>(&sc);
+    let err = GpuBackend::new_with_binding_limit(setup.params, setup.particles, Some(10 * 4 * n))
+        .err()
+        .expect("refused");
+    assert!(
+        err.to_string().contains("neighbour lists") && err.to_string().contains("bindings"),
+        "{err}"
+    );
+}

@@ -4,9 +4,12 @@
 
 @group(0) @binding(1) var<storage, read> pv: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> attr: array<vec4<u32>>;
-@group(0) @binding(3) var<storage, read> nbr: array<u32>;
-@group(0) @binding(4) var<storage, read> dens: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read_write> stress: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> nbr0: array<u32>;
+@group(0) @binding(4) var<storage, read> nbr1: array<u32>;
+@group(0) @binding(5) var<storage, read> nbr2: array<u32>;
+@group(0) @binding(6) var<storage, read> nbr3: array<u32>;
+@group(0) @binding(7) var<storage, read> dens: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read_write> stress: array<vec4<f32>>;
 
 @compute @workgroup_size(64)
 fn colour(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -25,9 +28,9 @@ fn colour(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
     let rho_i = di.x;
     var nx = 0.0;
     var ny = 0.0;
-    let listed = nbr[i];
+    let listed = neighbour(0u, i);
     for (var k = 1u; k <= listed; k++) {
-        let j = nbr[k * P.n + i];
+        let j = neighbour(k, i);
         let kj = attr[j].y;
         if (kj == WALL || kj == ki) {
             continue;

@@ -54,7 +54,7 @@ struct Params {
     y1: f32,
     list_width: u32,
     alpha: f32,
-    pad1: u32,
+    part_slots: u32,
 }
 
 const NORMAL: u32 = 0u;

@@ -3,9 +3,12 @@
 
 @group(0) @binding(1) var<storage, read> pv: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> attr: array<vec4<u32>>;
-@group(0) @binding(3) var<storage, read> nbr: array<u32>;
-@group(0) @binding(4) var<storage, read_write> dens: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read_write> dv: array<vec2<f32>>;
+@group(0) @binding(3) var<storage, read> nbr0: array<u32>;
+@group(0) @binding(4) var<storage, read> nbr1: array<u32>;
+@group(0) @binding(5) var<storage, read> nbr2: array<u32>;
+@group(0) @binding(6) var<storage, read> nbr3: array<u32>;
+@group(0) @binding(7) var<storage, read_write> dens: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read_write> dv: array<vec2<f32>>;
 
 fn collision_dv(dvx: f32, dvy: f32, dx: f32, dy: f32, r2: f32, e: f32, ratio: f32) -> vec2<f32> {
     let approach = -(dvx * dx + dvy * dy);
@@ -31,9 +34,9 @@ fn density(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     let mi = bitcast<f32>(ai.x);
     var wsum = 0.0;
     var s = vec2<f32>(0.0, 0.0);
-    let listed = nbr[i];
+    let listed = neighbour(0u, i);
     for (var k = 1u; k <= listed; k++) {
-        let j = nbr[k * P.n + i];
+        let j = neighbour(k, i);
         let xj = pv[j];
         let d = separation(xi.xy, xj.xy);
         let r2 = d.x * d.x + d.y * d.y;

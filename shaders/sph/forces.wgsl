@@ -6,14 +6,17 @@
 
 @group(0) @binding(1) var<storage, read> pv: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> attr: array<vec4<u32>>;
-@group(0) @binding(3) var<storage, read> nbr: array<u32>;
-@group(0) @binding(4) var<storage, read> dens: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read> pres: array<f32>;
+@group(0) @binding(3) var<storage, read> nbr0: array<u32>;
+@group(0) @binding(4) var<storage, read> nbr1: array<u32>;
+@group(0) @binding(5) var<storage, read> nbr2: array<u32>;
+@group(0) @binding(6) var<storage, read> nbr3: array<u32>;
+@group(0) @binding(7) var<storage, read> dens: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read> pres: array<f32>;
 // a wall's ghost velocities (gx, gy, gnx, gny); a fluid particle's friction (fax, fay, share)
-@group(0) @binding(6) var<storage, read> aux: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read> aux: array<vec4<f32>>;
 // the Hu–Adams surface stress (sxx, sxy, syy, 0) of pass 4, when surface tension is on
-@group(0) @binding(7) var<storage, read> stress: array<vec4<f32>>;
-@group(0) @binding(8) var<storage, read_write> acc: array<vec4<f32>>;
+@group(0) @binding(10) var<storage, read> stress: array<vec4<f32>>;
+@group(0) @binding(11) var<storage, read_write> acc: array<vec4<f32>>;
 
 // src/sph/terms/riemann_zhang2017.rs
 fn riemann_pressure(rho_i: f32, p_i: f32, vi: vec2<f32>, rho_j: f32, p_j: f32, vj: vec2<f32>, d: vec2<f32>, r: f32, c: f32) -> f32 {
@@ -66,9 +69,9 @@ fn forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
     var gr = vec2<f32>(0.0, 0.0);
     let surface = on(F_SURFACE);
     let si = stress[i];
-    let listed = nbr[i];
+    let listed = neighbour(0u, i);
     for (var k = 1u; k <= listed; k++) {
-        let j = nbr[k * P.n + i];
+        let j = neighbour(k, i);
         let xj = pv[j];
         let d = separation(xi.xy, xj.xy);
         let r2 = d.x * d.x + d.y * d.y;

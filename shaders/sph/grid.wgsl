@@ -2,9 +2,10 @@
 // cell of each particle with u32 atomic counts per cell, (scan.wgsl: their exclusive prefix sum), a
 // scatter, particles in id order within each cell, (reorder.wgsl: the particle arrays into cell
 // order), then each particle's list of neighbours within 2h, in cell order, which every gathering
-// pass reads, slot-major so that neighbouring invocations touch neighbouring words: nbr[i] holds
-// the count of particle i, nbr[k · n + i] its k-th neighbour (k = 1 … W, W = `list_width`). A
-// run is deterministic: the order within a cell is the id order.
+// pass reads, slot-major so that neighbouring invocations touch neighbouring words: slot 0 of
+// particle i holds its count, slot k its k-th neighbour (k = 1 … W, W = `list_width`), split over
+// four buffers by slot (`set_neighbour`, lists.wgsl). A run is deterministic: the order within a
+// cell is the id order.
 
 @group(0) @binding(1) var<storage, read> pv: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> attr: array<vec4<u32>>;
@@ -12,9 +13,27 @@
 @group(0) @binding(4) var<storage, read_write> fill: array<atomic<u32>>;
 @group(0) @binding(5) var<storage, read> starts: array<u32>;
 @group(0) @binding(6) var<storage, read_write> sorted: array<u32>;
-@group(0) @binding(7) var<storage, read_write> nbr: array<u32>;
+@group(0) @binding(7) var<storage, read_write> nbr0: array<u32>;
+@group(0) @binding(8) var<storage, read_write> nbr1: array<u32>;
+@group(0) @binding(9) var<storage, read_write> nbr2: array<u32>;
+@group(0) @binding(10) var<storage, read_write> nbr3: array<u32>;
 // [3]: the largest neighbour count of the step, for the host's overflow check
-@group(0) @binding(8) var<storage, read_write> reduce: array<atomic<u32>, 4>;
+@group(0) @binding(11) var<storage, read_write> reduce: array<atomic<u32>, 4>;
+
+// Slot k of particle i (see lists.wgsl for the layout).
+fn set_neighbour(k: u32, i: u32, v: u32) {
+    let part = k / P.part_slots;
+    let at = (k - part * P.part_slots) * P.n + i;
+    if (part == 0u) {
+        nbr0[at] = v;
+    } else if (part == 1u) {
+        nbr1[at] = v;
+    } else if (part == 2u) {
+        nbr2[at] = v;
+    } else {
+        nbr3[at] = v;
+    }
+}
 
 fn key_of(i: u32) -> u32 {
     let c = cell_xy(pv[i].xy);
@@ -91,12 +110,12 @@ fn list(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     }
                     count++;
                     if (count <= P.list_width) {
-                        nbr[count * P.n + i] = j;
+                        set_neighbour(count, i, j);
                     }
                 }
             }
         }
-        nbr[i] = min(count, P.list_width);
+        set_neighbour(0u, i, min(count, P.list_width));
         atomicMax(&wg_most, count);
     }
     workgroupBarrier();

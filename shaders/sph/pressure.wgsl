@@ -5,12 +5,15 @@
 
 @group(0) @binding(1) var<storage, read> pv: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> attr: array<vec4<u32>>;
-@group(0) @binding(3) var<storage, read> nbr: array<u32>;
-@group(0) @binding(4) var<storage, read> dens: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read_write> pres: array<f32>;
+@group(0) @binding(3) var<storage, read> nbr0: array<u32>;
+@group(0) @binding(4) var<storage, read> nbr1: array<u32>;
+@group(0) @binding(5) var<storage, read> nbr2: array<u32>;
+@group(0) @binding(6) var<storage, read> nbr3: array<u32>;
+@group(0) @binding(7) var<storage, read> dens: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read_write> pres: array<f32>;
 // the superfluid's friction and reaction share (fluid entries of the buffer the walls pass fills
 // with ghost velocities)
-@group(0) @binding(6) var<storage, read_write> aux: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read_write> aux: array<vec4<f32>>;
 
 @compute @workgroup_size(64)
 fn pressure(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -36,9 +39,9 @@ fn pressure(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
     var den = di.y * P.w0;
     var s = vec2<f32>(0.0, 0.0);
     var sw = 0.0;
-    let listed = nbr[i];
+    let listed = neighbour(0u, i);
     for (var k = 1u; k <= listed; k++) {
-        let j = nbr[k * P.n + i];
+        let j = neighbour(k, i);
         let xj = pv[j];
         let d = separation(xi.xy, xj.xy);
         let r2 = d.x * d.x + d.y * d.y;

@@ -6,11 +6,14 @@
 @group(0) @binding(1) var<storage, read> pv: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> acc: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> attr: array<vec4<u32>>;
-@group(0) @binding(4) var<storage, read> nbr: array<u32>;
-@group(0) @binding(5) var<storage, read_write> dens: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read_write> pres: array<f32>;
+@group(0) @binding(4) var<storage, read> nbr0: array<u32>;
+@group(0) @binding(5) var<storage, read> nbr1: array<u32>;
+@group(0) @binding(6) var<storage, read> nbr2: array<u32>;
+@group(0) @binding(7) var<storage, read> nbr3: array<u32>;
+@group(0) @binding(8) var<storage, read_write> dens: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read_write> pres: array<f32>;
 // (gx, gy, gnx, gny): wall entries of the buffer whose fluid entries hold the friction
-@group(0) @binding(7) var<storage, read_write> aux: array<vec4<f32>>;
+@group(0) @binding(10) var<storage, read_write> aux: array<vec4<f32>>;
 
 @compute @workgroup_size(64)
 fn walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -31,9 +34,9 @@ fn walls(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
     var nw = 0.0;
     var nv = vec2<f32>(0.0, 0.0);
     let normal_ghost = on(F_NORMAL_GHOST);
-    let listed = nbr[i];
+    let listed = neighbour(0u, i);
     for (var k = 1u; k <= listed; k++) {
-        let j = nbr[k * P.n + i];
+        let j = neighbour(k, i);
         let kj = attr[j].y;
         if (kj == WALL) {
             continue;

@@ -20,12 +20,15 @@ struct Member {
 
 @group(0) @binding(1) var<storage, read> pv: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> attr: array<vec4<u32>>;
-@group(0) @binding(3) var<storage, read> nbr: array<u32>;
-@group(0) @binding(4) var<storage, read> dens: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> nbr0: array<u32>;
+@group(0) @binding(4) var<storage, read> nbr1: array<u32>;
+@group(0) @binding(5) var<storage, read> nbr2: array<u32>;
+@group(0) @binding(6) var<storage, read> nbr3: array<u32>;
+@group(0) @binding(7) var<storage, read> dens: array<vec4<f32>>;
 // [0] the member count, then the members' particle ids
-@group(0) @binding(5) var<storage, read> members: array<u32>;
-@group(0) @binding(6) var<storage, read_write> id_index: array<u32>;
-@group(0) @binding(7) var<storage, read_write> out: array<Member>;
+@group(0) @binding(8) var<storage, read> members: array<u32>;
+@group(0) @binding(9) var<storage, read_write> id_index: array<u32>;
+@group(0) @binding(10) var<storage, read_write> out: array<Member>;
 
 // Particle id → index in the current (cell) order.
 @compute @workgroup_size(64)
@@ -48,9 +51,9 @@ fn sample(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
     var sv = vec2<f32>(0.0, 0.0);
     var count = 0.0;
     var curl = 0.0;
-    let listed = nbr[i];
+    let listed = neighbour(0u, i);
     for (var k = 1u; k <= listed; k++) {
-        let j = nbr[k * P.n + i];
+        let j = neighbour(k, i);
         let xj = pv[j];
         let d = separation(xi.xy, xj.xy);
         let r2 = d.x * d.x + d.y * d.y;

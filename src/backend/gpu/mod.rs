@@ -39,8 +39,21 @@ pub const COMMON: &str = include_str!("../../../shaders/sph/common.wgsl");
 /// The neighbour-cell ranges the gathering passes share (after the common part).
 pub const CELLS: &str = include_str!("../../../shaders/sph/cells.wgsl");
 
-/// The passes that gather over neighbour cells.
-const GATHERS: &[&str] = &["grid"];
+/// The neighbour-list accessors the gathering passes share (after the pass).
+pub const LISTS: &str = include_str!("../../../shaders/sph/lists.wgsl");
+
+/// The passes that read the neighbour lists.
+const LIST_READERS: &[&str] = &[
+    "density",
+    "pressure",
+    "walls",
+    "colour",
+    "forces",
+    "vortex/sample",
+];
+
+/// Buffers the neighbour lists are split over (nbr0 … nbr3 in the shaders).
+const NBR_PARTS: usize = 4;
 
 /// (stem, source) of each solver shader, without the common part.
 pub const SHADERS: &[(&str, &str)] = &[
@@ -77,8 +90,10 @@ pub fn source(stem: &str) -> String {
         .iter()
         .find(|(s, _)| *s == stem)
         .unwrap_or_else(|| panic!("no solver shader {stem}"));
-    if GATHERS.contains(&stem) {
+    if stem == "grid" {
         format!("{COMMON}\n{body}\n{CELLS}")
+    } else if LIST_READERS.contains(&stem) {
+        format!("{COMMON}\n{body}\n{LISTS}")
     } else {
         format!("{COMMON}\n{body}")
     }
@@ -92,6 +107,7 @@ const SCAN_BLOCK: u32 = 1024;
 /// accelerations, mass/kind/id) and its reorder copy, the wall reference, density, pressure,
 /// collision, ghost-or-friction and surface-stress outputs, cell slots and the neighbour list.
 pub fn device_bytes_per_particle(params: &SolverParams) -> usize {
+    // (the lists' split adds nothing but up to three 16-byte stubs)
     3 * 16 * 2 + 8 + 16 + 4 + 8 + 16 + 16 + 4 + 4 * (params::list_width(params) as usize + 1)
 }
 
@@ -208,8 +224,9 @@ struct Buffers {
     /// The Hu–Adams surface stress (sxx, sxy, syy, 0), when surface tension is on.
     stress: wgpu::Buffer,
     sorted: wgpu::Buffer,
-    /// Neighbour lists: per particle a count and `list_width` indices.
-    nbr: wgpu::Buffer,
+    /// Neighbour lists: per particle a count and `list_width` indices, slot-major, split by slot
+    /// over up to four buffers (the unused ones 16 bytes).
+    nbr: [wgpu::Buffer; NBR_PARTS],
     counts: wgpu::Buffer,
     fill: wgpu::Buffer,
     starts: wgpu::Buffer,
@@ -364,7 +381,17 @@ impl GpuBackend {
     /// Opens the device, uploads the state, sorts it into cells, evaluates the first
     /// accelerations and the first time step.
     pub fn new(params: SolverParams, particles: Particles<f32>) -> Result<Self, crate::Error> {
-        let mut b = Self::open(params, &particles)?;
+        Self::new_with_binding_limit(params, particles, None)
+    }
+
+    /// As [`GpuBackend::new`], with storage bindings of at most `binding_limit` bytes (None: the
+    /// adapter's limit), so that the split of the neighbour lists can be tested on small scenes.
+    pub fn new_with_binding_limit(
+        params: SolverParams,
+        particles: Particles<f32>,
+        binding_limit: Option<u64>,
+    ) -> Result<Self, crate::Error> {
+        let mut b = Self::open(params, &particles, binding_limit)?;
         b.vortex = b.params.vortex.as_ref().map(|v| VortexState {
             xi_h: v.xi_h,
             ..Default::default()
@@ -393,7 +420,7 @@ impl GpuBackend {
         steps: u64,
         dt: f64,
     ) -> Result<Self, crate::Error> {
-        let mut b = Self::open(params, initial)?;
+        let mut b = Self::open(params, initial, None)?;
         b.vortex = b.params.vortex.as_ref().map(|v| {
             vortex.unwrap_or(VortexState {
                 xi_h: v.xi_h,
@@ -413,7 +440,13 @@ impl GpuBackend {
         self.dev.is_software()
     }
 
-    fn open(params: SolverParams, initial: &Particles<f32>) -> Result<Self, crate::Error> {
+    /// `binding_limit`: bytes one storage binding may hold (the adapter's own limit when None; a
+    /// test sets less to split the neighbour lists on small scenes).
+    fn open(
+        params: SolverParams,
+        initial: &Particles<f32>,
+        binding_limit: Option<u64>,
+    ) -> Result<Self, crate::Error> {
         if let Some(why) = unsupported(&params) {
             return Err(crate::Error::Refused(why));
         }
@@ -431,18 +464,28 @@ impl GpuBackend {
         let n = initial.len();
         let grid = params::grid(&params);
         let ncells = grid.ncx * grid.ncy;
-        let need_binding = (n as u64 * 16)
-            .max(ncells as u64 * 4 + 4)
-            .max(n as u64 * (params::list_width(&params) as u64 + 1) * 4);
-        let lim = &dev.limits;
-        if lim.max_storage_buffers_per_shader_stage < 8 {
+        let need_binding = (n as u64 * 16).max(ncells as u64 * 4 + 4);
+        let binding_limit = binding_limit.unwrap_or(dev.max_storage_buffer());
+        // the neighbour lists: as many slots a buffer as one binding holds, over up to four
+        let list_width = params::list_width(&params);
+        let part_slots = ((binding_limit / 4) / (n as u64).max(1)).min(u32::MAX as u64) as u32;
+        let parts = (list_width as u64 + 1).div_ceil(part_slots.max(1) as u64);
+        if part_slots == 0 || parts > NBR_PARTS as u64 {
             return Err(crate::Error::Refused(format!(
-                "the adapter {} allows {} storage buffers per shader stage; the GPU solver needs 8",
+                "{n} particles need neighbour lists of {} bytes, more than {NBR_PARTS} bindings of the {binding_limit} bytes the adapter {} allows; lower the resolution",
+                n as u64 * (list_width as u64 + 1) * 4,
+                dev.describe()
+            )));
+        }
+        let lim = &dev.limits;
+        if lim.max_storage_buffers_per_shader_stage < 11 {
+            return Err(crate::Error::Refused(format!(
+                "the adapter {} allows {} storage buffers per shader stage; the GPU solver needs 11",
                 dev.describe(),
                 lim.max_storage_buffers_per_shader_stage
             )));
         }
-        if need_binding > dev.max_storage_buffer() {
+        if need_binding > binding_limit {
             return Err(crate::Error::Refused(format!(
                 "{n} particles need storage buffers of {need_binding} bytes, but the adapter {} allows {} bytes per binding; lower the resolution",
                 dev.describe(),
@@ -457,7 +500,8 @@ impl GpuBackend {
                 lim.max_compute_invocations_per_workgroup
             )));
         }
-        let base = Params::new(&params, n, &grid);
+        let mut base = Params::new(&params, n, &grid);
+        base.part_slots = part_slots;
         let fluid = initial.kind.iter().filter(|k| k.is_fluid()).count();
         // members are normal particles: at most all of them, only with vortex dynamics
         let member_cap = if params.vortex.is_some() {
@@ -465,8 +509,7 @@ impl GpuBackend {
         } else {
             0
         };
-        let list_width = params::list_width(&params);
-        let b = Self::buffers(&dev.device, n, ncells, member_cap, list_width);
+        let b = Self::buffers(&dev.device, n, ncells, member_cap, list_width, part_slots);
         // wall reference positions relative to the rotation centre, by id (f64 → f32 once)
         let (cx, cy) = match params.wall_motion {
             crate::sph::params::WallMotion::Rotating { cx, cy, .. } => (cx, cy),
@@ -492,7 +535,10 @@ impl GpuBackend {
                 (&b.params, U),
                 (&b.pv, R),
                 (&b.attr, R),
-                (&b.nbr, R),
+                (&b.nbr[0], R),
+                (&b.nbr[1], R),
+                (&b.nbr[2], R),
+                (&b.nbr[3], R),
                 (&b.dens, W),
                 (&b.dv, W),
             ],
@@ -506,7 +552,10 @@ impl GpuBackend {
                 (&b.params, U),
                 (&b.pv, R),
                 (&b.attr, R),
-                (&b.nbr, R),
+                (&b.nbr[0], R),
+                (&b.nbr[1], R),
+                (&b.nbr[2], R),
+                (&b.nbr[3], R),
                 (&b.dens, R),
                 (&b.pres, W),
                 (&b.aux, W),
@@ -522,7 +571,10 @@ impl GpuBackend {
                 (&b.pv, R),
                 (&b.acc, R),
                 (&b.attr, R),
-                (&b.nbr, R),
+                (&b.nbr[0], R),
+                (&b.nbr[1], R),
+                (&b.nbr[2], R),
+                (&b.nbr[3], R),
                 (&b.dens, W),
                 (&b.pres, W),
                 (&b.aux, W),
@@ -537,7 +589,10 @@ impl GpuBackend {
                 (&b.params, U),
                 (&b.pv, R),
                 (&b.attr, R),
-                (&b.nbr, R),
+                (&b.nbr[0], R),
+                (&b.nbr[1], R),
+                (&b.nbr[2], R),
+                (&b.nbr[3], R),
                 (&b.dens, R),
                 (&b.pres, R),
                 (&b.aux, R),
@@ -581,7 +636,10 @@ impl GpuBackend {
                 (&b.fill, W),
                 (&b.starts, R),
                 (&b.sorted, W),
-                (&b.nbr, W),
+                (&b.nbr[0], W),
+                (&b.nbr[1], W),
+                (&b.nbr[2], W),
+                (&b.nbr[3], W),
                 (&b.reduce, W),
             ],
             &["bin", "scatter", "sort_cells", "list"],
@@ -610,7 +668,10 @@ impl GpuBackend {
                 (&b.params, U),
                 (&b.pv, R),
                 (&b.attr, R),
-                (&b.nbr, R),
+                (&b.nbr[0], R),
+                (&b.nbr[1], R),
+                (&b.nbr[2], R),
+                (&b.nbr[3], R),
                 (&b.dens, R),
                 (&b.stress, W),
             ],
@@ -624,7 +685,10 @@ impl GpuBackend {
                 (&b.params, U),
                 (&b.pv, R),
                 (&b.attr, R),
-                (&b.nbr, R),
+                (&b.nbr[0], R),
+                (&b.nbr[1], R),
+                (&b.nbr[2], R),
+                (&b.nbr[3], R),
                 (&b.dens, R),
                 (&b.members, R),
                 (&b.id_index, W),
@@ -687,6 +751,7 @@ impl GpuBackend {
         ncells: u32,
         member_cap: usize,
         list_width: u32,
+        part_slots: u32,
     ) -> Buffers {
         use wgpu::BufferUsages as U;
         let buf = |label: &str, size: u64, usage: U| {
@@ -738,7 +803,10 @@ impl GpuBackend {
             aux: buf("ghost velocities and friction", n * 16, st),
             stress: buf("surface stress", n * 16, st),
             sorted: buf("sorted", n * 4, st),
-            nbr: buf("neighbour lists", n * (list_width as u64 + 1) * 4, st),
+            nbr: std::array::from_fn(|k| {
+                let slots = (list_width as u64 + 1).saturating_sub(k as u64 * part_slots as u64);
+                buf("neighbour lists", n * slots.min(part_slots as u64) * 4, st)
+            }),
             counts: buf("counts", cells * 4, st),
             fill: buf("fill", cells * 4, st),
             starts: buf("starts", cells * 4, st),

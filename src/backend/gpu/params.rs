@@ -80,7 +80,8 @@ pub struct Params {
     pub list_width: u32,
     /// The Hu–Adams surface-stress coefficient α (dyn/cm), when surface tension is on.
     pub alpha: f32,
-    pub pad1: u32,
+    /// Slots of the neighbour list in each of its buffers (shaders/sph/lists.wgsl).
+    pub part_slots: u32,
 }
 
 /// Cells a neighbour within 2h can be away (`REACH` in shaders/sph/cells.wgsl).
@@ -194,7 +195,7 @@ impl Params {
             y1: f(d.y1),
             list_width: list_width(params),
             alpha: f(tf.map_or(0.0, |t| t.surface_tension)),
-            pad1: 0,
+            part_slots: u32::MAX,
         }
     }
 
