@@ -2,7 +2,9 @@
 //! limits, used by the renderer now and by the GPU solver when it lands (issue 11), so that both
 //! pick adapters, report them and explain a missing one alike.
 
-/// An open device and what the adapter is.
+/// An open device and what the adapter is. Clones share the device and its queue (the GPU solver
+/// hands its own to the renderer, so that frames are drawn on the device the solver runs on).
+#[derive(Clone)]
 pub struct Device {
     pub device: wgpu::Device,
     pub queue: wgpu::Queue,

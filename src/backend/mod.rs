@@ -83,6 +83,10 @@ pub trait Backend: Send {
     }
     /// The solver parameters the backend runs with.
     fn params(&self) -> &crate::sph::params::SolverParams;
+    /// The device the backend computes on (a clone sharing it), for the renderer; None on the CPU.
+    fn device(&self) -> Option<crate::device::Device> {
+        None
+    }
     /// The device adapter the backend computes on, e.g. "NVIDIA H100 (Vulkan, DiscreteGpu)";
     /// None on the CPU.
     fn adapter(&self) -> Option<String> {

@@ -45,8 +45,19 @@ pub fn stem(field: Field, step: u64) -> String {
 impl Renderer {
     /// Opens a device; the error explains how to get one.
     pub fn new(settings: FrameSettings) -> std::result::Result<Renderer, String> {
+        Self::on(settings, None)
+    }
+
+    /// On `device` when given (the GPU solver's own), else on a device of its own.
+    pub fn on(
+        settings: FrameSettings,
+        device: Option<crate::device::Device>,
+    ) -> std::result::Result<Renderer, String> {
         Ok(Renderer {
-            gpu: Gpu::new()?,
+            gpu: match device {
+                Some(d) => Gpu::on(d),
+                None => Gpu::new()?,
+            },
             settings,
             view: None,
             seconds: 0.0,

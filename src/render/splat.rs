@@ -73,7 +73,14 @@ pub use crate::device::no_adapter_help;
 impl Gpu {
     /// Opens the device (`crate::device::open`) and builds the splatting pipelines.
     pub fn new() -> Result<Gpu, String> {
-        let d = crate::device::open("he4sph render", wgpu::Features::empty())?;
+        Ok(Gpu::on(crate::device::open(
+            "he4sph render",
+            wgpu::Features::empty(),
+        )?))
+    }
+
+    /// The splatting pipelines on a device already open (the GPU solver's).
+    pub fn on(d: crate::device::Device) -> Gpu {
         let (adapter, max_buffer) = (d.describe(), d.max_storage_buffer());
         let (device, queue) = (d.device, d.queue);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -119,7 +126,7 @@ impl Gpu {
             })
         };
         let (splat, count, shade) = (pipeline("splat"), pipeline("count"), pipeline("shade"));
-        Ok(Gpu {
+        Gpu {
             adapter,
             max_buffer,
             device,
@@ -129,7 +136,7 @@ impl Gpu {
             count,
             shade,
             cache: std::sync::Mutex::new(None),
-        })
+        }
     }
 
     fn buffers(&self, pixels: u64, particles: u64) -> Buffers {

@@ -295,6 +295,7 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
             None
         };
         warn_budget(&scene, b.as_ref());
+        let device = b.device();
         let schedule = Schedule::of(&scene.output);
         let mut d = Driver {
             scene: &scene,
@@ -310,7 +311,7 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
                 next_output: scene.output.interval,
                 ..Carried::default()
             },
-            observers: observers::open(&scene, &schedule, rerun),
+            observers: observers::open(&scene, &schedule, rerun, device),
             start: Instant::now(),
         };
         d.write_initial()?;
@@ -382,6 +383,7 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
         } else {
             None
         };
+        let device = b.device();
         let schedule = Schedule::of(&scene.output);
         schedule.cut_back(dir, header.step)?;
         let wall_before = std::fs::read_to_string(dir.join("manifest.json"))
@@ -405,7 +407,7 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
                 history: header.history.clone(),
                 wall_before,
             },
-            observers: observers::open(&scene, &schedule, rerun),
+            observers: observers::open(&scene, &schedule, rerun, device),
             start: Instant::now(),
         };
         d.run(opts.quiet)

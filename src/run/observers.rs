@@ -47,8 +47,14 @@ pub trait Observer {
 
 /// The observers of a run, in the order they are called: the renderer first, so that those after
 /// it find the frames it drew.
-pub fn open(scene: &Scene, schedule: &Schedule, rerun: Option<Sink>) -> Vec<Box<dyn Observer>> {
-    let mut v: Vec<Box<dyn Observer>> = vec![Box::new(Frames::open(scene, schedule))];
+/// `device`: the backend's own device, when it has one (frames are then drawn on it).
+pub fn open(
+    scene: &Scene,
+    schedule: &Schedule,
+    rerun: Option<Sink>,
+    device: Option<crate::device::Device>,
+) -> Vec<Box<dyn Observer>> {
+    let mut v: Vec<Box<dyn Observer>> = vec![Box::new(Frames::open(scene, schedule, device))];
     if let Some(sink) = rerun {
         v.push(Box::new(Rerun {
             sink,
@@ -114,11 +120,15 @@ pub enum Frames {
 }
 
 impl Frames {
-    pub fn open(scene: &Scene, schedule: &Schedule) -> Frames {
+    pub fn open(
+        scene: &Scene,
+        schedule: &Schedule,
+        device: Option<crate::device::Device>,
+    ) -> Frames {
         if !schedule.frames.is_on() {
             return Frames::Off;
         }
-        match Renderer::new(FrameSettings::from(&scene.output)) {
+        match Renderer::on(FrameSettings::from(&scene.output), device) {
             Ok(mut r) => {
                 r.set_view(initial_view(scene));
                 Frames::On(Box::new(r))

@@ -1366,6 +1366,10 @@ impl Backend for GpuBackend {
         Some(self.dev.describe())
     }
 
+    fn device(&self) -> Option<crate::device::Device> {
+        Some(self.dev.clone())
+    }
+
     fn set_profile(&mut self, on: bool) -> bool {
         self.profile = on;
         if on && self.stamps.is_none() {
