@@ -2,8 +2,17 @@
 
 use std::path::PathBuf;
 
-use crate::backend::BlowUp;
 use crate::config::ConfigError;
+
+/// A run stopped because the state became unphysical (exit code 3).
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("blow-up at step {step} (t = {time:.6e} s): particle {particle} {what}")]
+pub struct BlowUp {
+    pub step: u64,
+    pub time: f64,
+    pub particle: u32,
+    pub what: String,
+}
 
 /// Anything that stops a command.
 #[derive(Debug, thiserror::Error)]

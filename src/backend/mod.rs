@@ -9,15 +9,7 @@ use std::time::{Duration, Instant};
 
 use crate::sph::state::Snapshot;
 
-/// A run stopped because the state became unphysical (exit code 3).
-#[derive(Debug, Clone, thiserror::Error)]
-#[error("blow-up at step {step} (t = {time:.6e} s): particle {particle} {what}")]
-pub struct BlowUp {
-    pub step: u64,
-    pub time: f64,
-    pub particle: u32,
-    pub what: String,
-}
+pub use crate::error::BlowUp;
 
 /// Wall time spent per stage of the step, for the manifest.
 #[derive(Clone, Debug, Default)]
