@@ -268,8 +268,15 @@ fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
         Some(d) => d,
         None => default_dir(&format!("sweep-{name}"))?,
     };
-    // the sweep directory is this process's until it ends; each point's `run` locks its own
-    let _lock = prepare_dir(&dir, a.overrides.force)?;
+    // under mpirun (feature `mpi`) point k runs on rank k mod size; rank 0 writes sweep.csv
+    let ranks = crate::run::ranks::Ranks::init()?;
+    // the sweep directory is rank 0's until it ends; each point's `run` locks its own
+    let _lock = if ranks.rank == 0 {
+        Some(prepare_dir(&dir, a.overrides.force)?)
+    } else {
+        None
+    };
+    ranks.barrier();
     let exe = std::env::current_exe()
         .map_err(|e| Error::Other(format!("cannot find own executable: {e}")))?;
     let error_keys = [
@@ -299,31 +306,11 @@ fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
     );
     header.extend(error_keys.map(String::from));
     let mut csv = header.join(",") + "\n";
-    println!("{}", header.join("\t"));
-    for (k, (sets, _)) in scenes.iter().enumerate() {
-        let point_dir = dir.join(format!("point{k:03}"));
-        let mut cmd = std::process::Command::new(&exe);
-        cmd.arg("run")
-            .arg(&a.scene)
-            .arg("-o")
-            .arg(&point_dir)
-            .arg("--quiet")
-            .arg("--force");
-        for s in sets {
-            cmd.arg("--set").arg(s);
-        }
-        let out = cmd
-            .output()
-            .map_err(|e| Error::Other(format!("cannot start a sweep run: {e}")))?;
-        let status = if out.status.success() {
-            "ok".to_string()
-        } else {
-            let msg = String::from_utf8_lossy(&out.stderr);
-            eprintln!("point {k}: {}", msg.trim());
-            format!("exit-{}", out.status.code().unwrap_or(-1))
-        };
+    let point_dir = |k: usize| dir.join(format!("point{k:03}"));
+    // point k's row of sweep.csv from its run directory and the run's exit code
+    let row = |k: usize, code: i32| -> Vec<String> {
         let read = |f: &str| -> serde_json::Value {
-            std::fs::read_to_string(point_dir.join(f))
+            std::fs::read_to_string(point_dir(k).join(f))
                 .ok()
                 .and_then(|t| serde_json::from_str(&t).ok())
                 .unwrap_or(serde_json::Value::Null)
@@ -334,7 +321,11 @@ fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
             |x: &serde_json::Value| x.as_f64().map(|f| format!("{f:.6e}")).unwrap_or_default();
         let mut row: Vec<String> = vec![k.to_string()];
         row.extend(combos[k].iter().map(|(_, v)| v.clone()));
-        row.push(status);
+        row.push(if code == 0 {
+            "ok".to_string()
+        } else {
+            format!("exit-{code}")
+        });
         row.push(m["particles"].to_string());
         row.push(m["steps"].to_string());
         row.push(num(&m["sim_time"]));
@@ -347,9 +338,57 @@ fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
                 .unwrap_or_default(),
         );
         row.extend(error_keys.iter().map(|e| num(&v[*e])));
-        println!("{}", row.join("\t"));
-        csv.push_str(&(row.join(",") + "\n"));
-        crate::output::write_atomic(&dir.join("sweep.csv"), csv.as_bytes())?;
+        row
+    };
+    let alone = ranks.size == 1;
+    if alone {
+        println!("{}", header.join("\t"));
+    }
+    let mut codes = vec![i32::MIN; scenes.len()];
+    for (k, (sets, _)) in scenes.iter().enumerate() {
+        if k % ranks.size != ranks.rank {
+            continue;
+        }
+        let mut cmd = std::process::Command::new(&exe);
+        cmd.arg("run")
+            .arg(&a.scene)
+            .arg("-o")
+            .arg(point_dir(k))
+            .arg("--quiet")
+            .arg("--force");
+        for s in sets {
+            cmd.arg("--set").arg(s);
+        }
+        crate::run::ranks::strip_launcher_env(&mut cmd);
+        let out = cmd
+            .output()
+            .map_err(|e| Error::Other(format!("cannot start a sweep run: {e}")))?;
+        if !out.status.success() {
+            let msg = String::from_utf8_lossy(&out.stderr);
+            eprintln!("point {k}: {}", msg.trim());
+        }
+        codes[k] = out.status.code().unwrap_or(-1);
+        if alone {
+            let r = row(k, codes[k]);
+            println!("{}", r.join("\t"));
+            csv.push_str(&(r.join(",") + "\n"));
+            crate::output::write_atomic(&dir.join("sweep.csv"), csv.as_bytes())?;
+        }
+    }
+    if !alone {
+        // every point's exit code to rank 0, which writes the table from the run directories
+        if let Some(codes) = ranks.merge_at_root(&codes) {
+            println!("{}", header.join("\t"));
+            for (k, &code) in codes.iter().enumerate() {
+                let r = row(k, code);
+                println!("{}", r.join("\t"));
+                csv.push_str(&(r.join(",") + "\n"));
+            }
+            crate::output::write_atomic(&dir.join("sweep.csv"), csv.as_bytes())?;
+            println!("{} points over {} ranks", codes.len(), ranks.size);
+        } else {
+            return Ok(ExitCode::SUCCESS);
+        }
     }
     println!("wrote {}", dir.join("sweep.csv").display());
     Ok(ExitCode::SUCCESS)

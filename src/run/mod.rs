@@ -9,6 +9,7 @@ pub mod calibrate;
 mod driver;
 mod manifest;
 mod observers;
+pub mod ranks;
 pub mod schedule;
 mod signals;
 
@@ -251,6 +252,7 @@ pub fn resolve_backend(scene: &mut Scene) {
 
 /// Validates, prepares the run directory and runs the scene.
 pub fn run(opts: &RunOptions) -> Result<RunSummary> {
+    ranks::refuse_multi_rank_run()?;
     signals::register();
     let mut scene = Scene::load(&opts.scene, &opts.sets)?;
     resolve_backend(&mut scene);
@@ -335,6 +337,7 @@ pub struct ResumeOptions {
 /// Continues a run from its newest valid checkpoint, cutting metrics, timing, VTK and frames
 /// back to it so that no row or file is missing or written twice.
 pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
+    ranks::refuse_multi_rank_run()?;
     signals::register();
     let dir = &opts.dir;
     let scene_path = run_scene_file(dir)?;
