@@ -6,6 +6,7 @@ mod common;
 use common::*;
 
 /// Columns of sweep.csv that do not depend on timing or on the binary's size.
+#[cfg(feature = "mpi")]
 fn stable_columns(csv: &str) -> Vec<String> {
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
