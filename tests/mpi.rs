@@ -124,3 +124,55 @@ fn sweep_over_ranks_matches_one_process() {
         }
     }
 }
+
+/// `calibrate` under `mpirun -np 2` runs its two first values on the two ranks at once and ends
+/// as one process does: the same exit code and the same calibration.csv (wall times aside).
+#[cfg(feature = "mpi")]
+#[test]
+fn calibrate_over_ranks_matches_one_process() {
+    let tmp = tempfile::tempdir().unwrap();
+    let calibrate = |dir: &std::path::Path, ranks: bool| {
+        let mut cmd = if ranks {
+            let mut c = std::process::Command::new("mpirun");
+            c.env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+                .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+                .args(["-np", "2", "--oversubscribe"])
+                .arg(env!("CARGO_BIN_EXE_he4sph"));
+            c
+        } else {
+            he4sph()
+        };
+        let out = cmd
+            .arg("calibrate")
+            .arg(root("configs/vortex_lattice_small.toml"))
+            .args(["--c-omega", "0.05,0.1"])
+            .args([
+                "--set",
+                "cylinder.resolution=40",
+                "--set",
+                "output.interval=0.05",
+            ])
+            .args([
+                "--set",
+                "output.frame_every=0",
+                "--set",
+                "run.end_time=0.3",
+                "-o",
+            ])
+            .arg(dir)
+            .output()
+            .expect("start calibrate (mpirun on PATH?)");
+        let table = std::fs::read_to_string(dir.join("calibration.csv")).unwrap_or_default();
+        let rows: Vec<String> = table
+            .lines()
+            .map(|l| l.rsplit_once(',').map_or(l, |(a, _)| a).to_string())
+            .collect();
+        (out.status.code(), rows)
+    };
+    let (code1, rows1) = calibrate(&tmp.path().join("one"), false);
+    let (code2, rows2) = calibrate(&tmp.path().join("two"), true);
+    assert_eq!(rows1.len(), 3, "{rows1:?}");
+    assert_eq!(rows2, rows1);
+    // the one-process exit code (2 when the two plateaus are equal), or mpirun's report of it
+    assert_eq!(code1 == Some(0), code2 == Some(0), "{code1:?} {code2:?}");
+}

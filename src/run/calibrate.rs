@@ -83,6 +83,12 @@ pub fn extrapolate(a: (f64, f64), b: (f64, f64), target: f64) -> Option<f64> {
 }
 
 fn run_point(o: &CalibrateOptions, out: &Path, c: f64, k: usize) -> Result<Point> {
+    start_point(o, out, c, k)?;
+    read_point(out, c, k)
+}
+
+/// Runs the calibration's run `k` at Cω = `c` as its own process (an error when it fails).
+fn start_point(o: &CalibrateOptions, out: &Path, c: f64, k: usize) -> Result<()> {
     let dir = out.join(format!("c_omega_{k}"));
     let exe = std::env::current_exe()
         .map_err(|e| Error::Other(format!("cannot find own executable: {e}")))?;
@@ -101,6 +107,7 @@ fn run_point(o: &CalibrateOptions, out: &Path, c: f64, k: usize) -> Result<Point
     for s in &o.sets {
         cmd.arg("--set").arg(s);
     }
+    super::ranks::strip_launcher_env(&mut cmd);
     eprintln!("calibrate: run {k} at Cω = {c:.6} into {}", dir.display());
     let out = cmd
         .status()
@@ -112,6 +119,12 @@ fn run_point(o: &CalibrateOptions, out: &Path, c: f64, k: usize) -> Result<Point
             dir.display()
         )));
     }
+    Ok(())
+}
+
+/// The plateau and costs of run `k` at Cω = `c`, read from its run directory.
+fn read_point(out: &Path, c: f64, k: usize) -> Result<Point> {
+    let dir = out.join(format!("c_omega_{k}"));
     let (plateau, feynman_target, circulation_budget) = plateau(&dir)?;
     let wall = std::fs::read_to_string(dir.join("manifest.json"))
         .ok()
@@ -171,11 +184,47 @@ pub fn calibrate(o: &CalibrateOptions) -> Result<()> {
         Some(d) => d.clone(),
         None => super::default_dir(&format!("calibrate-{}", scene.name))?,
     };
-    let _lock = super::prepare_dir(&out, o.force)?;
-    let mut points = vec![
-        run_point(o, &out, o.c_omega[0], 0)?,
-        run_point(o, &out, o.c_omega[1], 1)?,
-    ];
+    // under mpirun (feature `mpi`) the two first runs go to ranks 0 and 1 at once; rank 0 then
+    // extrapolates and runs the check alone
+    let ranks = super::ranks::Ranks::init()?;
+    let _lock = if ranks.rank == 0 {
+        Some(super::prepare_dir(&out, o.force)?)
+    } else {
+        None
+    };
+    ranks.barrier();
+    let mut points = if ranks.size == 1 {
+        vec![
+            run_point(o, &out, o.c_omega[0], 0)?,
+            run_point(o, &out, o.c_omega[1], 1)?,
+        ]
+    } else {
+        let mut mine = vec![i32::MIN; 2];
+        if ranks.rank < 2 {
+            let k = ranks.rank;
+            mine[k] = match start_point(o, &out, o.c_omega[k], k) {
+                Ok(()) => 0,
+                Err(e) => {
+                    eprintln!("calibrate: {e}");
+                    1
+                }
+            };
+        }
+        let Some(codes) = ranks.merge_at_root(&mine) else {
+            return Ok(());
+        };
+        if let Some(k) = codes.iter().position(|&c| c != 0) {
+            return Err(Error::Other(format!(
+                "the calibration run at Cω = {} failed; see {}",
+                o.c_omega[k],
+                out.join(format!("c_omega_{k}")).display()
+            )));
+        }
+        vec![
+            read_point(&out, o.c_omega[0], 0)?,
+            read_point(&out, o.c_omega[1], 1)?,
+        ]
+    };
     let (a, b) = (&points[0], &points[1]);
     let target = a.feynman_target;
     let result = extrapolate((a.c_omega, a.plateau), (b.c_omega, b.plateau), target);

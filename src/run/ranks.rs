@@ -1,6 +1,7 @@
 //! MPI ranks, behind the `mpi` cargo feature (rsmpi over the system's MPI library). What uses them
 //! today: `sweep` under `mpirun` spreads its points over the ranks (point k on rank k mod size,
-//! each as its own `run` process) and rank 0 writes the same `sweep.csv` as one process does.
+//! each as its own `run` process) and rank 0 writes the same `sweep.csv` as one process does;
+//! `calibrate` runs its two first values on ranks 0 and 1 at once, then goes on on rank 0.
 //! One scene split over ranks (domain decomposition) is not built: `run` under a launcher with more
 //! than one rank is refused with exit 2, as is any use of ranks in a build without the feature.
 
