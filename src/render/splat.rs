@@ -87,44 +87,14 @@ impl Gpu {
             label: Some("splat.wgsl"),
             source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/splat.wgsl").into()),
         });
-        let entry = |binding: u32, ty: wgpu::BufferBindingType| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        };
         let ro = wgpu::BufferBindingType::Storage { read_only: true };
         let rw = wgpu::BufferBindingType::Storage { read_only: false };
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("splat"),
-            entries: &[
-                entry(0, wgpu::BufferBindingType::Uniform),
-                entry(1, ro),
-                entry(2, rw),
-                entry(3, rw),
-                entry(4, rw),
-                entry(5, ro),
-            ],
-        });
-        let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("splat"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let pipeline = |entry: &str| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(entry),
-                layout: Some(&pl),
-                module: &module,
-                entry_point: Some(entry),
-                compilation_options: Default::default(),
-                cache: None,
-            })
-        };
+        let (layout, pl) = crate::device::compute_layout(
+            &device,
+            "splat",
+            &[wgpu::BufferBindingType::Uniform, ro, rw, rw, rw, ro],
+        );
+        let pipeline = |entry: &str| crate::device::compute_pipeline(&device, &pl, &module, entry);
         let (splat, count, shade) = (pipeline("splat"), pipeline("count"), pipeline("shade"));
         Gpu {
             adapter,

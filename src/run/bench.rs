@@ -143,8 +143,6 @@ pub fn bench(o: &BenchOptions) -> Result<serde_json::Value> {
     );
     for scene in &scenes {
         for &kind in &o.backends {
-            let mut sets = o.sets.clone();
-            sets.push(format!("run.backend={:?}", kind.name()));
             let mut sc = scene.clone();
             sc.run.backend = kind;
             if kind == BackendKind::Gpu {

@@ -197,20 +197,9 @@ pub fn thread_pool(threads: u64) -> Result<rayon::ThreadPool> {
         .map_err(|e| Error::Other(format!("cannot start worker threads: {e}")))
 }
 
-/// Refuses (exit 2) a scene with terms its backend does not have, before a run directory is made.
-pub fn check_backend(scene: &Scene) -> Result<()> {
-    if scene.run.backend == crate::config::BackendKind::Gpu {
-        let setup = crate::scenes::build::<f32>(scene);
-        if let Some(why) = crate::backend::gpu::unsupported(&setup.params) {
-            return Err(Error::Refused(format!("`--backend gpu`: {why}")));
-        }
-    }
-    Ok(())
-}
-
-/// Resolves `run.backend = "auto"`: the GPU backend (f32) when a hardware adapter is there and
-/// the scene has nothing the GPU backend lacks, else the CPU backend, saying why on stderr. An
-/// explicit `run.precision = "f64"` keeps the run on the CPU.
+/// Resolves `run.backend = "auto"`: the GPU backend (f32) when a hardware adapter is there, else
+/// the CPU backend, saying why on stderr. An explicit `run.precision = "f64"` keeps the run on the
+/// CPU.
 pub fn resolve_backend(scene: &mut Scene) {
     use crate::config::BackendKind;
     if scene.run.backend != BackendKind::Auto {
@@ -222,20 +211,16 @@ pub fn resolve_backend(scene: &mut Scene) {
                 .to_string(),
         )
     } else {
-        let setup = crate::scenes::build::<f32>(scene);
-        match crate::backend::gpu::unsupported(&setup.params) {
-            Some(why) => Some(why),
-            None => match crate::device::open("he4sph probe", wgpu::Features::empty()) {
-                Err(e) => Some(e),
-                Ok(d) if d.is_software() => Some(format!(
-                    "the only adapter, {}, is a software one (`--backend gpu` uses it anyway)",
-                    d.describe()
-                )),
-                Ok(d) => {
-                    eprintln!("backend auto: the GPU solver on {}", d.describe());
-                    None
-                }
-            },
+        match crate::device::open("he4sph probe", wgpu::Features::empty()) {
+            Err(e) => Some(e),
+            Ok(d) if d.is_software() => Some(format!(
+                "the only adapter, {}, is a software one (`--backend gpu` uses it anyway)",
+                d.describe()
+            )),
+            Ok(d) => {
+                eprintln!("backend auto: the GPU solver on {}", d.describe());
+                None
+            }
         }
     };
     match cpu_because {
@@ -258,7 +243,6 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
     resolve_backend(&mut scene);
     let scene = scene;
     check_memory(&scene)?;
-    check_backend(&scene)?;
     let dir = match &opts.out {
         Some(d) => d.clone(),
         None => default_dir(&scene.name)?,

@@ -10,14 +10,9 @@ use crate::error::{Error, Result};
 /// The job size a launcher announced in the environment (OpenMPI, MPICH/Hydra, PMIx), without
 /// initialising MPI: None outside a launcher.
 pub fn launcher_size() -> Option<u32> {
-    [
-        "OMPI_COMM_WORLD_SIZE",
-        "PMI_SIZE",
-        "PMIX_SIZE",
-        "MPI_LOCALNRANKS",
-    ]
-    .iter()
-    .find_map(|k| std::env::var(k).ok().and_then(|v| v.trim().parse().ok()))
+    ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE"]
+        .iter()
+        .find_map(|k| std::env::var(k).ok().and_then(|v| v.trim().parse().ok()))
 }
 
 /// Removes the launcher's variables from a child's environment, so that a `run` started by a

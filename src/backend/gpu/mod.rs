@@ -103,14 +103,6 @@ const WG: u32 = 64;
 /// Values one work group of the prefix sum scans.
 const SCAN_BLOCK: u32 = 1024;
 
-/// Bytes the GPU backend holds on the device per particle: the state (position and velocity,
-/// accelerations, mass/kind/id) and its reorder copy, the wall reference, density, pressure,
-/// collision, ghost-or-friction and surface-stress outputs, cell slots and the neighbour list.
-pub fn device_bytes_per_particle(params: &SolverParams) -> usize {
-    // (the lists' split adds nothing but up to three 16-byte stubs)
-    3 * 16 * 2 + 8 + 16 + 4 + 8 + 16 + 16 + 4 + 4 * (params::list_width(params) as usize + 1)
-}
-
 /// Work groups for `items` items of `per` each: (x, y), two-dimensional past 65 535.
 fn groups(items: u32, per: u32) -> (u32, u32) {
     let g = items.div_ceil(per).max(1);
@@ -134,72 +126,82 @@ struct Kernel {
     bind: wgpu::BindGroup,
 }
 
-/// Builds one kernel per entry of `entries` of a module whose bindings are `binds` in order
-/// (binding k is `binds[k]`).
-fn kernels(
+/// One kernel per entry of `entries` of a module whose bindings are `binds` in order (binding k
+/// is `binds[k]`); the entries share one bind group.
+fn kernels<const N: usize>(
     d: &wgpu::Device,
     label: &str,
     src: &str,
     binds: &[(&wgpu::Buffer, Access)],
-    entries: &[&str],
-) -> Vec<Kernel> {
+    entries: [&str; N],
+) -> [Kernel; N] {
     let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some(label),
         source: wgpu::ShaderSource::Wgsl(src.into()),
     });
-    let layout_entries: Vec<wgpu::BindGroupLayoutEntry> = binds
+    let types: Vec<wgpu::BufferBindingType> = binds
         .iter()
-        .enumerate()
-        .map(|(k, (_, a))| wgpu::BindGroupLayoutEntry {
-            binding: k as u32,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: match a {
-                    Access::Uniform => wgpu::BufferBindingType::Uniform,
-                    Access::Read => wgpu::BufferBindingType::Storage { read_only: true },
-                    Access::Write => wgpu::BufferBindingType::Storage { read_only: false },
-                },
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
+        .map(|(_, a)| match a {
+            Access::Uniform => wgpu::BufferBindingType::Uniform,
+            Access::Read => wgpu::BufferBindingType::Storage { read_only: true },
+            Access::Write => wgpu::BufferBindingType::Storage { read_only: false },
         })
         .collect();
-    let layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+    let (layout, pl) = crate::device::compute_layout(d, label, &types);
+    let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some(label),
-        entries: &layout_entries,
+        layout: &layout,
+        entries: &binds
+            .iter()
+            .enumerate()
+            .map(|(k, (b, _))| wgpu::BindGroupEntry {
+                binding: k as u32,
+                resource: b.as_entire_binding(),
+            })
+            .collect::<Vec<_>>(),
     });
-    let pl = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-        label: Some(label),
-        bind_group_layouts: &[Some(&layout)],
-        immediate_size: 0,
-    });
-    entries
-        .iter()
-        .map(|entry| {
-            let pipeline = d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(entry),
-                layout: Some(&pl),
-                module: &module,
-                entry_point: Some(entry),
-                compilation_options: Default::default(),
-                cache: None,
-            });
-            let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some(entry),
-                layout: &layout,
-                entries: &binds
-                    .iter()
-                    .enumerate()
-                    .map(|(k, (b, _))| wgpu::BindGroupEntry {
-                        binding: k as u32,
-                        resource: b.as_entire_binding(),
-                    })
-                    .collect::<Vec<_>>(),
-            });
-            Kernel { pipeline, bind }
-        })
-        .collect()
+    entries.map(|entry| Kernel {
+        pipeline: crate::device::compute_pipeline(d, &pl, &module, entry),
+        bind: bind.clone(),
+    })
+}
+
+/// The kernels of the solver shader `stem` (see [`source`]), its bindings given in parts.
+fn pass_kernels<const N: usize>(
+    d: &wgpu::Device,
+    stem: &str,
+    binds: &[&[(&wgpu::Buffer, Access)]],
+    entries: [&str; N],
+) -> [Kernel; N] {
+    kernels(
+        d,
+        &format!("{stem}.wgsl"),
+        &source(stem),
+        &binds.concat(),
+        entries,
+    )
+}
+
+/// Every solver kernel, by pass.
+struct Kernels {
+    density: Kernel,
+    pressure: Kernel,
+    walls: Kernel,
+    colour: Kernel,
+    forces: Kernel,
+    kick_drift: Kernel,
+    move_walls: Kernel,
+    collide: Kernel,
+    kick: Kernel,
+    scan: Kernel,
+    bin: Kernel,
+    scatter: Kernel,
+    sort: Kernel,
+    list: Kernel,
+    reorder: Kernel,
+    index_ids: Kernel,
+    sample: Kernel,
+    apply: Kernel,
 }
 
 /// The device buffers.
@@ -287,8 +289,9 @@ const STEP_HEAD: [Stage; 6] = [
     Stage::Forces,
 ];
 
-/// Why a scene cannot run on the GPU backend, if it cannot.
-pub fn unsupported(params: &SolverParams) -> Option<String> {
+/// Why a scene cannot run on the GPU backend, if it cannot (a guard: scene files already need three
+/// kernel supports across a periodic side, which is five cells of h).
+fn unsupported(params: &SolverParams) -> Option<String> {
     let grid = params::grid(params);
     let d = params.domain;
     let least = 2 * params::REACH + 1;
@@ -310,9 +313,7 @@ pub struct GpuBackend {
     ncells: u32,
     dev: crate::device::Device,
     b: Buffers,
-    /// density, pressure, walls, forces, kick_drift, move_walls, apply_collisions, kick, scan,
-    /// bin, scatter, sort_cells, reorder.
-    k: Vec<Kernel>,
+    k: Kernels,
     /// scan_block and add per level.
     scan: Vec<(Kernel, Kernel)>,
     time: f64,
@@ -526,86 +527,70 @@ impl GpuBackend {
             .write_buffer(&b.origin, 0, bytemuck::cast_slice(&origin));
         let d = &dev.device;
         use Access::{Read as R, Uniform as U, Write as W};
-        let mut k = vec![];
-        k.extend(kernels(
+        // the neighbour lists' four buffers, bound together by every pass that reads them
+        let lists = |a: Access| -> [(&wgpu::Buffer, Access); NBR_PARTS] {
+            std::array::from_fn(|p| (&b.nbr[p], a))
+        };
+        let [density] = pass_kernels(
             d,
-            "density.wgsl",
-            &source("density"),
+            "density",
             &[
-                (&b.params, U),
-                (&b.pv, R),
-                (&b.attr, R),
-                (&b.nbr[0], R),
-                (&b.nbr[1], R),
-                (&b.nbr[2], R),
-                (&b.nbr[3], R),
-                (&b.dens, W),
-                (&b.dv, W),
+                &[(&b.params, U), (&b.pv, R), (&b.attr, R)],
+                &lists(R),
+                &[(&b.dens, W), (&b.dv, W)],
             ],
-            &["density"],
-        ));
-        k.extend(kernels(
+            ["density"],
+        );
+        let [pressure] = pass_kernels(
             d,
-            "pressure.wgsl",
-            &source("pressure"),
+            "pressure",
             &[
-                (&b.params, U),
-                (&b.pv, R),
-                (&b.attr, R),
-                (&b.nbr[0], R),
-                (&b.nbr[1], R),
-                (&b.nbr[2], R),
-                (&b.nbr[3], R),
-                (&b.dens, R),
-                (&b.pres, W),
-                (&b.aux, W),
+                &[(&b.params, U), (&b.pv, R), (&b.attr, R)],
+                &lists(R),
+                &[(&b.dens, R), (&b.pres, W), (&b.aux, W)],
             ],
-            &["pressure"],
-        ));
-        k.extend(kernels(
+            ["pressure"],
+        );
+        let [walls] = pass_kernels(
             d,
-            "walls.wgsl",
-            &source("walls"),
+            "walls",
             &[
-                (&b.params, U),
-                (&b.pv, R),
-                (&b.acc, R),
-                (&b.attr, R),
-                (&b.nbr[0], R),
-                (&b.nbr[1], R),
-                (&b.nbr[2], R),
-                (&b.nbr[3], R),
-                (&b.dens, W),
-                (&b.pres, W),
-                (&b.aux, W),
+                &[(&b.params, U), (&b.pv, R), (&b.acc, R), (&b.attr, R)],
+                &lists(R),
+                &[(&b.dens, W), (&b.pres, W), (&b.aux, W)],
             ],
-            &["walls"],
-        ));
-        k.extend(kernels(
+            ["walls"],
+        );
+        let [colour] = pass_kernels(
             d,
-            "forces.wgsl",
-            &source("forces"),
+            "colour",
             &[
-                (&b.params, U),
-                (&b.pv, R),
-                (&b.attr, R),
-                (&b.nbr[0], R),
-                (&b.nbr[1], R),
-                (&b.nbr[2], R),
-                (&b.nbr[3], R),
-                (&b.dens, R),
-                (&b.pres, R),
-                (&b.aux, R),
-                (&b.stress, R),
-                (&b.acc, W),
+                &[(&b.params, U), (&b.pv, R), (&b.attr, R)],
+                &lists(R),
+                &[(&b.dens, R), (&b.stress, W)],
             ],
-            &["forces"],
-        ));
-        k.extend(kernels(
+            ["colour"],
+        );
+        let [forces] = pass_kernels(
             d,
-            "integrate.wgsl",
-            &source("integrate"),
+            "forces",
             &[
+                &[(&b.params, U), (&b.pv, R), (&b.attr, R)],
+                &lists(R),
+                &[
+                    (&b.dens, R),
+                    (&b.pres, R),
+                    (&b.aux, R),
+                    (&b.stress, R),
+                    (&b.acc, W),
+                ],
+            ],
+            ["forces"],
+        );
+        let [kick_drift, move_walls, collide, kick, scan_dt] = pass_kernels(
+            d,
+            "integrate",
+            &[&[
                 (&b.params, U),
                 (&b.pv, W),
                 (&b.acc, W),
@@ -615,40 +600,37 @@ impl GpuBackend {
                 (&b.dens, R),
                 (&b.pres, R),
                 (&b.reduce, W),
-            ],
-            &[
+            ]],
+            [
                 "kick_drift",
                 "move_walls",
                 "apply_collisions",
                 "kick",
                 "scan",
             ],
-        ));
-        k.extend(kernels(
+        );
+        let [bin, scatter, sort, list] = pass_kernels(
             d,
-            "grid.wgsl",
-            &source("grid"),
+            "grid",
             &[
-                (&b.params, U),
-                (&b.pv, R),
-                (&b.attr, R),
-                (&b.counts, W),
-                (&b.fill, W),
-                (&b.starts, R),
-                (&b.sorted, W),
-                (&b.nbr[0], W),
-                (&b.nbr[1], W),
-                (&b.nbr[2], W),
-                (&b.nbr[3], W),
-                (&b.reduce, W),
+                &[
+                    (&b.params, U),
+                    (&b.pv, R),
+                    (&b.attr, R),
+                    (&b.counts, W),
+                    (&b.fill, W),
+                    (&b.starts, R),
+                    (&b.sorted, W),
+                ],
+                &lists(W),
+                &[(&b.reduce, W)],
             ],
-            &["bin", "scatter", "sort_cells", "list"],
-        ));
-        k.extend(kernels(
+            ["bin", "scatter", "sort_cells", "list"],
+        );
+        let [reorder] = pass_kernels(
             d,
-            "reorder.wgsl",
-            &source("reorder"),
-            &[
+            "reorder",
+            &[&[
                 (&b.params, U),
                 (&b.sorted, R),
                 (&b.pv, R),
@@ -657,70 +639,66 @@ impl GpuBackend {
                 (&b.pv2, W),
                 (&b.acc2, W),
                 (&b.attr2, W),
-            ],
-            &["reorder"],
-        ));
-        k.extend(kernels(
+            ]],
+            ["reorder"],
+        );
+        let [index_ids, sample] = pass_kernels(
             d,
-            "colour.wgsl",
-            &source("colour"),
+            "vortex/sample",
             &[
-                (&b.params, U),
-                (&b.pv, R),
-                (&b.attr, R),
-                (&b.nbr[0], R),
-                (&b.nbr[1], R),
-                (&b.nbr[2], R),
-                (&b.nbr[3], R),
-                (&b.dens, R),
-                (&b.stress, W),
+                &[(&b.params, U), (&b.pv, R), (&b.attr, R)],
+                &lists(R),
+                &[
+                    (&b.dens, R),
+                    (&b.members, R),
+                    (&b.id_index, W),
+                    (&b.vrec, W),
+                ],
             ],
-            &["colour"],
-        ));
-        k.extend(kernels(
+            ["index_ids", "sample"],
+        );
+        let [apply] = pass_kernels(
             d,
-            "vortex/sample.wgsl",
-            &source("vortex/sample"),
-            &[
-                (&b.params, U),
-                (&b.pv, R),
-                (&b.attr, R),
-                (&b.nbr[0], R),
-                (&b.nbr[1], R),
-                (&b.nbr[2], R),
-                (&b.nbr[3], R),
-                (&b.dens, R),
-                (&b.members, R),
-                (&b.id_index, W),
-                (&b.vrec, W),
-            ],
-            &["index_ids", "sample"],
-        ));
-        k.extend(kernels(
-            d,
-            "vortex/apply.wgsl",
-            &source("vortex/apply"),
-            &[
+            "vortex/apply",
+            &[&[
                 (&b.params, U),
                 (&b.members, R),
                 (&b.id_index, R),
                 (&b.vacc, R),
                 (&b.acc, W),
-            ],
-            &["apply"],
-        ));
+            ]],
+            ["apply"],
+        );
+        let k = Kernels {
+            density,
+            pressure,
+            walls,
+            colour,
+            forces,
+            kick_drift,
+            move_walls,
+            collide,
+            kick,
+            scan: scan_dt,
+            bin,
+            scatter,
+            sort,
+            list,
+            reorder,
+            index_ids,
+            sample,
+            apply,
+        };
         let mut scan = vec![];
         let mut data = &b.starts;
         for (uniform, sums, _) in &b.levels {
-            let mut ks = kernels(
+            let [block, add] = kernels(
                 d,
                 "scan.wgsl",
                 SCAN,
                 &[(uniform, U), (data, W), (sums, W)],
-                &["scan_block", "add"],
+                ["scan_block", "add"],
             );
-            let add = ks.pop().expect("add");
-            let block = ks.pop().expect("scan_block");
             scan.push((block, add));
             data = sums;
         }
@@ -923,8 +901,7 @@ impl GpuBackend {
         })
     }
 
-    fn dispatch(&self, pass: &mut wgpu::ComputePass, kernel: usize, items: u32) {
-        let k = &self.k[kernel];
+    fn dispatch(pass: &mut wgpu::ComputePass, k: &Kernel, items: u32) {
         pass.set_pipeline(&k.pipeline);
         pass.set_bind_group(0, &k.bind, &[]);
         let (x, y) = groups(items, WG);
@@ -957,28 +934,12 @@ impl GpuBackend {
             });
             f(&mut p);
         };
-        // kernel indices: see `k`
-        const DENSITY: usize = 0;
-        const PRESSURE: usize = 1;
-        const WALLS: usize = 2;
-        const FORCES: usize = 3;
-        const KICK_DRIFT: usize = 4;
-        const MOVE_WALLS: usize = 5;
-        const COLLIDE: usize = 6;
-        const KICK: usize = 7;
-        const SCAN: usize = 8;
-        const BIN: usize = 9;
-        const SCATTER: usize = 10;
-        const SORT: usize = 11;
-        const LIST: usize = 12;
-        const REORDER: usize = 13;
-        const COLOUR: usize = 14;
-        const VORTEX_APPLY: usize = 17;
+        let k = &self.k;
         match s {
             Stage::Drift => pass(enc, &|p| {
-                self.dispatch(p, KICK_DRIFT, n);
+                Self::dispatch(p, &k.kick_drift, n);
                 if self.base.flags & params::F_ROTATING != 0 {
-                    self.dispatch(p, MOVE_WALLS, n);
+                    Self::dispatch(p, &k.move_walls, n);
                 }
             }),
             Stage::Neighbours => {
@@ -986,7 +947,7 @@ impl GpuBackend {
                 enc.clear_buffer(&b.reduce, 12, Some(4));
                 enc.clear_buffer(&b.counts, 0, None);
                 enc.clear_buffer(&b.fill, 0, None);
-                pass(enc, &|p| self.dispatch(p, BIN, n));
+                pass(enc, &|p| Self::dispatch(p, &k.bin, n));
                 enc.copy_buffer_to_buffer(&b.counts, 0, &b.starts, 0, (self.ncells as u64 + 1) * 4);
                 pass(enc, &|p| {
                     for ((block, _), (_, _, len)) in self.scan.iter().zip(&b.levels) {
@@ -1001,38 +962,38 @@ impl GpuBackend {
                         let (x, y) = groups(*len, SCAN_BLOCK);
                         p.dispatch_workgroups(x, y, 1);
                     }
-                    self.dispatch(p, SCATTER, n);
-                    self.dispatch(p, SORT, self.ncells);
-                    self.dispatch(p, REORDER, n);
+                    Self::dispatch(p, &k.scatter, n);
+                    Self::dispatch(p, &k.sort, self.ncells);
+                    Self::dispatch(p, &k.reorder, n);
                 });
                 for (src, dst) in [(&b.pv2, &b.pv), (&b.acc2, &b.acc), (&b.attr2, &b.attr)] {
                     enc.copy_buffer_to_buffer(src, 0, dst, 0, n as u64 * 16);
                 }
-                pass(enc, &|p| self.dispatch(p, LIST, n));
+                pass(enc, &|p| Self::dispatch(p, &k.list, n));
             }
             Stage::Density => pass(enc, &|p| {
-                self.dispatch(p, DENSITY, n);
+                Self::dispatch(p, &k.density, n);
                 if self.base.flags & params::F_COLLIDE != 0 {
-                    self.dispatch(p, COLLIDE, n);
+                    Self::dispatch(p, &k.collide, n);
                 }
             }),
-            Stage::Pressure => pass(enc, &|p| self.dispatch(p, PRESSURE, n)),
+            Stage::Pressure => pass(enc, &|p| Self::dispatch(p, &k.pressure, n)),
             Stage::Walls => pass(enc, &|p| {
-                self.dispatch(p, WALLS, n);
+                Self::dispatch(p, &k.walls, n);
                 if self.base.flags & params::F_SURFACE != 0 {
-                    self.dispatch(p, COLOUR, n);
+                    Self::dispatch(p, &k.colour, n);
                 }
             }),
-            Stage::Forces => pass(enc, &|p| self.dispatch(p, FORCES, n)),
-            Stage::Kick => pass(enc, &|p| self.dispatch(p, KICK, n)),
+            Stage::Forces => pass(enc, &|p| Self::dispatch(p, &k.forces, n)),
+            Stage::Kick => pass(enc, &|p| Self::dispatch(p, &k.kick, n)),
             Stage::Scan => {
                 enc.clear_buffer(&b.reduce, 0, Some(12));
-                pass(enc, &|p| self.dispatch(p, SCAN, n));
+                pass(enc, &|p| Self::dispatch(p, &k.scan, n));
                 enc.copy_buffer_to_buffer(&b.reduce, 0, &b.reduce_read, 0, 16);
             }
             Stage::VortexApply => {
                 if self.members > 0 {
-                    pass(enc, &|p| self.dispatch(p, VORTEX_APPLY, self.members))
+                    pass(enc, &|p| Self::dispatch(p, &k.apply, self.members))
                 }
             }
         }
@@ -1151,15 +1112,22 @@ impl GpuBackend {
             return Ok(());
         };
         let d = Dynamics { params: &vp };
-        if d.detects_at(self.steps) {
+        // the whole state, when this step reads it (a detection; the `contour` reading)
+        let mut full = None;
+        let detected = d.detects_at(self.steps);
+        if detected {
             let t0 = Instant::now();
             let p = self.download();
             d.detect(&p, self.steps, &mut state);
+            full = Some(p);
             *self.timers.stages.entry("vortex_detect").or_default() += t0.elapsed();
         }
         let t0 = Instant::now();
         self.vortex = Some(state);
-        self.upload_members();
+        // between detections the members stay on the device
+        if detected {
+            self.upload_members();
+        }
         let m = self.members as usize;
         let mut recs: Vec<f32> = vec![];
         {
@@ -1171,9 +1139,9 @@ impl GpuBackend {
                     label: Some("vortex sample"),
                     timestamp_writes: None,
                 });
-                self.dispatch(&mut pass, 15, self.n as u32);
+                Self::dispatch(&mut pass, &self.k.index_ids, self.n as u32);
                 if m > 0 {
-                    self.dispatch(&mut pass, 16, m as u32);
+                    Self::dispatch(&mut pass, &self.k.sample, m as u32);
                 }
             }
             if m > 0 {
@@ -1215,8 +1183,8 @@ impl GpuBackend {
             });
         }
         // the `contour` reading needs the superfluid's velocity field: the whole state then
-        let full =
-            (vp.circulation == crate::sph::params::Circulation::Contour).then(|| self.download());
+        let full = (vp.circulation == crate::sph::params::Circulation::Contour)
+            .then(|| full.unwrap_or_else(|| self.download()));
         let state = self.vortex.as_mut().expect("vortex state");
         match full {
             Some(full) => {
