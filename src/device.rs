@@ -157,3 +157,52 @@ pub fn compute_pipeline(
         cache: None,
     })
 }
+
+/// What a frame colours its particles by, when the solver's device buffers provide the values
+/// (`DeviceFrames`); the host path computes the same from a snapshot (`render::frame`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum SplatValue {
+    /// 0 normal, 1 superfluid, 2 wall.
+    Species,
+    /// |v| (cm/s); walls get the wall sentinel.
+    Speed,
+    /// The spin ω0 (rad/s) of normal particles, 0 on superfluid ones; walls the sentinel.
+    Spin(f64),
+    /// Pressure; walls the sentinel.
+    Pressure,
+    /// 2 ω0 m/ρ on normal particles, 0 elsewhere (the circulation-density frame).
+    Circulation(f64),
+    /// A colour slot per particle id for normal particles (superfluid 0, walls 1).
+    Slots(Vec<u32>),
+}
+
+/// The splat inputs of one frame: where the view lies and what the particles are coloured by.
+#[derive(Clone, Debug)]
+pub struct SplatRequest {
+    /// The view's top-left corner (cm) and scale.
+    pub origin: (f64, f64),
+    pub cm_per_pixel: f64,
+    /// Disc radius over √(V/π).
+    pub radius_factor: f64,
+    pub value: SplatValue,
+    /// The value walls carry in continuous fields (drawn in the wall grey).
+    pub wall_sentinel: f32,
+}
+
+/// Splat inputs written on the device: one 16-byte record (x, y, r in pixels, value) per
+/// particle, at the particle's id, and what the frame needs to know of them.
+pub struct DeviceSplat {
+    pub buffer: wgpu::Buffer,
+    pub n: u32,
+    /// The largest disc radius (px).
+    pub rmax: f32,
+    /// The smallest and largest value over fluid particles.
+    pub lo: f64,
+    pub hi: f64,
+}
+
+/// A solver whose particle state lives on a device: it writes a frame's splat inputs there, so
+/// that frames are drawn without reading the state back (the GPU backend).
+pub trait DeviceFrames {
+    fn splat(&self, request: &SplatRequest) -> Result<DeviceSplat, String>;
+}

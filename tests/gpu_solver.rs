@@ -169,7 +169,9 @@ fn vortex_dynamics_match_the_cpu_backend() {
     }
 }
 
-fn vortex_parity(circulation: &str) {
+/// The small vortex scene at 60 across from rigid rotation with four discs of normal fluid in
+/// the superfluid.
+fn four_discs(circulation: &str) -> he4sph::scenes::Setup<f32> {
     let sc = Scene::load(
         &root("configs/vortex_lattice_small.toml"),
         &[
@@ -198,6 +200,12 @@ fn vortex_parity(circulation: &str) {
             he4sph::sph::state::Kind::Superfluid
         };
     }
+    setup
+}
+
+fn vortex_parity(circulation: &str) {
+    let setup = four_discs(circulation);
+    let dp = setup.params.dp;
     let mut c = CpuBackend::new(setup.params.clone(), setup.particles.clone()).unwrap();
     let mut g = match GpuBackend::new(setup.params, setup.particles) {
         Ok(g) => g,
@@ -356,6 +364,7 @@ fn run_and_resume(scene: &str) {
     assert_eq!(m["precision"], "f32");
     assert!(m["adapter"].as_str().is_some_and(|s| !s.is_empty()), "{m}");
     assert_eq!(m["steps"], 60);
+    assert_eq!(m["frames_from"], "device", "{m}");
     for step in [0, 30, 60] {
         let f = a.join(format!("frames/species_{step:08}.png"));
         assert!(f.exists(), "{}", f.display());
@@ -531,4 +540,142 @@ fn split_neighbour_lists_give_the_same_state() {
         err.to_string().contains("neighbour lists") && err.to_string().contains("bindings"),
         "{err}"
     );
+}
+
+/// Frames splatted from the solver's buffers on the device match the frames of the same step
+/// drawn from its snapshot (the host path) field by field, and drawing them reads nothing of the
+/// state back.
+#[test]
+fn frames_from_the_device_match_frames_from_the_snapshot() {
+    use he4sph::render::frame::{self, Field, FrameContext, FrameSettings, Image, View};
+    let setup = four_discs("spin");
+    let (dp, h) = (setup.params.dp, setup.params.h);
+    let spin = setup.params.two_fluid.as_ref().map(|t| t.spin).unwrap();
+    let mut g = match GpuBackend::new(setup.params, setup.particles) {
+        Ok(g) => g,
+        Err(e) => {
+            peer(false, &format!("a wgpu adapter for the GPU solver ({e})"));
+            return;
+        }
+    };
+    for _ in 0..12 {
+        g.step().unwrap();
+    }
+    let s = g.snapshot();
+    let gpu = he4sph::render::Gpu::on(g.device().unwrap());
+    let settings = FrameSettings {
+        width: 400,
+        ..Default::default()
+    };
+    let view = View::fit(&s, dp, settings.width);
+    let qk = g.params().vortex.as_ref().map(|v| v.q_kappa()).unwrap();
+    let ctx = |host: bool| FrameContext {
+        scene: "four discs",
+        step: g.steps(),
+        time: g.time(),
+        snapshot: host.then_some(&s),
+        device: (!host).then_some(&g as &dyn he4sph::device::DeviceFrames),
+        particles: g.len(),
+        vortices: g.vortices().map(|v| (v, qk)),
+        dp,
+        h,
+        spin,
+        kappa: Some(0.01),
+        reference_speed: 1.0,
+        rotational: None,
+    };
+    let reads = g.state_reads().unwrap();
+    for field in [
+        Field::Species,
+        Field::Speed,
+        Field::Spin,
+        Field::Pressure,
+        Field::Circulation,
+        Field::Vortex,
+    ] {
+        let a = frame::render(&gpu, &ctx(true), &view, &settings, field).unwrap();
+        let b = frame::render(&gpu, &ctx(false), &view, &settings, field).unwrap();
+        let words = |i: &Image| -> Vec<u32> {
+            match i {
+                Image::Rgb(c) => c
+                    .rgb
+                    .chunks(3)
+                    .map(|p| u32::from_le_bytes([p[0], p[1], p[2], 0]))
+                    .collect(),
+                Image::Grey16 { data, .. } => data.iter().map(|&v| v as u32).collect(),
+            }
+        };
+        let (wa, wb) = (words(&a.image), words(&b.image));
+        assert_eq!(wa.len(), wb.len(), "{field:?}");
+        let differ = wa.iter().zip(&wb).filter(|(x, y)| x != y).count();
+        let share = differ as f64 / wa.len() as f64;
+        eprintln!(
+            "{field:?}: {differ} of {} pixels differ ({share:.2e})",
+            wa.len()
+        );
+        // the same values in f32; pixel positions differ by f32 rounding of the view transform,
+        // which moves a disc's edge across a pixel centre now and then
+        assert!(share < 1e-4, "{field:?}: {share}");
+        assert_eq!(a.meta.value_min, b.meta.value_min, "{field:?}");
+        assert_eq!(a.meta.value_max, b.meta.value_max, "{field:?}");
+        assert_eq!(a.meta.particles, b.meta.particles);
+    }
+    assert_eq!(
+        g.state_reads().unwrap(),
+        reads,
+        "device frames read the state back"
+    );
+    // the fields whose diagnostics the host computes say so without a snapshot
+    let e = frame::render(&gpu, &ctx(false), &view, &settings, Field::Cluster)
+        .err()
+        .expect("cluster frame without a snapshot");
+    assert!(e.contains("snapshot"), "{e}");
+}
+
+/// A GPU run's frames come from the device: frames every 5 steps read the state back no more
+/// often than a run without frames does (rows, checkpoints and the hash read it).
+#[test]
+fn gpu_frames_read_nothing_back() {
+    if !adapter_here() {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let mut reads = vec![];
+    for (name, every) in [("off", "0"), ("on", "5")] {
+        let dir = tmp.path().join(name);
+        let out = run_scene(
+            "configs/rotating_cylinder_small.toml",
+            &dir,
+            &[
+                "--quiet",
+                "--backend",
+                "gpu",
+                "--steps",
+                "40",
+                "--set",
+                "cylinder.resolution=40",
+                "--set",
+                &format!("output.frame_every={every}"),
+                "--set",
+                "output.frame_width=200",
+                "--set",
+                "output.fields=[\"species\", \"speed\", \"pressure\"]",
+            ],
+        );
+        assert_success(&out);
+        let m = json(dir.join("manifest.json"));
+        reads.push(
+            m["device_state_reads"]
+                .as_u64()
+                .expect("device_state_reads"),
+        );
+        if every != "0" {
+            assert_eq!(m["frames"]["frames_written"], 27, "{m}");
+        }
+    }
+    eprintln!(
+        "state reads without frames {}, with frames every 5 steps {}",
+        reads[0], reads[1]
+    );
+    assert_eq!(reads[0], reads[1]);
 }

@@ -79,6 +79,19 @@ pub trait Backend: Send {
     fn device(&self) -> Option<crate::device::Device> {
         None
     }
+    /// Where the state lives on a device: frames' splat inputs written there, so that frames
+    /// are drawn without reading the state back. None on the CPU.
+    fn frames(&self) -> Option<&dyn crate::device::DeviceFrames> {
+        None
+    }
+    /// Device memory the backend's buffers take (bytes; None on the CPU).
+    fn device_bytes(&self) -> Option<u64> {
+        None
+    }
+    /// How often the whole state was read back from a device (None on the CPU).
+    fn state_reads(&self) -> Option<u64> {
+        None
+    }
     /// The device adapter the backend computes on, e.g. "NVIDIA H100 (Vulkan, DiscreteGpu)";
     /// None on the CPU.
     fn adapter(&self) -> Option<String> {

@@ -8,13 +8,14 @@ use crate::analysis::diagnostics::{self, CellGrid, Diagnostics};
 use crate::colour::{self, Background, ColourMap};
 pub use crate::config::Field;
 use crate::config::OutputSection;
+use crate::device::{DeviceFrames, DeviceSplat, SplatRequest, SplatValue};
 use crate::output::frame_meta::{FrameMeta, Margins, FORMAT, VERSION};
 use crate::sph::state::{Kind, Snapshot};
 
 use super::annotate::{self, Annotation, Key, Ramp};
 use super::colormap;
 use super::draw::{self, Canvas};
-use super::splat::{Gpu, GpuParticle, Shade};
+use super::splat::{Gpu, GpuParticle, Shade, Splat};
 
 /// Frame settings resolved from `[output]`.
 #[derive(Clone, Debug)]
@@ -84,7 +85,16 @@ pub struct FrameContext<'a> {
     pub scene: &'a str,
     pub step: u64,
     pub time: f64,
-    pub snapshot: &'a Snapshot,
+    /// The step's host snapshot (id order), when one was read; fields whose diagnostics the
+    /// host computes (clusters, velocity arrows, the rotational force) need it.
+    pub snapshot: Option<&'a Snapshot>,
+    /// The solver's device, when its state lives there: the particles are then splatted from
+    /// its buffers, snapshot or not.
+    pub device: Option<&'a dyn DeviceFrames>,
+    /// Particles (fluid and wall).
+    pub particles: usize,
+    /// The solver's clusters and their forces with qκ (scenes with vortex dynamics).
+    pub vortices: Option<(&'a crate::vortex::VortexState, f64)>,
     /// Particle spacing and smoothing length (cm).
     pub dp: f64,
     pub h: f64,
@@ -111,6 +121,12 @@ impl FrameContext<'_> {
             cluster_min: settings.cluster_min,
         }
     }
+}
+
+/// Whether a field's diagnostics are computed on the host from a snapshot (so a frame of it
+/// needs one even where the particles are splatted from the solver's device).
+pub fn needs_snapshot(field: Field) -> bool {
+    matches!(field, Field::Cluster | Field::Velocity | Field::Forces)
 }
 
 /// Where the field of view lies: fixed at the first frame, so a movie does not jump.
@@ -220,38 +236,126 @@ pub fn render(
     settings: &FrameSettings,
     field: Field,
 ) -> Result<Frame, String> {
-    let diag = Diagnostics::new(ctx.snapshot, ctx.diagnostics_params(settings));
-    draw(gpu, ctx, &diag, view, settings, field)
+    let diag = ctx
+        .snapshot
+        .map(|s| Diagnostics::new(s, ctx.diagnostics_params(settings)));
+    draw(gpu, ctx, diag.as_ref(), view, settings, field)
 }
 
-/// Draws one field of `ctx` in `view`; clusters, circulation and the rotational force are read
-/// from `diag`, the diagnostics of the same snapshot.
+/// A frame's splat inputs: computed on the host from the snapshot, or written on the device.
+enum Inputs {
+    Host(Vec<GpuParticle>),
+    Device(DeviceSplat),
+}
+
+impl Inputs {
+    fn splat(&self) -> Splat<'_> {
+        match self {
+            Inputs::Host(p) => Splat::Host(p),
+            Inputs::Device(d) => Splat::Device(d),
+        }
+    }
+}
+
+/// The value of particle `k` of `s` in `value` (the host's mirror of shaders/sph/frames.wgsl).
+fn host_value(s: &Snapshot, k: usize, value: &SplatValue) -> f32 {
+    let kind = s.kind[k];
+    if kind == Kind::Wall
+        && matches!(
+            value,
+            SplatValue::Speed | SplatValue::Spin(_) | SplatValue::Pressure
+        )
+    {
+        return WALL_SENTINEL;
+    }
+    match value {
+        SplatValue::Species => species_code(kind),
+        SplatValue::Speed => s.vx[k].hypot(s.vy[k]) as f32,
+        SplatValue::Spin(w) => {
+            if kind == Kind::Superfluid {
+                0.0
+            } else {
+                *w as f32
+            }
+        }
+        SplatValue::Pressure => s.p[k] as f32,
+        SplatValue::Circulation(w) => {
+            if kind == Kind::Normal {
+                (2.0 * w * s.mass[k] / s.rho[k]) as f32
+            } else {
+                0.0
+            }
+        }
+        SplatValue::Slots(slots) => match kind {
+            Kind::Wall => 1.0,
+            Kind::Superfluid => 0.0,
+            Kind::Normal => slots[k] as f32,
+        },
+    }
+}
+
+/// The splat inputs of `value` in `view`: from the solver's device when it has one, else from
+/// the snapshot; with the fluid's smallest and largest value.
+fn inputs(
+    ctx: &FrameContext,
+    view: &View,
+    settings: &FrameSettings,
+    value: SplatValue,
+) -> Result<(Inputs, f64, f64), String> {
+    if let Some(dev) = ctx.device {
+        let d = dev.splat(&SplatRequest {
+            origin: (view.origin_x, view.origin_y),
+            cm_per_pixel: view.cm_per_pixel,
+            radius_factor: settings.radius_factor,
+            value,
+            wall_sentinel: WALL_SENTINEL,
+        })?;
+        let (lo, hi) = (d.lo, d.hi);
+        return Ok((Inputs::Device(d), lo, hi));
+    }
+    let s = ctx
+        .snapshot
+        .ok_or("a frame needs the particles: neither a snapshot nor a device holding them")?;
+    let (mut lo, mut hi) = (f64::MAX, f64::MIN);
+    let parts = (0..s.x.len())
+        .map(|k| {
+            let DVec2 { x, y } = view.to_px(s.x[k], s.y[k]);
+            let v = host_value(s, k, &value);
+            if s.kind[k].is_fluid() {
+                lo = lo.min(v as f64);
+                hi = hi.max(v as f64);
+            }
+            GpuParticle {
+                x: x as f32,
+                y: y as f32,
+                r: (settings.radius_factor * (s.mass[k] / s.rho[k] / std::f64::consts::PI).sqrt()
+                    / view.cm_per_pixel) as f32,
+                value: v,
+            }
+        })
+        .collect();
+    Ok((Inputs::Host(parts), lo, hi))
+}
+
+/// Draws one field of `ctx` in `view`; clusters, velocity arrows and the rotational force are
+/// read from `diag`, the diagnostics of the step's snapshot (needed only by those fields, see
+/// [`needs_snapshot`]).
 pub fn draw(
     gpu: &Gpu,
     ctx: &FrameContext,
-    diag: &Diagnostics,
+    diag: Option<&Diagnostics>,
     view: &View,
     settings: &FrameSettings,
     field: Field,
 ) -> Result<Frame, String> {
-    let s = ctx.snapshot;
-    let n = s.x.len();
-    let radius = |k: usize| {
-        settings.radius_factor * (s.mass[k] / s.rho[k] / std::f64::consts::PI).sqrt()
-            / view.cm_per_pixel
-    };
-    let make = |value: &dyn Fn(usize) -> f32| -> Vec<GpuParticle> {
-        (0..n)
-            .map(|k| {
-                let DVec2 { x, y } = view.to_px(s.x[k], s.y[k]);
-                GpuParticle {
-                    x: x as f32,
-                    y: y as f32,
-                    r: radius(k) as f32,
-                    value: value(k),
-                }
-            })
-            .collect()
+    let n = ctx.particles;
+    let need_diag = || {
+        diag.ok_or_else(|| {
+            format!(
+                "the {} frame needs the step's snapshot, which was not read",
+                field.name()
+            )
+        })
     };
     let background = settings.background;
     let fill = background.fill();
@@ -267,10 +371,10 @@ pub fn draw(
         Field::Vortex => {
             // member → (colour slot, vortex?) by tracking id; slot 0 superfluid, 1 wall, 255
             // normal particles outside every cluster
-            let mut slot = vec![255u8; n];
-            if let Some((v, qk)) = diag.vortices {
+            let mut slot = vec![255u32; n];
+            if let Some((v, qk)) = ctx.vortices {
                 for c in &v.clusters {
-                    let code = 2 + (c.id % 126) as u8 * 2 + u8::from(!c.is_vortex(qk));
+                    let code = 2 + (c.id % 126) as u32 * 2 + u32::from(!c.is_vortex(qk));
                     for &id in &c.ids {
                         if (id as usize) < n {
                             slot[id as usize] = code;
@@ -285,25 +389,21 @@ pub fn draw(
                 colours.push(full);
                 colours.push(dim);
             }
-            let parts = make(&|k| match s.kind[k] {
-                Kind::Wall => 1.0,
-                Kind::Superfluid => 0.0,
-                Kind::Normal => slot[k] as f32,
-            });
+            let (parts, _, _) = inputs(ctx, view, settings, SplatValue::Slots(slot))?;
             let mut lut = lut_of(&colours, fill);
             lut[255] = colormap::pack(colour::NORMAL);
-            let words = gpu.draw(
+            let words = gpu.draw_from(
                 view.width,
                 view.height,
-                &parts,
+                parts.splat(),
                 Shade::Categorical,
                 &lut,
                 bg,
             )?;
             let mut c = canvas_of(view, &words, fill);
             c.fade(fill, 0.7);
-            if let Some((v, qk)) = diag.vortices {
-                keys = vortex_marks(&mut c, v, qk, diag.params.dp, view, background);
+            if let Some((v, qk)) = ctx.vortices {
+                keys = vortex_marks(&mut c, v, qk, ctx.dp, view, background);
                 overlays.push("vortex_centres".to_string());
                 overlays.push("magnus_arrows".to_string());
                 overlays.push("interaction_arrows".to_string());
@@ -317,26 +417,44 @@ pub fn draw(
         }
         Field::Species | Field::Velocity | Field::Forces | Field::Cluster => {
             let (parts, lut) = if field == Field::Cluster {
-                let ids = diag.cluster_ids();
+                let ids = need_diag()?.cluster_ids();
+                let s = need_diag()?.snapshot;
                 let mut colours = vec![colour::SUPERFLUID, colour::WALL];
                 colours.extend((1..=253).map(colour::cluster_colour));
-                let parts = make(&|k| match s.kind[k] {
-                    Kind::Wall => 1.0,
-                    Kind::Superfluid => 0.0,
-                    // ids cycle through the 253 colours; unclustered normal particles stay normal
-                    Kind::Normal if ids[k] == 0 => 255.0,
-                    Kind::Normal => (2 + (ids[k] - 1) % 253) as f32,
-                });
+                // the clusters are the host's: their colours go with the snapshot's particles
+                let parts = (0..n)
+                    .map(|k| {
+                        let DVec2 { x, y } = view.to_px(s.x[k], s.y[k]);
+                        GpuParticle {
+                            x: x as f32,
+                            y: y as f32,
+                            r: (settings.radius_factor
+                                * (s.mass[k] / s.rho[k] / std::f64::consts::PI).sqrt()
+                                / view.cm_per_pixel) as f32,
+                            value: match s.kind[k] {
+                                Kind::Wall => 1.0,
+                                Kind::Superfluid => 0.0,
+                                // ids cycle through the 253 colours; unclustered normal
+                                // particles stay normal
+                                Kind::Normal if ids[k] == 0 => 255.0,
+                                Kind::Normal => (2 + (ids[k] - 1) % 253) as f32,
+                            },
+                        }
+                    })
+                    .collect();
                 let mut lut = lut_of(&colours, fill);
                 lut[255] = colormap::pack(colour::NORMAL);
-                (parts, lut)
+                (Inputs::Host(parts), lut)
             } else {
-                (make(&|k| species_code(s.kind[k])), species_lut)
+                (
+                    inputs(ctx, view, settings, SplatValue::Species)?.0,
+                    species_lut,
+                )
             };
-            let words = gpu.draw(
+            let words = gpu.draw_from(
                 view.width,
                 view.height,
-                &parts,
+                parts.splat(),
                 Shade::Categorical,
                 &lut,
                 bg,
@@ -345,14 +463,15 @@ pub fn draw(
             match field {
                 Field::Velocity => {
                     c.fade(fill, UNDERLAY_FADE);
-                    keys.push(velocity_arrows(&mut c, ctx, view, settings));
+                    let s = need_diag()?.snapshot;
+                    keys.push(velocity_arrows(&mut c, ctx, s, view, settings));
                     keys.push(Key::Note("arrow colour: speed".into()));
                     overlays.push("velocity_arrows".to_string());
                 }
                 Field::Forces => {
                     c.fade(fill, UNDERLAY_FADE);
-                    if diag.params.rotational.is_some() {
-                        keys = force_arrows(&mut c, diag, view, background);
+                    if ctx.rotational.is_some() {
+                        keys = force_arrows(&mut c, need_diag()?, view, background);
                         overlays.push("rotational_force_arrows".to_string());
                     } else {
                         keys.push(Key::Note(
@@ -363,7 +482,7 @@ pub fn draw(
                 Field::Cluster => {
                     keys.push(Key::Note(format!(
                         "{} clusters of ≥ {} particles (link {} dp)",
-                        diag.cluster_count(),
+                        need_diag()?.cluster_count(),
                         settings.cluster_min,
                         annotate::format_value(settings.cluster_link)
                     )));
@@ -405,20 +524,12 @@ pub fn draw(
             (scale, offset) = (None, None);
         }
         Field::Speed | Field::Spin | Field::Pressure => {
-            let value: Vec<f64> = (0..n)
-                .map(|k| match field {
-                    Field::Speed => s.vx[k].hypot(s.vy[k]),
-                    Field::Spin => {
-                        if s.kind[k] == Kind::Superfluid {
-                            0.0
-                        } else {
-                            ctx.spin
-                        }
-                    }
-                    _ => s.p[k],
-                })
-                .collect();
-            let fluid = || (0..n).filter(|&k| s.kind[k].is_fluid()).map(|k| value[k]);
+            let value = match field {
+                Field::Speed => SplatValue::Speed,
+                Field::Spin => SplatValue::Spin(ctx.spin),
+                _ => SplatValue::Pressure,
+            };
+            let (parts, flo, fhi) = inputs(ctx, view, settings, value)?;
             let (lo, hi) = match field {
                 Field::Speed => (
                     0.0,
@@ -430,12 +541,10 @@ pub fn draw(
                 ),
                 Field::Spin => (0.0, ctx.spin.max(1e-30)),
                 _ => {
-                    let lo = fluid().fold(f64::MAX, f64::min);
-                    let hi = fluid().fold(f64::MIN, f64::max);
-                    if lo < hi {
-                        (lo, hi)
+                    if flo < fhi {
+                        (flo, fhi)
                     } else {
-                        (lo - 1.0, lo + 1.0)
+                        (flo - 1.0, flo + 1.0)
                     }
                 }
             };
@@ -450,17 +559,10 @@ pub fn draw(
             for (k, l) in lut.iter_mut().enumerate() {
                 *l = colormap::pack(map.table()[k]);
             }
-            let parts = make(&|k| {
-                if s.kind[k] == Kind::Wall {
-                    WALL_SENTINEL
-                } else {
-                    value[k] as f32
-                }
-            });
-            let words = gpu.draw(
+            let words = gpu.draw_from(
                 view.width,
                 view.height,
-                &parts,
+                parts.splat(),
                 Shade::Map {
                     vmin: lo as f32,
                     vmax: hi as f32,
@@ -481,13 +583,12 @@ pub fn draw(
             (scale, offset) = (None, None);
         }
         Field::Circulation => {
-            let g = diag.circulation();
             let pa = view.cm_per_pixel * view.cm_per_pixel;
-            let parts = make(&|k| g[k] as f32);
-            let words = gpu.draw(
+            let (parts, _, _) = inputs(ctx, view, settings, SplatValue::Circulation(ctx.spin))?;
+            let words = gpu.draw_from(
                 view.width,
                 view.height,
-                &parts,
+                parts.splat(),
                 Shade::Density {
                     pixel_area: pa as f32,
                 },
@@ -635,7 +736,7 @@ fn finish(
             offset: fs.offset,
             kappa: ctx.kappa,
             radius_factor: settings.radius_factor,
-            particles: ctx.snapshot.x.len() as u64,
+            particles: ctx.particles as u64,
             colour_bar_px: 0,
             margin_px: m,
             background: settings.background.name().into(),
@@ -684,6 +785,7 @@ fn legend_room(view: &View) -> f64 {
 fn velocity_arrows(
     c: &mut Canvas,
     ctx: &FrameContext,
+    s: &Snapshot,
     view: &View,
     settings: &FrameSettings,
 ) -> Key {
@@ -691,7 +793,7 @@ fn velocity_arrows(
     let cell_px = view.width as f64 / nx as f64;
     let ny = (view.height as f64 / cell_px).ceil() as usize;
     let grid = diagnostics::velocity_grid(
-        ctx.snapshot,
+        s,
         &CellGrid {
             origin: (view.origin_x, view.origin_y),
             cell: cell_px * view.cm_per_pixel,

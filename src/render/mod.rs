@@ -74,19 +74,26 @@ impl Renderer {
         self.view = Some(view);
     }
 
-    /// Draws every listed field of `ctx`, its diagnostics read from `diag`, and writes PNG +
+    /// Draws every listed field of `ctx`, its diagnostics read from `diag` (the fields that
+    /// need them, `frame::needs_snapshot`), and writes PNG +
     /// sidecar atomically. A device failure is returned as `Ok(Err(message))` so the caller can go
     /// on without frames; a write failure is an error.
     pub fn write_all(
         &mut self,
         ctx: &FrameContext,
-        diag: &Diagnostics,
+        diag: Option<&Diagnostics>,
         dir: &Path,
     ) -> Result<std::result::Result<Vec<Written>, String>> {
         let t0 = Instant::now();
-        let view = *self
-            .view
-            .get_or_insert_with(|| View::fit(ctx.snapshot, ctx.dp, self.settings.width));
+        let view = match (self.view, ctx.snapshot) {
+            (Some(v), _) => v,
+            (None, Some(s)) => *self.view.insert(View::fit(s, ctx.dp, self.settings.width)),
+            (None, None) => {
+                return Ok(Err(
+                    "the first frame needs a snapshot or a fixed view".to_string()
+                ))
+            }
+        };
         let frames_dir = dir.join("frames");
         std::fs::create_dir_all(&frames_dir).map_err(crate::error::Error::io(&frames_dir))?;
         let mut written = Vec::new();

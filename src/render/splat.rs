@@ -33,6 +33,14 @@ pub struct GpuParticle {
     pub value: f32,
 }
 
+/// Where a frame's splat inputs are.
+#[derive(Clone, Copy)]
+pub enum Splat<'a> {
+    Host(&'a [GpuParticle]),
+    /// Written on this renderer's device by the solver (the same device, so no copy).
+    Device(&'a crate::device::DeviceSplat),
+}
+
 /// How pixels get their value.
 #[derive(Clone, Copy, Debug)]
 pub enum Shade {
@@ -143,26 +151,49 @@ impl Gpu {
         lut: &[u32; 256],
         background: u32,
     ) -> Result<Vec<u32>, String> {
+        self.draw_from(
+            width,
+            height,
+            Splat::Host(particles),
+            shade,
+            lut,
+            background,
+        )
+    }
+
+    /// As [`Gpu::draw`], from splat inputs on the host or already on this device (written there
+    /// by the solver, `crate::device::DeviceFrames`).
+    pub fn draw_from(
+        &self,
+        width: u32,
+        height: u32,
+        particles: Splat,
+        shade: Shade,
+        lut: &[u32; 256],
+        background: u32,
+    ) -> Result<Vec<u32>, String> {
+        let (count, rmax) = match particles {
+            Splat::Host(p) => (p.len(), p.iter().map(|p| p.r).fold(0.0f32, f32::max)),
+            Splat::Device(d) => (d.n as usize, d.rmax),
+        };
         let pixels = width as u64 * height as u64;
         if pixels == 0 {
             return Err("a frame needs at least one pixel".into());
         }
-        if pixels * 4 > self.max_buffer || particles.len() as u64 * 16 > self.max_buffer {
+        if pixels * 4 > self.max_buffer || count as u64 * 16 > self.max_buffer {
             return Err(format!(
-                "a {width}×{height} frame of {} particles exceeds the adapter's buffer limit of {} MiB",
-                particles.len(),
+                "a {width}×{height} frame of {count} particles exceeds the adapter's buffer limit of {} MiB",
                 self.max_buffer >> 20
             ));
         }
-        if particles.len() >= 1 << 24 {
+        if count >= 1 << 24 {
             return Err("the renderer draws at most 16.7 million particles".into());
         }
-        let rmax = particles.iter().map(|p| p.r).fold(0.0f32, f32::max);
         let tiles_per_side = ((2.0 * rmax + 2.0) / 32.0).ceil().max(1.0) as u32;
         if tiles_per_side * tiles_per_side > 65535 {
             return Err(format!("a disc radius of {rmax} px is too large to draw"));
         }
-        let groups = (particles.len() as u32).div_ceil(64).max(1);
+        let groups = (count as u32).div_ceil(64).max(1);
         let gx = groups.min(65535);
         let gy = groups.div_ceil(gx);
         let pgroups = (pixels as u32).div_ceil(256);
@@ -176,7 +207,7 @@ impl Gpu {
         let params = Params {
             width,
             height,
-            n: particles.len() as u32,
+            n: count as u32,
             mode,
             vmin,
             vmax,
@@ -207,7 +238,7 @@ impl Gpu {
             .cache
             .lock()
             .map_err(|_| "renderer state poisoned".to_string())?;
-        let np = particles.len().max(1) as u64;
+        let np = count.max(1) as u64;
         if !cache
             .as_ref()
             .is_some_and(|b| b.pixels == pixels && b.particles >= np)
@@ -215,12 +246,17 @@ impl Gpu {
             *cache = Some(self.buffers(pixels, np.next_power_of_two()));
         }
         let bufs = cache.as_ref().expect("just set");
-        if !particles.is_empty() {
-            self.queue
-                .write_buffer(&bufs.particles_buf, 0, bytemuck::cast_slice(particles));
+        if let Splat::Host(p) = particles {
+            if !p.is_empty() {
+                self.queue
+                    .write_buffer(&bufs.particles_buf, 0, bytemuck::cast_slice(p));
+            }
         }
         let (particles_buf, keys, counts, out, staging) = (
-            &bufs.particles_buf,
+            match particles {
+                Splat::Host(_) => &bufs.particles_buf,
+                Splat::Device(d) => &d.buffer,
+            },
             &bufs.keys,
             &bufs.counts,
             &bufs.out,
@@ -251,7 +287,7 @@ impl Gpu {
                 timestamp_writes: None,
             });
             pass.set_bind_group(0, &bind, &[]);
-            if !particles.is_empty() {
+            if count > 0 {
                 pass.set_pipeline(&self.splat);
                 pass.dispatch_workgroups(gx, gy, tiles_per_side * tiles_per_side);
             }

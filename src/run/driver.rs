@@ -94,22 +94,32 @@ impl Driver<'_> {
         if !(due.row || due.vtk || due.frames) {
             return Ok(None);
         }
-        let s = self.b.snapshot();
+        // a state on a device is read back only for what needs it: frames are splatted there
+        let read = due.row
+            || due.vtk
+            || (due.frames
+                && (self.b.frames().is_none()
+                    || self.observers.iter().any(|o| o.needs_snapshot_at_frames())));
+        let s = read.then(|| self.b.snapshot());
         let qk = self.b.params().vortex.as_ref().map(|v| v.q_kappa());
         // a copy: the observers borrow the driver mutably
         let vortices = self.b.vortices().cloned();
-        let diag = Diagnostics::new(&s, self.diagnostics_params())
-            .with_vortices(vortices.as_ref().zip(qk));
-        if due.row {
-            self.write_row(&diag)?;
-            if steady_test {
-                if let Some(t) = self.validation.steady(self.scene, &self.carried.history) {
-                    return Ok(Some(t));
+        let params = self.diagnostics_params();
+        let diag = s
+            .as_ref()
+            .map(|s| Diagnostics::new(s, params).with_vortices(vortices.as_ref().zip(qk)));
+        if let Some(diag) = &diag {
+            if due.row {
+                self.write_row(diag)?;
+                if steady_test {
+                    if let Some(t) = self.validation.steady(self.scene, &self.carried.history) {
+                        return Ok(Some(t));
+                    }
                 }
             }
-        }
-        if due.vtk {
-            vtk::write(self.dir, self.b.steps(), self.b.time(), &s)?;
+            if due.vtk {
+                vtk::write(self.dir, self.b.steps(), self.b.time(), diag.snapshot)?;
+            }
         }
         if due.frames {
             let mut at = Moment {
@@ -117,7 +127,11 @@ impl Driver<'_> {
                 dir: self.dir,
                 step: self.b.steps(),
                 time: self.b.time(),
-                diagnostics: &diag,
+                diagnostics: diag.as_ref(),
+                params,
+                device: self.b.frames(),
+                vortices: vortices.as_ref().zip(qk),
+                particles: self.b.len(),
                 frames: vec![],
             };
             for o in &mut self.observers {
@@ -160,7 +174,11 @@ impl Driver<'_> {
             dir: self.dir,
             step: row.step,
             time: row.time,
-            diagnostics: diag,
+            diagnostics: Some(diag),
+            params: diag.params,
+            device: self.b.frames(),
+            vortices: diag.vortices,
+            particles: self.b.len(),
             frames: vec![],
         };
         for o in &mut self.observers {

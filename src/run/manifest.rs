@@ -29,6 +29,11 @@ pub fn manifest(
         "backend": b.name(),
         "adapter": b.adapter(),
         "precision": b.precision(),
+        // reads of the whole state from the device (GPU backend): rows, VTK, checkpoints,
+        // detections and the hash; frames are splatted on the device (`frames_from`)
+        "device_state_reads": b.state_reads(),
+        "device_memory_bytes": b.device_bytes(),
+        "frames_from": if b.frames().is_some() { "device" } else { "host" },
         "threads": threads,
         "particles": b.len(),
         "fluid_particles": b.fluid_len(),

@@ -517,7 +517,19 @@ pub fn render_checkpoint(
     let params = driver::diagnostics_params(&scene, validation::of(scene.kind), b.as_ref());
     let qk = b.params().vortex.as_ref().map(|v| v.q_kappa());
     let diag = Diagnostics::new(&s, params).with_vortices(b.vortices().zip(qk));
-    let ctx = observers::frame_context(&scene, &diag, b.steps(), b.time());
-    let written = r.write_all(&ctx, &diag, dir)?.map_err(Error::Other)?;
+    let at = observers::Moment {
+        scene: &scene,
+        dir,
+        step: b.steps(),
+        time: b.time(),
+        diagnostics: Some(&diag),
+        params,
+        device: None,
+        vortices: diag.vortices,
+        particles: b.len(),
+        frames: vec![],
+    };
+    let ctx = observers::frame_context(&scene, &at);
+    let written = r.write_all(&ctx, Some(&diag), dir)?.map_err(Error::Other)?;
     Ok(written.into_iter().map(|w| w.path).collect())
 }

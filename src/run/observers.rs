@@ -7,14 +7,16 @@ use std::path::Path;
 use serde_json::json;
 
 use super::schedule::Schedule;
-use crate::analysis::diagnostics::Diagnostics;
+use crate::analysis::diagnostics::{self, Diagnostics};
 use crate::config::Scene;
+use crate::device::DeviceFrames;
 use crate::error::{Error, Result};
 use crate::output::metrics::Row;
 use crate::render::{FrameContext, FrameSettings, Renderer, View, Written};
 use crate::scenes;
 use crate::sph::state::Snapshot;
 use crate::telemetry::rerun_sink::{Sink, Target as RerunTarget};
+use crate::vortex::VortexState;
 
 /// One output step as the observers see it.
 pub struct Moment<'a> {
@@ -22,8 +24,17 @@ pub struct Moment<'a> {
     pub dir: &'a Path,
     pub step: u64,
     pub time: f64,
-    /// The step's snapshot and its diagnostics, shared by every observer.
-    pub diagnostics: &'a Diagnostics<'a>,
+    /// The step's snapshot and its diagnostics, shared by every observer, when one was read: at
+    /// every row, and at frame steps where an observer needs it or the state is on the host.
+    pub diagnostics: Option<&'a Diagnostics<'a>>,
+    /// What diagnostics are computed with (with a snapshot or not).
+    pub params: diagnostics::Params,
+    /// The solver's device, when its state lives there (frames are splatted from it).
+    pub device: Option<&'a dyn DeviceFrames>,
+    /// The solver's clusters and their forces with qκ, with vortex dynamics.
+    pub vortices: Option<(&'a VortexState, f64)>,
+    /// Particles (fluid and wall).
+    pub particles: usize,
     /// The frames drawn at this step, for observers after the renderer.
     pub frames: Vec<Written>,
 }
@@ -32,6 +43,8 @@ pub struct Moment<'a> {
 pub trait Observer {
     /// Whether it has anything to do at frame steps (a renderer that stopped has not).
     fn wants_frames(&self) -> bool;
+    /// Whether it needs the step's snapshot at frame steps even where the state is on a device.
+    fn needs_snapshot_at_frames(&self) -> bool;
     /// A row of metrics.csv was written; `columns` names its values.
     fn row(&mut self, _at: &Moment, _row: &Row, _columns: &[&str]) {}
     /// A frame step (`output.frame_every`). A write error stops the run; a device error should
@@ -82,19 +95,17 @@ pub fn initial_view(scene: &Scene) -> View {
     View::fit(&s, setup.params.dp, scene.output.frame_width as u32)
 }
 
-/// What a frame of `diag`'s snapshot is drawn with.
-pub fn frame_context<'a>(
-    scene: &'a Scene,
-    diag: &Diagnostics<'a>,
-    step: u64,
-    time: f64,
-) -> FrameContext<'a> {
-    let p = &diag.params;
+/// What a frame of the moment `at` is drawn with.
+pub fn frame_context<'a>(scene: &'a Scene, at: &Moment<'a>) -> FrameContext<'a> {
+    let p = &at.params;
     FrameContext {
         scene: &scene.name,
-        step,
-        time,
-        snapshot: diag.snapshot,
+        step: at.step,
+        time: at.time,
+        snapshot: at.diagnostics.map(|d| d.snapshot),
+        device: at.device,
+        particles: at.particles,
+        vortices: at.vortices,
         dp: p.dp,
         h: p.h,
         spin: p.spin,
@@ -146,12 +157,23 @@ impl Observer for Frames {
         matches!(self, Frames::On(_))
     }
 
+    fn needs_snapshot_at_frames(&self) -> bool {
+        match self {
+            Frames::On(r) => r
+                .settings
+                .fields
+                .iter()
+                .any(|&f| crate::render::frame::needs_snapshot(f)),
+            _ => false,
+        }
+    }
+
     /// Renders the scene's fields; a device failure turns frames off with a warning.
     fn frame(&mut self, at: &mut Moment) -> Result<()> {
         let Frames::On(r) = self else {
             return Ok(());
         };
-        let ctx = frame_context(at.scene, at.diagnostics, at.step, at.time);
+        let ctx = frame_context(at.scene, at);
         match r.write_all(&ctx, at.diagnostics, at.dir)? {
             Ok(written) => at.frames = written,
             Err(e) => {
@@ -207,6 +229,11 @@ impl Observer for Rerun {
         self.state_at_frames
     }
 
+    /// The recording logs the particle state at frame steps.
+    fn needs_snapshot_at_frames(&self) -> bool {
+        self.state_at_frames
+    }
+
     fn row(&mut self, at: &Moment, row: &Row, columns: &[&str]) {
         self.sink.time(row.step, row.time);
         let common = [
@@ -222,14 +249,16 @@ impl Observer for Rerun {
         {
             self.sink.scalar(name, *v);
         }
-        if !self.state_at_frames {
-            self.sink.state(at.diagnostics);
+        if let (false, Some(d)) = (self.state_at_frames, at.diagnostics) {
+            self.sink.state(d);
         }
     }
 
     fn frame(&mut self, at: &mut Moment) -> Result<()> {
         self.sink.time(at.step, at.time);
-        self.sink.state(at.diagnostics);
+        if let Some(d) = at.diagnostics {
+            self.sink.state(d);
+        }
         for w in &at.frames {
             self.sink.frame(w.field.name(), w.png.clone());
         }

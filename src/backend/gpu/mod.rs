@@ -20,6 +20,7 @@
 //! The `contour` reading of Γ needs the superfluid's velocity field around each cluster: with it
 //! the whole state is read back every step.
 
+mod frames;
 mod params;
 
 pub use params::Params;
@@ -243,6 +244,47 @@ struct Buffers {
     vrec: wgpu::Buffer,
     vrec_read: wgpu::Buffer,
     vacc: wgpu::Buffer,
+    /// Bytes of all of them.
+    bytes: u64,
+}
+
+/// Device memory (bytes) the solver's buffers take for `n` particles in `ncells` cells with
+/// `member_cap` possible vortex members and lists `list_width` wide: the sum of what
+/// `GpuBackend::buffers` and the frames' splatter allocate (a test checks the two agree), known
+/// before anything is allocated.
+fn device_bytes(n: usize, ncells: u32, member_cap: usize, list_width: u32, part_slots: u32) -> u64 {
+    let r = |b: u64| b.max(16).next_multiple_of(16);
+    let n = n as u64;
+    let cells = ncells as u64 + 1;
+    let m = member_cap as u64;
+    let mut scan = 0;
+    let mut len = cells as u32;
+    loop {
+        let blocks = len.div_ceil(SCAN_BLOCK);
+        scan += 16 + r(blocks as u64 * 4);
+        if blocks <= 1 {
+            break;
+        }
+        len = blocks;
+    }
+    let lists: u64 = (0..NBR_PARTS as u64)
+        .map(|k| {
+            let slots = (list_width as u64 + 1).saturating_sub(k * part_slots as u64);
+            r(n * slots.min(part_slots as u64) * 4)
+        })
+        .sum();
+    r(std::mem::size_of::<Params>() as u64)
+        + 9 * r(n * 16)
+        + 2 * r(n * 8)
+        + 3 * r(n * 4)
+        + lists
+        + 3 * r(cells * 4)
+        + 2 * r(16)
+        + scan
+        + r((m + 1) * 4)
+        + 2 * r(m * MEMBER_BYTES)
+        + r(m * 8)
+        + frames::Splatter::bytes(n as usize)
 }
 
 /// Bytes of one member record (`Member` in shaders/vortex/sample.wgsl).
@@ -328,6 +370,12 @@ pub struct GpuBackend {
     members: u32,
     /// Timestamp queries, where the adapter has them (profiling only).
     stamps: Option<Stamps>,
+    /// Frames' splat inputs written from the solver's buffers.
+    splatter: frames::Splatter,
+    /// Device bytes estimated before allocating (`device_bytes`).
+    estimate: u64,
+    /// Reads of the whole state back to the host (snapshots, checkpoints, hashes, detections).
+    state_reads: std::sync::atomic::AtomicU64,
 }
 
 /// Timestamps at the start and end of every compute pass of a profiled step, by stage.
@@ -436,6 +484,12 @@ impl GpuBackend {
         Ok(b)
     }
 
+    /// Device bytes the buffers were estimated to take before they were allocated (a test
+    /// checks it against what was allocated, `Backend::device_bytes`).
+    pub fn memory_estimate(&self) -> u64 {
+        self.estimate
+    }
+
     /// Whether the adapter is a software one (lavapipe, llvmpipe, WARP).
     pub fn is_software(&self) -> bool {
         self.dev.is_software()
@@ -510,7 +564,18 @@ impl GpuBackend {
         } else {
             0
         };
+        // what the buffers take, known before they are allocated; an adapter that cannot hold
+        // them refuses the run here (wgpu reports no device-memory size to check against)
+        let bytes = device_bytes(n, ncells, member_cap, list_width, part_slots);
+        let scope = dev.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let b = Self::buffers(&dev.device, n, ncells, member_cap, list_width, part_slots);
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(crate::Error::Refused(format!(
+                "{n} particles need {:.1} MiB of device memory for the GPU solver, which the adapter {} could not allocate ({e}); lower the resolution or use `--backend cpu`",
+                bytes as f64 / 1048576.0,
+                dev.describe()
+            )));
+        }
         // wall reference positions relative to the rotation centre, by id (f64 → f32 once)
         let (cx, cy) = match params.wall_motion {
             crate::sph::params::WallMotion::Rotating { cx, cy, .. } => (cx, cy),
@@ -702,6 +767,7 @@ impl GpuBackend {
             scan.push((block, add));
             data = sums;
         }
+        let splatter = frames::Splatter::new(&dev.device, &b, n);
         Ok(GpuBackend {
             params,
             base,
@@ -720,6 +786,9 @@ impl GpuBackend {
             vortex: None,
             members: 0,
             stamps: None,
+            splatter,
+            estimate: bytes,
+            state_reads: Default::default(),
         })
     }
 
@@ -732,10 +801,13 @@ impl GpuBackend {
         part_slots: u32,
     ) -> Buffers {
         use wgpu::BufferUsages as U;
+        let total = std::cell::Cell::new(0u64);
         let buf = |label: &str, size: u64, usage: U| {
+            let size = size.max(16).next_multiple_of(16);
+            total.set(total.get() + size);
             d.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
-                size: size.max(16).next_multiple_of(16),
+                size,
                 usage,
                 mapped_at_creation: false,
             })
@@ -756,13 +828,14 @@ impl GpuBackend {
                     usage: U::UNIFORM,
                 },
             );
+            total.set(total.get() + 16);
             levels.push((uniform, buf("scan sums", blocks as u64 * 4, st), len));
             if blocks <= 1 {
                 break;
             }
             len = blocks;
         }
-        Buffers {
+        let b = Buffers {
             params: buf(
                 "params",
                 std::mem::size_of::<Params>() as u64,
@@ -800,6 +873,11 @@ impl GpuBackend {
                 U::MAP_READ | U::COPY_DST,
             ),
             vacc: buf("member accelerations", member_cap as u64 * 8, st),
+            bytes: 0,
+        };
+        Buffers {
+            bytes: total.get(),
+            ..b
         }
     }
 
@@ -833,6 +911,8 @@ impl GpuBackend {
 
     /// Reads the state back (internal order).
     pub fn download(&self) -> Particles<f32> {
+        self.state_reads
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let n = self.n as u64;
         let parts: [(&wgpu::Buffer, u64); 6] = [
             (&self.b.pv, n * 16),
@@ -1233,6 +1313,15 @@ impl GpuBackend {
     }
 }
 
+impl crate::device::DeviceFrames for GpuBackend {
+    fn splat(
+        &self,
+        request: &crate::device::SplatRequest,
+    ) -> Result<crate::device::DeviceSplat, String> {
+        self.splatter.splat(&self.dev, self.n, request)
+    }
+}
+
 /// Maps a MAP_READ buffer and returns its words (then unmaps it).
 fn map_words(d: &wgpu::Device, buf: &wgpu::Buffer) -> Result<Vec<u32>, String> {
     let (tx, rx) = mpsc::channel();
@@ -1336,6 +1425,18 @@ impl Backend for GpuBackend {
 
     fn device(&self) -> Option<crate::device::Device> {
         Some(self.dev.clone())
+    }
+
+    fn frames(&self) -> Option<&dyn crate::device::DeviceFrames> {
+        Some(self)
+    }
+
+    fn device_bytes(&self) -> Option<u64> {
+        Some(self.b.bytes + frames::Splatter::bytes(self.n))
+    }
+
+    fn state_reads(&self) -> Option<u64> {
+        Some(self.state_reads.load(std::sync::atomic::Ordering::Relaxed))
     }
 
     fn set_profile(&mut self, on: bool) -> bool {
