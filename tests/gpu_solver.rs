@@ -218,6 +218,14 @@ fn vortex_parity(circulation: &str) {
         c.step().unwrap();
         g.step().unwrap();
     }
+    // detections read only the normal particles' records back; the contour reading needs the
+    // superfluid's field, so the whole state, every step
+    let reads = g.state_reads().unwrap();
+    if circulation == "contour" {
+        assert!(reads >= 60, "{reads}");
+    } else {
+        assert_eq!(reads, 0, "{circulation}: the whole state was read back");
+    }
     let (vc, vg) = (c.vortices().unwrap(), g.vortices().unwrap());
     eprintln!(
         "{circulation}: clusters: CPU {} GPU {}; detections {} {}",

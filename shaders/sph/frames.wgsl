@@ -49,12 +49,35 @@ fn order_key(f: f32) -> u32 {
     return b | 0x80000000u;
 }
 
+// The group's share of `stats`, reduced in work-group memory first so that the device-wide
+// atomics see one update a group, not one a particle.
+var<workgroup> local: array<atomic<u32>, 3>;
+
 @compute @workgroup_size(64)
-fn particles(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = gid.y * groups.x * 64u + gid.x;
-    if (i >= F.n) {
-        return;
+fn particles(
+    @builtin(global_invocation_id) gid: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(num_workgroups) groups: vec3<u32>,
+) {
+    if (lid == 0u) {
+        atomicStore(&local[0], 0u);
+        atomicStore(&local[1], 0xFFFFFFFFu);
+        atomicStore(&local[2], 0u);
     }
+    workgroupBarrier();
+    let i = gid.y * groups.x * 64u + gid.x;
+    if (i < F.n) {
+        splat_one(i);
+    }
+    workgroupBarrier();
+    if (lid == 0u) {
+        atomicMax(&stats[0], atomicLoad(&local[0]));
+        atomicMin(&stats[1], atomicLoad(&local[1]));
+        atomicMax(&stats[2], atomicLoad(&local[2]));
+    }
+}
+
+fn splat_one(i: u32) {
     let p = pv[i];
     let a = attr[i];
     let kind = a.y;
@@ -86,9 +109,9 @@ fn particles(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     }
     let r = F.radius_factor * sqrt(mass / rho / PI) * F.inv_cpp;
     out[a.z] = Splat((p.x - F.ox) * F.inv_cpp, (F.oy - p.y) * F.inv_cpp, r, value);
-    atomicMax(&stats[0], bitcast<u32>(max(r, 0.0)));
+    atomicMax(&local[0], bitcast<u32>(max(r, 0.0)));
     if (kind != WALL) {
-        atomicMin(&stats[1], order_key(value));
-        atomicMax(&stats[2], order_key(value));
+        atomicMin(&local[1], order_key(value));
+        atomicMax(&local[2], order_key(value));
     }
 }

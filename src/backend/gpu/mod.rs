@@ -9,8 +9,9 @@
 //! back on demand (snapshots, checkpoints, hashes). Every kernel is a gather, so no float atomics
 //! are needed and a run is deterministic on a given adapter.
 //!
-//! Vortex dynamics: the detection stays on the CPU. At a detection step the state is read back
-//! and the clusters found as on the CPU backend; their member ids go to the device. Every step
+//! Vortex dynamics: the detection stays on the CPU. At a detection step the device compacts the
+//! normal particles' ids, positions and masses (`shaders/vortex/normals.wgsl`), only those come
+//! back, and the clusters are found by the CPU backend's code; their member ids go to the device. Every step
 //! the device gathers each member's record (`shaders/vortex/sample.wgsl`: position, velocity,
 //! mass, density, its superfluid neighbours' velocity sum and count, the curl), only those records
 //! come back, the host computes Γ, the centres and the forces (`vortex::Dynamics::forces`, the
@@ -19,6 +20,11 @@
 //!
 //! The `contour` reading of Γ needs the superfluid's velocity field around each cluster: with it
 //! the whole state is read back every step.
+//!
+//! Frames are splatted from the solver's buffers (`frames.rs`, `shaders/sph/frames.wgsl`) by the
+//! renderer on the same device; the state is read back only for rows, VTK, checkpoints, the
+//! hash, and the frames whose diagnostics the host computes (clusters, velocity arrows, the
+//! rotational force).
 
 mod frames;
 mod params;
@@ -79,6 +85,10 @@ pub const SHADERS: &[(&str, &str)] = &[
     (
         "vortex/apply",
         include_str!("../../../shaders/vortex/apply.wgsl"),
+    ),
+    (
+        "vortex/normals",
+        include_str!("../../../shaders/vortex/normals.wgsl"),
     ),
 ];
 
@@ -203,6 +213,7 @@ struct Kernels {
     index_ids: Kernel,
     sample: Kernel,
     apply: Kernel,
+    normals: Kernel,
 }
 
 /// The device buffers.
@@ -244,6 +255,12 @@ struct Buffers {
     vrec: wgpu::Buffer,
     vrec_read: wgpu::Buffer,
     vacc: wgpu::Buffer,
+    /// Detection steps: the normal particles' (id, x, y, mass) and their count, with read-back
+    /// copies.
+    normals: wgpu::Buffer,
+    normals_read: wgpu::Buffer,
+    normals_count: wgpu::Buffer,
+    normals_count_read: wgpu::Buffer,
     /// Bytes of all of them.
     bytes: u64,
 }
@@ -284,6 +301,8 @@ fn device_bytes(n: usize, ncells: u32, member_cap: usize, list_width: u32, part_
         + r((m + 1) * 4)
         + 2 * r(m * MEMBER_BYTES)
         + r(m * 8)
+        + 2 * r(m * 16)
+        + 2 * 16
         + frames::Splatter::bytes(n as usize)
 }
 
@@ -734,7 +753,20 @@ impl GpuBackend {
             ]],
             ["apply"],
         );
+        let [normals] = pass_kernels(
+            d,
+            "vortex/normals",
+            &[&[
+                (&b.params, U),
+                (&b.pv, R),
+                (&b.attr, R),
+                (&b.normals_count, W),
+                (&b.normals, W),
+            ]],
+            ["gather_normals"],
+        );
         let k = Kernels {
+            normals,
             density,
             pressure,
             walls,
@@ -873,6 +905,14 @@ impl GpuBackend {
                 U::MAP_READ | U::COPY_DST,
             ),
             vacc: buf("member accelerations", member_cap as u64 * 8, st),
+            normals: buf("normal particles", member_cap as u64 * 16, st),
+            normals_read: buf(
+                "normal particles read",
+                member_cap as u64 * 16,
+                U::MAP_READ | U::COPY_DST,
+            ),
+            normals_count: buf("normal count", 16, st),
+            normals_count_read: buf("normal count read", 16, U::MAP_READ | U::COPY_DST),
             bytes: 0,
         };
         Buffers {
@@ -1170,6 +1210,50 @@ impl GpuBackend {
         Ok((v2, a2, bad))
     }
 
+    /// The normal particles alone (ids, positions, masses, in id order), gathered on the device:
+    /// what the detection reads, a sixth of the fluid's records and a fifth of their bytes.
+    fn normal_particles(&self) -> Result<Particles<f32>, crate::Error> {
+        let dev = &self.dev;
+        dev.queue
+            .write_buffer(&self.b.normals_count, 0, bytemuck::cast_slice(&[0u32; 4]));
+        let mut enc = dev
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+        {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("normal particles"),
+                timestamp_writes: None,
+            });
+            Self::dispatch(&mut pass, &self.k.normals, self.n as u32);
+        }
+        enc.copy_buffer_to_buffer(&self.b.normals_count, 0, &self.b.normals_count_read, 0, 16);
+        dev.queue.submit([enc.finish()]);
+        let count = map_words(&dev.device, &self.b.normals_count_read)
+            .map_err(crate::Error::Other)?[0] as u64;
+        let words = if count > 0 {
+            let mut enc = dev
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+            enc.copy_buffer_to_buffer(&self.b.normals, 0, &self.b.normals_read, 0, count * 16);
+            dev.queue.submit([enc.finish()]);
+            map_words(&dev.device, &self.b.normals_read).map_err(crate::Error::Other)?
+        } else {
+            vec![]
+        };
+        let mut recs: Vec<[u32; 4]> = words[..count as usize * 4]
+            .chunks_exact(4)
+            .map(|w| [w[0], w[1], w[2], w[3]])
+            .collect();
+        recs.sort_unstable_by_key(|r| r[0]);
+        let mut p = Particles::<f32>::default();
+        for r in &recs {
+            let f = |w: u32| f32::from_bits(w) as f64;
+            p.push(Kind::Normal, f(r[1]), f(r[2]), 0.0, 0.0, f(r[3]), 1.0);
+            *p.id.last_mut().expect("pushed") = r[0];
+        }
+        Ok(p)
+    }
+
     /// Writes the member ids of the clusters (in cluster order) to the device.
     fn upload_members(&mut self) {
         let Some(state) = &self.vortex else { return };
@@ -1195,11 +1279,18 @@ impl GpuBackend {
         // the whole state, when this step reads it (a detection; the `contour` reading)
         let mut full = None;
         let detected = d.detects_at(self.steps);
+        let contour = vp.circulation == crate::sph::params::Circulation::Contour;
         if detected {
             let t0 = Instant::now();
-            let p = self.download();
-            d.detect(&p, self.steps, &mut state);
-            full = Some(p);
+            if contour {
+                // the Voronoi cells' edges need every fluid particle
+                let p = self.download();
+                d.detect(&p, self.steps, &mut state);
+                full = Some(p);
+            } else {
+                let p = self.normal_particles()?;
+                d.detect(&p, self.steps, &mut state);
+            }
             *self.timers.stages.entry("vortex_detect").or_default() += t0.elapsed();
         }
         let t0 = Instant::now();
@@ -1263,8 +1354,7 @@ impl GpuBackend {
             });
         }
         // the `contour` reading needs the superfluid's velocity field: the whole state then
-        let full = (vp.circulation == crate::sph::params::Circulation::Contour)
-            .then(|| full.unwrap_or_else(|| self.download()));
+        let full = contour.then(|| full.unwrap_or_else(|| self.download()));
         let state = self.vortex.as_mut().expect("vortex state");
         match full {
             Some(full) => {
