@@ -687,3 +687,64 @@ fn gpu_frames_read_nothing_back() {
     );
     assert_eq!(reads[0], reads[1]);
 }
+
+/// Two-fluid conservation on the device: with the wall stopped and every term that couples the
+/// fluid to the wall off, a counterflow (superfluid turning, normal fluid at rest) keeps its total
+/// angular momentum Σ m (r × v) while mutual friction moves it from one species to the other, as
+/// on the CPU (`tests/two_fluid_terms.rs`), and the normal fluid gains what the CPU's f32 run
+/// gives it.
+#[test]
+fn friction_moves_angular_momentum_between_species_on_the_device() {
+    const CYL: &str = "[scene]\nkind = \"rotating_cylinder\"\n[cylinder]\nresolution = 24\n[helium]\nrho_s_fraction = 0.834\nkappa = 0.001\n";
+    let sc = scene(
+        CYL,
+        &[
+            "cylinder.initial_state=\"rigid\"",
+            "cylinder.wall_omega=0",
+            "two_fluid.wall_friction=false",
+            "two_fluid.interface_model=\"none\"",
+            "physics.viscosity=false",
+            "physics.rotational_force=false",
+            "sph.riemann=false",
+            "sph.collision=false",
+        ],
+    );
+    let mut setup = scenes::build::<f32>(&sc);
+    for i in 0..setup.particles.len() {
+        if setup.particles.kind[i] == he4sph::sph::state::Kind::Normal {
+            setup.particles.vx[i] = 0.0;
+            setup.particles.vy[i] = 0.0;
+        }
+    }
+    let mut c = CpuBackend::new(setup.params.clone(), setup.particles.clone()).unwrap();
+    let mut g = match GpuBackend::new(setup.params, setup.particles) {
+        Ok(g) => g,
+        Err(e) => {
+            peer(false, &format!("a wgpu adapter for the GPU solver ({e})"));
+            return;
+        }
+    };
+    let species = |s: &Snapshot, kind: Option<he4sph::sph::state::Kind>| {
+        (0..s.x.len())
+            .filter(|&i| s.kind[i].is_fluid() && kind.is_none_or(|k| s.kind[i] == k))
+            .map(|i| s.mass[i] * (s.x[i] * s.vy[i] - s.y[i] * s.vx[i]))
+            .sum::<f64>()
+    };
+    let normal = Some(he4sph::sph::state::Kind::Normal);
+    let s0 = g.snapshot();
+    let (l0, n0) = (species(&s0, None), species(&s0, normal));
+    while g.time() < 0.2 {
+        g.step().unwrap();
+        c.step().unwrap();
+    }
+    let (sg, sc) = (g.snapshot(), c.snapshot());
+    let (l, n) = (species(&sg, None), species(&sg, normal));
+    let n_cpu = species(&sc, normal);
+    eprintln!("GPU: L {l0:e} → {l:e}; normal {n0:e} → {n:e} (CPU f32 {n_cpu:e})");
+    assert!(n > 0.05 * l0, "friction moved too little: {n:e} of {l0:e}");
+    assert!(((l - l0) / l0).abs() < 0.01, "L {l0:e} → {l:e}");
+    assert!(
+        ((n - n_cpu) / n_cpu).abs() < 1e-3,
+        "normal fluid's L {n:e} against the CPU's {n_cpu:e}"
+    );
+}
