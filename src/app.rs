@@ -106,8 +106,12 @@ fn rerun_target(a: &crate::cli::RerunArgs) -> crate::telemetry::rerun_sink::Targ
     }
 }
 
-/// Prints the one-line summary of a finished run and its validation numbers.
+/// Prints the one-line summary of a finished run and its validation numbers (rank 0 alone over
+/// several MPI ranks).
 fn report(s: &RunSummary) {
+    if !crate::run::ranks::is_root() {
+        return;
+    }
     println!(
         "{}: {} after {} steps, t = {:.4} s, {:.1} s wall, {:.3e} particle-steps/s ({} particles)",
         s.dir.display(),

@@ -5,13 +5,15 @@ use clap::Parser;
 fn main() -> ExitCode {
     private_runtime_dir();
     let cli = he4sph::cli::Cli::parse();
-    match he4sph::app::dispatch(cli) {
+    let code = match he4sph::app::dispatch(cli) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(e.exit_code())
         }
-    }
+    };
+    he4sph::run::ranks::finish();
+    code
 }
 
 /// Mesa's Vulkan and GL drivers print "XDG_RUNTIME_DIR is invalid or not set" on headless

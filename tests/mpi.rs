@@ -1,6 +1,8 @@
-//! MPI (issue 13, first part): `sweep` under `mpirun` spreads its points over the ranks and writes
-//! the same table and the same runs as one process; `run` started as several ranks, and any use of
-//! ranks in a build without the `mpi` feature, are refused with exit 2 saying what to do.
+//! MPI (issue 13): `run` and `resume` under `mpirun` split one scene over the ranks (domain
+//! decomposition) and end on one process's state bit for bit, a checkpoint written on 4 ranks
+//! resumes on 1 and 2, a killed rank leaves a usable checkpoint; `sweep` under `mpirun` spreads its
+//! points over the ranks and writes the same table and the same runs as one process; any use of
+//! ranks in a build without the `mpi` feature is refused with exit 2 saying what to do.
 
 mod common;
 use common::*;
@@ -26,10 +28,13 @@ fn stable_columns(csv: &str) -> Vec<String> {
         .collect()
 }
 
-/// `he4sph run` under a launcher of two ranks (its environment, without mpirun) is refused, and
-/// `sweep` too in a build without MPI, each naming what to do.
+/// In a build without MPI, `he4sph run` under a launcher of two ranks (its environment, without
+/// mpirun) is refused, and `sweep` too, each naming what to do.
 #[test]
 fn several_ranks_are_refused_with_what_to_do() {
+    if cfg!(feature = "mpi") {
+        return;
+    }
     let tmp = tempfile::tempdir().unwrap();
     let out = he4sph()
         .env("OMPI_COMM_WORLD_SIZE", "2")
@@ -175,4 +180,314 @@ fn calibrate_over_ranks_matches_one_process() {
     assert_eq!(rows2, rows1);
     // the one-process exit code (2 when the two plateaus are equal), or mpirun's report of it
     assert_eq!(code1 == Some(0), code2 == Some(0), "{code1:?} {code2:?}");
+}
+
+/// `mpirun` with `n` ranks (oversubscribed) running he4sph with `args`.
+#[cfg(feature = "mpi")]
+fn mpirun(n: u32, args: &[&str]) -> std::process::Command {
+    let mut c = std::process::Command::new("mpirun");
+    c.env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .args(["-np", &n.to_string(), "--oversubscribe"])
+        .arg(env!("CARGO_BIN_EXE_he4sph"))
+        .args(args);
+    c
+}
+
+/// `run` of a scene as 1, 2 and 4 ranks: the same final state, bit for bit, and the same
+/// metrics.csv; the cavity and the small rotating cylinder (moving walls, two fluids, re-sorts
+/// and re-decompositions on the way), in f64 and in f32.
+#[cfg(feature = "mpi")]
+#[test]
+fn run_over_ranks_matches_one_process() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cases: [(&str, &[&str]); 3] = [
+        (
+            "configs/cavity_re100.toml",
+            &["--set", "cavity.resolution=40", "--steps", "160"],
+        ),
+        (
+            "configs/rotating_cylinder_small.toml",
+            &[
+                "--set",
+                "cylinder.resolution=40",
+                "--steps",
+                "400",
+                "--set",
+                "sph.resort_every=1000000",
+            ],
+        ),
+        (
+            "configs/rotating_cylinder_small.toml",
+            &[
+                "--set",
+                "cylinder.resolution=40",
+                "--steps",
+                "200",
+                "--precision",
+                "f32",
+            ],
+        ),
+    ];
+    for (k, (scene, extra)) in cases.iter().enumerate() {
+        let mut args: Vec<&str> = vec![
+            "run",
+            "--quiet",
+            "--threads",
+            "1",
+            "--set",
+            "output.frame_every=0",
+        ];
+        args.extend_from_slice(extra);
+        let one = tmp.path().join(format!("{k}-one"));
+        let out = he4sph()
+            .args(&args)
+            .arg(root(scene))
+            .arg("-o")
+            .arg(&one)
+            .output()
+            .unwrap();
+        assert_success(&out);
+        let reference = json(one.join("manifest.json"))["final_state_sha256"].clone();
+        let metrics = std::fs::read_to_string(one.join("metrics.csv")).unwrap();
+        for n in [2, 4] {
+            let dir = tmp.path().join(format!("{k}-np{n}"));
+            let out = mpirun(n, &args)
+                .arg(root(scene))
+                .arg("-o")
+                .arg(&dir)
+                .output()
+                .expect("mpirun on PATH");
+            assert_success(&out);
+            let m = json(dir.join("manifest.json"));
+            assert_eq!(
+                m["final_state_sha256"], reference,
+                "{scene} {extra:?} on {n} ranks"
+            );
+            assert_eq!(m["decomposition"]["ranks"], n);
+            assert!(
+                m["decomposition"]["halo_particles"].as_u64().unwrap() > 0,
+                "{m}"
+            );
+            assert_eq!(
+                std::fs::read_to_string(dir.join("metrics.csv")).unwrap(),
+                metrics,
+                "{scene} on {n} ranks: metrics.csv"
+            );
+        }
+    }
+}
+
+/// A checkpoint written by 4 ranks holds one process's state: resumed on 1 and on 2 ranks, the
+/// run ends on the uninterrupted run's state.
+#[cfg(feature = "mpi")]
+#[test]
+fn checkpoint_on_four_ranks_resumes_on_one_and_two() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = tmp.path().join("four");
+    let args = [
+        "run",
+        "--quiet",
+        "--threads",
+        "1",
+        "--set",
+        "cylinder.resolution=40",
+        "--set",
+        "output.frame_every=0",
+        "--set",
+        "output.checkpoint_every=100",
+        "--steps",
+        "300",
+    ];
+    let out = mpirun(4, &args)
+        .arg(root("configs/rotating_cylinder_small.toml"))
+        .arg("-o")
+        .arg(&a)
+        .output()
+        .unwrap();
+    assert_success(&out);
+    let reference = json(a.join("manifest.json"))["final_state_sha256"].clone();
+    for (name, ranks) in [("one", 1), ("two", 2)] {
+        let d = tmp.path().join(name);
+        copy_dir(&a, &d);
+        std::fs::remove_file(d.join("checkpoints/checkpoint_000000000300.bin")).unwrap();
+        let out = if ranks == 1 {
+            he4sph()
+                .arg("resume")
+                .arg(&d)
+                .arg("--quiet")
+                .output()
+                .unwrap()
+        } else {
+            mpirun(2, &["resume", "--quiet"]).arg(&d).output().unwrap()
+        };
+        assert_success(&out);
+        let m = json(d.join("manifest.json"));
+        assert_eq!(m["steps"], 300);
+        assert_eq!(
+            m["final_state_sha256"], reference,
+            "resumed on {ranks} ranks"
+        );
+    }
+}
+
+#[cfg(feature = "mpi")]
+fn copy_dir(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap().flatten() {
+        let t = to.join(e.file_name());
+        if e.path().is_dir() {
+            copy_dir(&e.path(), &t);
+        } else {
+            std::fs::copy(e.path(), t).unwrap();
+        }
+    }
+}
+
+/// A rank killed mid-run ends the job (mpirun names the rank and the signal) and the run's last
+/// checkpoint resumes, as one process, to the state of a run that was never interrupted.
+#[cfg(feature = "mpi")]
+#[test]
+fn a_killed_rank_ends_the_job_and_the_checkpoint_resumes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = tmp.path().join("killed");
+    let sets = [
+        "--set",
+        "cylinder.resolution=40",
+        "--set",
+        "output.frame_every=0",
+        "--set",
+        "output.checkpoint_every=50",
+    ];
+    let mut args = vec!["run", "--quiet", "--threads", "1", "--steps", "100000"];
+    args.extend_from_slice(&sets);
+    let child = mpirun(2, &args)
+        .arg(root("configs/rotating_cylinder_small.toml"))
+        .arg("-o")
+        .arg(&a)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // rank 1 runs in a scratch directory named after its process id
+    let t0 = std::time::Instant::now();
+    let pid = loop {
+        assert!(
+            t0.elapsed().as_secs() < 120,
+            "no second checkpoint or no rank 1"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(200));
+        let checkpoints = std::fs::read_dir(a.join("checkpoints"))
+            .map(|d| d.count())
+            .unwrap_or(0);
+        let rank1 = std::fs::read_dir(std::env::temp_dir())
+            .unwrap()
+            .flatten()
+            .filter_map(|e| {
+                e.file_name()
+                    .to_string_lossy()
+                    .strip_prefix("he4sph-rank1-")
+                    .and_then(|p| p.parse::<u32>().ok())
+            })
+            .find(|&p| std::path::Path::new(&format!("/proc/{p}")).exists());
+        if let (true, Some(p)) = (checkpoints >= 2, rank1) {
+            break p;
+        }
+    };
+    let killed = std::process::Command::new("kill")
+        .args(["-KILL", &pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let out = child.wait_with_output().unwrap();
+    // the killed rank could not remove its scratch directory
+    let _ = std::fs::remove_dir_all(std::env::temp_dir().join(format!("he4sph-rank1-{pid}")));
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("rank 1") || err.contains("signal 9"), "{err}");
+    let m = json(a.join("manifest.json"));
+    let last = checkpoint_steps(&a)
+        .into_iter()
+        .max()
+        .expect("a checkpoint");
+    assert!(last >= 50, "{m}");
+    // resume as one process to a step past the last checkpoint, against a run never interrupted
+    let until = (last + 30).to_string();
+    let out = he4sph()
+        .args(["resume", "--quiet", "--steps", &until])
+        .arg(&a)
+        .output()
+        .unwrap();
+    assert_success(&out);
+    let b = tmp.path().join("whole");
+    let mut args = vec!["run", "--quiet", "--threads", "1", "--steps", &until];
+    args.extend_from_slice(&sets);
+    let out = he4sph()
+        .args(&args)
+        .arg(root("configs/rotating_cylinder_small.toml"))
+        .arg("-o")
+        .arg(&b)
+        .output()
+        .unwrap();
+    assert_success(&out);
+    assert_eq!(
+        json(a.join("manifest.json"))["final_state_sha256"],
+        json(b.join("manifest.json"))["final_state_sha256"]
+    );
+}
+
+#[cfg(feature = "mpi")]
+fn checkpoint_steps(dir: &std::path::Path) -> Vec<u64> {
+    std::fs::read_dir(dir.join("checkpoints"))
+        .unwrap()
+        .flatten()
+        .filter_map(|e| {
+            e.file_name()
+                .to_string_lossy()
+                .strip_prefix("checkpoint_")
+                .and_then(|s| s.strip_suffix(".bin"))
+                .and_then(|s| s.parse().ok())
+        })
+        .collect()
+}
+
+/// Over ranks, what is not built or cannot be split is refused with exit 2 before anything is
+/// written: vortex dynamics, the GPU backend, more ranks than the domain has cells across.
+#[cfg(feature = "mpi")]
+#[test]
+fn what_cannot_be_split_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cases: [(&str, &[&str], &str); 3] = [
+        (
+            "configs/vortex_lattice_small.toml",
+            &["--set", "cylinder.resolution=40"],
+            "vortex",
+        ),
+        (
+            "configs/cavity_re100.toml",
+            &["--set", "cavity.resolution=20", "--backend", "gpu"],
+            "--backend gpu",
+        ),
+        (
+            "configs/cavity_re100.toml",
+            &["--set", "cavity.resolution=8"],
+            "at most",
+        ),
+    ];
+    for (k, (scene, extra, says)) in cases.iter().enumerate() {
+        let dir = tmp.path().join(format!("r{k}"));
+        let mut args = vec!["run", "--quiet", "--steps", "5"];
+        args.extend_from_slice(extra);
+        let n = if k == 2 { 8 } else { 2 };
+        let out = mpirun(n, &args)
+            .arg(root(scene))
+            .arg("-o")
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{scene}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{scene}: {err}");
+        assert!(!dir.join("metrics.csv").exists(), "{scene}: wrote metrics");
+    }
 }

@@ -72,10 +72,10 @@ fn gather_into<T: Real, G: Gather<T>>(pass: &G, v: &View<'_, T>, out: &mut Vec<G
 
 /// The rayon backend, generic over the precision.
 pub struct CpuBackend<T: Real> {
-    params: SolverParams,
+    pub(crate) params: SolverParams,
     kernel: CubicSpline<T>,
     eos: Tait<T>,
-    grid: Grid,
+    pub(crate) grid: Grid,
     /// The particle state (public for tests and analysis).
     pub particles: Particles<T>,
     nb: Neighbours<T>,
@@ -84,10 +84,10 @@ pub struct CpuBackend<T: Real> {
     buf: Buffers<T>,
     /// The clusters and their forces, when the scene has vortex dynamics.
     vortex: Option<VortexState>,
-    time: f64,
-    steps: u64,
-    dt: f64,
-    timers: StageTimers,
+    pub(crate) time: f64,
+    pub(crate) steps: u64,
+    pub(crate) dt: f64,
+    pub(crate) timers: StageTimers,
 }
 
 impl<T: Real> CpuBackend<T> {
@@ -179,7 +179,7 @@ impl<T: Real> CpuBackend<T> {
     /// The passes of `sph::passes` at the current positions and velocities: neighbours, density
     /// (with collisions), pressure (with the superfluid's friction), walls, surface stress,
     /// forces (with the friction's reaction).
-    fn evaluate(&mut self) {
+    pub(crate) fn evaluate(&mut self) {
         let grid = &self.grid;
         let kernel = &self.kernel;
         let p = &self.particles;
@@ -334,6 +334,13 @@ impl<T: Real> CpuBackend<T> {
     /// The time step from the fluid's largest speed and acceleration, and the first fluid
     /// particle (lowest index) whose state is unphysical, in one pass over the particles.
     fn scan(&self) -> (f64, Option<usize>) {
+        let (vmax2, amax2, bad) = self.scan_raw(None);
+        (self.params.time_step(vmax2.sqrt(), amax2.sqrt()), bad)
+    }
+
+    /// The largest |v|² and |a|² of the fluid particles (those `owned` marks, when given) and the
+    /// first of them whose state is unphysical.
+    pub(crate) fn scan_raw(&self, owned: Option<&[bool]>) -> (f64, f64, Option<usize>) {
         let p = &self.particles;
         let d = self.params.domain;
         let margin = 2.0 * self.params.h;
@@ -356,7 +363,7 @@ impl<T: Real> CpuBackend<T> {
         let (vmax2, amax2, first_bad) = (0..p.len())
             .into_par_iter()
             .with_min_len(1024)
-            .filter(|&i| p.kind[i].is_fluid())
+            .filter(|&i| p.kind[i].is_fluid() && owned.is_none_or(|o| o[i]))
             .map(|i| {
                 let v2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i];
                 let a2 = p.ax[i] * p.ax[i] + p.ay[i] * p.ay[i];
@@ -366,14 +373,13 @@ impl<T: Real> CpuBackend<T> {
                 || (0.0, 0.0, usize::MAX),
                 |a, b| (a.0.max(b.0), a.1.max(b.1), a.2.min(b.2)),
             );
-        let dt = self.params.time_step(vmax2.sqrt(), amax2.sqrt());
-        (dt, (first_bad != usize::MAX).then_some(first_bad))
+        (vmax2, amax2, (first_bad != usize::MAX).then_some(first_bad))
     }
 
     /// Stops the run on non-finite values, a fluid particle outside the domain, or a fluid speed
     /// above the sound speed (the weakly compressible model no longer holds); `bad` from
     /// [`CpuBackend::scan`].
-    fn check(&self, bad: Option<usize>) -> Result<(), BlowUp> {
+    pub(crate) fn check(&self, bad: Option<usize>) -> Result<(), BlowUp> {
         let p = &self.particles;
         let Some(i) = bad else { return Ok(()) };
         let what = super::describe_bad(p, i, self.params.c_max);
@@ -401,7 +407,7 @@ impl<T: Real> CpuBackend<T> {
     }
 
     /// Moves the wall particles for the wall motion at the current time.
-    fn move_walls(&mut self) {
+    pub(crate) fn move_walls(&mut self) {
         if let WallMotion::Rotating { omega, cx, cy } = self.params.wall_motion {
             let (s, c) = (omega * self.time).sin_cos();
             let p = &mut self.particles;
@@ -437,7 +443,7 @@ impl<T: Real> CpuBackend<T> {
 }
 
 /// Half kick v += a dt/2 on fluid particles.
-fn kick<T: Real>(p: &mut Particles<T>, half_dt: T) {
+pub(crate) fn kick<T: Real>(p: &mut Particles<T>, half_dt: T) {
     let kind = &p.kind;
     let (ax, ay) = (&p.ax, &p.ay);
     p.vx.par_iter_mut()
@@ -453,7 +459,7 @@ fn kick<T: Real>(p: &mut Particles<T>, half_dt: T) {
 
 /// Half kick v += a dt/2, then drift x += (v + b dt/2) dt, on fluid particles (b the
 /// transport-velocity term, zero when off), wrapped into periodic directions.
-fn kick_drift<T: Real>(p: &mut Particles<T>, dt: T, params: &SolverParams) {
+pub(crate) fn kick_drift<T: Real>(p: &mut Particles<T>, dt: T, params: &SolverParams) {
     let d = params.domain;
     let half_dt = T::c(0.5) * dt;
     let wrap = |v: T, lo: f64, len: f64| {

@@ -2,6 +2,7 @@
 //! over the particle state. The physics lives in `sph::terms`; a backend only decides where it runs.
 
 pub mod cpu;
+pub mod domain;
 pub mod gpu;
 
 use std::collections::BTreeMap;
@@ -84,6 +85,10 @@ pub trait Backend: Send {
     fn frames(&self) -> Option<&dyn crate::device::DeviceFrames> {
         None
     }
+    /// How the particles are split over MPI ranks (None in one process).
+    fn decomposition(&self) -> Option<serde_json::Value> {
+        None
+    }
     /// Device memory the backend's buffers take (bytes; None on the CPU).
     fn device_bytes(&self) -> Option<u64> {
         None
@@ -116,6 +121,12 @@ pub fn open<T: crate::sph::real::Real>(
     params: crate::sph::params::SolverParams,
     particles: crate::sph::state::Particles<T>,
 ) -> Result<Box<dyn Backend>, crate::Error> {
+    if let Some(ranks) = crate::run::ranks::scene_ranks() {
+        over_ranks(kind)?;
+        return Ok(Box::new(domain::DomainBackend::new(
+            ranks, params, particles,
+        )?));
+    }
     match kind {
         // `run::resolve_backend` resolves auto before a run; a caller that skips it gets the CPU
         crate::config::BackendKind::Cpu | crate::config::BackendKind::Auto => {
@@ -141,6 +152,12 @@ pub fn restore<T: crate::sph::real::Real>(
     step: u64,
     dt: f64,
 ) -> Result<Box<dyn Backend>, crate::Error> {
+    if let Some(ranks) = crate::run::ranks::scene_ranks() {
+        over_ranks(kind)?;
+        return Ok(Box::new(domain::DomainBackend::restore(
+            ranks, params, initial, saved, time, step, dt,
+        )?));
+    }
     match kind {
         crate::config::BackendKind::Cpu | crate::config::BackendKind::Auto => Ok(Box::new(
             cpu::CpuBackend::restore(params, initial, saved, vortex, time, step, dt),
@@ -155,6 +172,16 @@ pub fn restore<T: crate::sph::real::Real>(
             dt,
         )?)),
     }
+}
+
+/// Over several MPI ranks only the CPU backend runs (refused with exit 2 otherwise).
+fn over_ranks(kind: crate::config::BackendKind) -> Result<(), crate::Error> {
+    if kind == crate::config::BackendKind::Gpu {
+        return Err(crate::Error::Refused(
+            "`--backend gpu` over several MPI ranks is not built; the ranks split the scene on the CPU backend (`--backend cpu`)".into(),
+        ));
+    }
+    Ok(())
 }
 
 /// What is wrong with fluid particle `i` that a backend's scan found unphysical: a non-finite

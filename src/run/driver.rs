@@ -48,6 +48,9 @@ pub struct Driver<'a> {
     pub carried: Carried,
     pub observers: Vec<Box<dyn Observer>>,
     pub start: Instant,
+    /// One scene over several MPI ranks: every rank's driver reads the state at the same steps
+    /// (the reads are collective), whatever its own observers want.
+    pub lockstep: bool,
 }
 
 /// The outputs due at one step.
@@ -69,7 +72,7 @@ impl Driver<'_> {
     }
 
     fn wants_frames(&self) -> bool {
-        self.observers.iter().any(|o| o.wants_frames())
+        self.lockstep || self.observers.iter().any(|o| o.wants_frames())
     }
 
     /// What the diagnostics of this run are computed with.

@@ -33,6 +33,7 @@ pub fn manifest(
         // detections and the hash; frames are splatted on the device (`frames_from`)
         "device_state_reads": b.state_reads(),
         "device_memory_bytes": b.device_bytes(),
+        "decomposition": b.decomposition(),
         "frames_from": if b.frames().is_some() { "device" } else { "host" },
         "threads": threads,
         "particles": b.len(),

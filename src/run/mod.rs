@@ -11,7 +11,7 @@ mod manifest;
 mod observers;
 pub mod ranks;
 pub mod schedule;
-mod signals;
+pub(crate) mod signals;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -237,19 +237,31 @@ pub fn resolve_backend(scene: &mut Scene) {
 
 /// Validates, prepares the run directory and runs the scene.
 pub fn run(opts: &RunOptions) -> Result<RunSummary> {
-    ranks::refuse_multi_rank_run()?;
+    let ranks = ranks::for_scene()?;
     signals::register();
+    if ranks.is_some() {
+        signals::set_collective();
+    }
+    // over several ranks only rank 0 writes; the others run the same driver into a scratch
+    // directory that is removed at the end
+    let root = ranks.is_none_or(|r| r.rank == 0);
     let mut scene = Scene::load(&opts.scene, &opts.sets)?;
     resolve_backend(&mut scene);
     let scene = scene;
     check_memory(&scene)?;
-    let dir = match &opts.out {
-        Some(d) => d.clone(),
-        None => default_dir(&scene.name)?,
+    let dir = match (&opts.out, root) {
+        (_, false) => rank_scratch(ranks),
+        (Some(d), true) => d.clone(),
+        (None, true) => default_dir(&scene.name)?,
     };
     // held to the end of the run; the OS releases it if the process dies
-    let lock = prepare_dir(&dir, opts.force)?;
-    let rerun = match observers::open_rerun(&opts.rerun, &scene) {
+    let lock = agree_to_start(ranks, prepare_dir(&dir, opts.force || !root))?;
+    let rerun = if !root {
+        Ok(None)
+    } else {
+        observers::open_rerun(&opts.rerun, &scene)
+    };
+    let rerun = match rerun {
         Ok(r) => r,
         Err(e) => {
             lock.abandon();
@@ -259,7 +271,7 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
     write_atomic(&dir.join("scene.toml"), scene.resolved_toml.as_bytes())?;
     let pool = thread_pool(scene.run.threads)?;
     let threads = pool.current_num_threads();
-    pool.install(|| {
+    let result = pool.install(|| {
         let b = match make_backend(&scene) {
             Ok(b) => b,
             Err(e) => {
@@ -297,12 +309,47 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
                 next_output: scene.output.interval,
                 ..Carried::default()
             },
-            observers: observers::open(&scene, &schedule, rerun, device),
+            observers: observers::open(&scene, &schedule, rerun, device, root),
             start: Instant::now(),
+            lockstep: ranks.is_some(),
         };
         d.write_initial()?;
-        d.run(opts.quiet)
-    })
+        d.run(opts.quiet || !root)
+    });
+    if !root {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    result
+}
+
+/// The scratch directory of an MPI rank other than 0 (it writes nothing that stays).
+fn rank_scratch(ranks: Option<&ranks::Ranks>) -> PathBuf {
+    std::env::temp_dir().join(format!(
+        "he4sph-rank{}-{}",
+        ranks.map_or(0, |r| r.rank),
+        std::process::id()
+    ))
+}
+
+/// Over several ranks, a start that failed on one rank (its directory refused, its lock held)
+/// stops every rank, before any collective step: each returns its own error or says which rank
+/// failed.
+fn agree_to_start<T>(ranks: Option<&ranks::Ranks>, mine: Result<T>) -> Result<T> {
+    let Some(r) = ranks else { return mine };
+    let mut failed = [if mine.is_err() {
+        r.rank as f64 + 1.0
+    } else {
+        0.0
+    }];
+    r.max_f64(&mut failed);
+    match mine {
+        Err(e) => Err(e),
+        Ok(_) if failed[0] > 0.0 => Err(Error::Refused(format!(
+            "rank {} of the MPI job could not start the run (its message says why)",
+            failed[0] as usize - 1
+        ))),
+        ok => ok,
+    }
 }
 
 /// What `he4sph resume` was asked for.
@@ -321,10 +368,14 @@ pub struct ResumeOptions {
 /// Continues a run from its newest valid checkpoint, cutting metrics, timing, VTK and frames
 /// back to it so that no row or file is missing or written twice.
 pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
-    ranks::refuse_multi_rank_run()?;
+    let ranks = ranks::for_scene()?;
     signals::register();
-    let dir = &opts.dir;
-    let scene_path = run_scene_file(dir)?;
+    if ranks.is_some() {
+        signals::set_collective();
+    }
+    let root = ranks.is_none_or(|r| r.rank == 0);
+    let src = &opts.dir;
+    let scene_path = run_scene_file(src)?;
     let mut sets = vec![];
     if let Some(t) = opts.until {
         sets.push(format!("run.end_time={t:?}"));
@@ -338,21 +389,47 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
     let mut scene = Scene::load(&scene_path, &sets)?;
     resolve_backend(&mut scene);
     let scene = scene;
-    let _lock = RunLock::acquire(dir)?;
-    let (path, header, payload) = newest_checkpoint(dir, &scene)?;
-    eprintln!(
-        "resuming {} from {} (step {}, t = {:.6e} s)",
-        dir.display(),
-        path.display(),
-        header.step,
-        header.time
-    );
-    let rerun = observers::open_rerun(&opts.rerun, &scene)?;
-    checkpoint::remove_leftovers(dir);
-    write_atomic(&scene_path, scene.resolved_toml.as_bytes())?;
+    // over several ranks only rank 0 writes into the run; the others read its checkpoint and
+    // continue their copies of its tables in a scratch directory, removed at the end
+    let scratch = (!root).then(|| rank_scratch(ranks));
+    let started = (|| -> Result<_> {
+        let lock = match &scratch {
+            None => RunLock::acquire(src)?,
+            Some(s) => {
+                let lock = prepare_dir(s, true)?;
+                for f in ["metrics.csv", "timing.csv", "vortices.csv"] {
+                    if src.join(f).is_file() {
+                        std::fs::copy(src.join(f), s.join(f)).map_err(Error::io(s.join(f)))?;
+                    }
+                }
+                lock
+            }
+        };
+        Ok((lock, newest_checkpoint(src, &scene)?))
+    })();
+    let (_lock, (path, header, payload)) = agree_to_start(ranks, started)?;
+    let dir: &Path = scratch.as_deref().unwrap_or(src);
+    if root {
+        eprintln!(
+            "resuming {} from {} (step {}, t = {:.6e} s)",
+            dir.display(),
+            path.display(),
+            header.step,
+            header.time
+        );
+    }
+    let rerun = if root {
+        observers::open_rerun(&opts.rerun, &scene)?
+    } else {
+        None
+    };
+    if root {
+        checkpoint::remove_leftovers(dir);
+        write_atomic(&scene_path, scene.resolved_toml.as_bytes())?;
+    }
     let pool = thread_pool(scene.run.threads)?;
     let threads = pool.current_num_threads();
-    pool.install(|| {
+    let result = pool.install(|| {
         let b = restore_backend(&scene, &header, &payload)?;
         let metrics = CsvWriter::resume(
             &dir.join("metrics.csv"),
@@ -373,7 +450,7 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
         let device = b.device();
         let schedule = Schedule::of(&scene.output);
         schedule.cut_back(dir, header.step)?;
-        let wall_before = std::fs::read_to_string(dir.join("manifest.json"))
+        let wall_before = std::fs::read_to_string(src.join("manifest.json"))
             .ok()
             .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
             .and_then(|m| m["wall_seconds"].as_f64())
@@ -394,11 +471,16 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
                 history: header.history.clone(),
                 wall_before,
             },
-            observers: observers::open(&scene, &schedule, rerun, device),
+            observers: observers::open(&scene, &schedule, rerun, device, root),
             start: Instant::now(),
+            lockstep: ranks.is_some(),
         };
-        d.run(opts.quiet)
-    })
+        d.run(opts.quiet || !root)
+    });
+    if let Some(s) = &scratch {
+        let _ = std::fs::remove_dir_all(s);
+    }
+    result
 }
 
 /// Columns of metrics.csv for a scene: the common ones, then the scene kind's own.

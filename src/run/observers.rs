@@ -61,13 +61,20 @@ pub trait Observer {
 /// The observers of a run, in the order they are called: the renderer first, so that those after
 /// it find the frames it drew.
 /// `device`: the backend's own device, when it has one (frames are then drawn on it).
+/// `render`: false on the MPI ranks other than 0, which write nothing.
 pub fn open(
     scene: &Scene,
     schedule: &Schedule,
     rerun: Option<Sink>,
     device: Option<crate::device::Device>,
+    render: bool,
 ) -> Vec<Box<dyn Observer>> {
-    let mut v: Vec<Box<dyn Observer>> = vec![Box::new(Frames::open(scene, schedule, device))];
+    let frames = if render {
+        Frames::open(scene, schedule, device)
+    } else {
+        Frames::Off
+    };
+    let mut v: Vec<Box<dyn Observer>> = vec![Box::new(frames)];
     if let Some(sink) = rerun {
         v.push(Box::new(Rerun {
             sink,

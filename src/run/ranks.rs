@@ -2,8 +2,8 @@
 //! today: `sweep` under `mpirun` spreads its points over the ranks (point k on rank k mod size,
 //! each as its own `run` process) and rank 0 writes the same `sweep.csv` as one process does;
 //! `calibrate` runs its two first values on ranks 0 and 1 at once, then goes on on rank 0.
-//! One scene split over ranks (domain decomposition) is not built: `run` under a launcher with more
-//! than one rank is refused with exit 2, as is any use of ranks in a build without the feature.
+//! `run` and `resume` under a launcher split one scene over the ranks (`backend::domain`); any use of
+//! ranks in a build without the feature is refused with exit 2.
 
 use crate::error::{Error, Result};
 
@@ -29,19 +29,51 @@ pub fn strip_launcher_env(cmd: &mut std::process::Command) {
     }
 }
 
-/// Refuses `he4sph run` (and `resume`) started as several ranks (exit 2).
-pub fn refuse_multi_rank_run() -> Result<()> {
+/// The ranks one scene runs over (`run` and `resume` under a launcher): joined once per process.
+static SCENE: std::sync::OnceLock<&'static Ranks> = std::sync::OnceLock::new();
+
+/// Joins the job when `run` or `resume` was started as several ranks: the scene is then split
+/// over them (`backend::domain`). None for one process; refused (exit 2) in a build without MPI.
+pub fn for_scene() -> Result<Option<&'static Ranks>> {
     match launcher_size() {
-        Some(n) if n > 1 => Err(Error::Refused(format!(
-            "he4sph run was started as {n} MPI ranks, but one scene over several ranks (domain decomposition) is not built yet; run it as one process (its threads: --threads), or spread the points of a sweep over ranks with `mpirun -np {n} he4sph sweep ...`{}",
-            if cfg!(feature = "mpi") {
-                ""
-            } else {
-                " (that needs a build with MPI: `cargo build --release --features mpi`, with libopenmpi-dev, openmpi-bin and libclang-dev installed)"
+        Some(n) if n > 1 => {
+            if !cfg!(feature = "mpi") {
+                return Err(Error::Refused(format!(
+                    "he4sph run was started as {n} MPI ranks, but this build has no MPI: rebuild with `cargo build --release --features mpi` (with libopenmpi-dev, openmpi-bin and libclang-dev installed) to split the scene over the ranks, or run it as one process (its threads: --threads); `mpirun -np {n} he4sph sweep ...` spreads a sweep's points"
+                )));
             }
-        ))),
-        _ => Ok(()),
+            if let Some(r) = SCENE.get() {
+                return Ok(Some(*r));
+            }
+            let r: &'static Ranks = Box::leak(Box::new(Ranks::init()?));
+            let r = *SCENE.get_or_init(|| r);
+            Ok((r.size > 1).then_some(r))
+        }
+        _ => Ok(None),
     }
+}
+
+/// Ends this process's part of a scene's MPI job (MPI_Finalize), once its command is done; does
+/// nothing outside one.
+pub fn finish() {
+    #[cfg(feature = "mpi")]
+    if SCENE.get().is_some() {
+        // the scene's ranks live to the end of the process, so their universe is never dropped
+        // (which would finalize): finalize here, after the last collective
+        unsafe {
+            mpi::ffi::MPI_Finalize();
+        }
+    }
+}
+
+/// Whether this process writes a scene's outputs: one process, or rank 0 of a scene's ranks.
+pub fn is_root() -> bool {
+    scene_ranks().is_none_or(|r| r.rank == 0)
+}
+
+/// The ranks this process's scene is split over, once `for_scene` joined them.
+pub fn scene_ranks() -> Option<&'static Ranks> {
+    SCENE.get().copied().filter(|r| r.size > 1)
 }
 
 /// This process's place in the job: rank and size (0 and 1 outside a launcher).
@@ -68,7 +100,8 @@ impl Ranks {
         #[cfg(feature = "mpi")]
         {
             use mpi::topology::Communicator;
-            let universe = mpi::initialize()
+            // serialised: the collectives run on a worker of the rayon pool, one at a time
+            let (universe, _) = mpi::initialize_with_threading(mpi::Threading::Serialized)
                 .ok_or_else(|| Error::Other("MPI was initialised twice in this process".into()))?;
             let world = universe.world();
             Ok(Ranks {
@@ -116,5 +149,47 @@ impl Ranks {
             return None;
         }
         Some(mine.to_vec())
+    }
+
+    /// Every rank's `mine`, concatenated in rank order, on every rank (an all-gather of
+    /// varying counts).
+    pub fn all_gather_f64(&self, mine: &[f64]) -> Vec<f64> {
+        #[cfg(feature = "mpi")]
+        if let Some(u) = &self.universe {
+            use mpi::collective::CommunicatorCollectives;
+            let world = u.world();
+            let count = mine.len() as mpi::Count;
+            let mut counts = vec![0 as mpi::Count; self.size];
+            world.all_gather_into(&count, &mut counts[..]);
+            let displs: Vec<mpi::Count> = counts
+                .iter()
+                .scan(0, |acc, &c| {
+                    let d = *acc;
+                    *acc += c;
+                    Some(d)
+                })
+                .collect();
+            let total: mpi::Count = counts.iter().sum();
+            let mut all = vec![0.0f64; total as usize];
+            {
+                let mut part =
+                    mpi::datatype::PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
+                world.all_gather_varcount_into(mine, &mut part);
+            }
+            return all;
+        }
+        mine.to_vec()
+    }
+
+    /// The element-wise maximum of every rank's `values`, on every rank.
+    pub fn max_f64(&self, values: &mut [f64]) {
+        #[cfg(feature = "mpi")]
+        if let Some(u) = &self.universe {
+            use mpi::collective::{CommunicatorCollectives, SystemOperation};
+            let local = values.to_vec();
+            u.world()
+                .all_reduce_into(&local[..], values, SystemOperation::max());
+        }
+        let _ = values;
     }
 }

@@ -1,0 +1,553 @@
+//! One scene over several MPI ranks: domain decomposition of the CPU backend (issue 13).
+//!
+//! Each rank owns the particles of a slab of the domain (cuts along x at the quantiles of the
+//! particles' x, so every rank owns about as many particles) and holds, besides them, a halo of
+//! every particle within `HALO_H` smoothing lengths of its slab. A step runs the CPU backend's own
+//! code (`backend::cpu`) over the rank's local particles; the halo is deep enough that every
+//! owned particle's step reads only exact values (each pass reads its neighbours within 2h, and
+//! the five gathers of a step chain 10h deep, plus what particles move between decompositions),
+//! so the halo particles' own results, wrong at the halo's edge, are simply overwritten: after
+//! each step every rank sends its owned particles that lie in another rank's halo (`exchange`).
+//!
+//! Pair sums run in the order of one process's, bit for bit: the local particles are kept in the
+//! global internal order (`g`, the index each particle has in a one-process run, which re-sorts
+//! the particles by Morton cell every `sph.resort_every` steps; at those steps every rank gathers
+//! the state, sorts it as the one process does, and renumbers). So `final_state_sha256` does not
+//! depend on the number of ranks, and a checkpoint (the global state in `g` order, exactly the
+//! one process's) resumes on any number of ranks.
+//!
+//! The decomposition is redone at every re-sort and whenever a particle has moved half a
+//! smoothing length since the last one: the ranks then gather the whole state (each rank holds
+//! it for a moment: O(N) memory per rank, fine on one machine, not the way to thousands of
+//! ranks), cut anew (the rebalancing) and take their particles and halos. Reductions (the time
+//! step, the blow-up check, the interrupt) are collective every step; snapshots, hashes and
+//! checkpoints gather the global state on every rank, so every rank's driver takes the same
+//! path and only rank 0 writes.
+//!
+//! Not yet over ranks: vortex dynamics (the detection needs every normal particle and its
+//! forces reach members on several ranks) and the GPU backend; both are refused before a run.
+
+use std::time::Instant;
+
+use super::cpu::CpuBackend;
+use super::{Backend, BlowUp, StageTimers};
+use crate::run::ranks::Ranks;
+use crate::sph::params::SolverParams;
+use crate::sph::real::Real;
+use crate::sph::state::{Kind, Particles, Snapshot};
+
+/// Halo depth in smoothing lengths: five gathers a step (density with collisions, pressure with
+/// friction, walls, surface stress, forces), each 2h, and a margin for what particles move
+/// between decompositions.
+pub const HALO_H: f64 = 12.0;
+
+/// A new decomposition once some particle has moved this many smoothing lengths since the last.
+const MOVE_H: f64 = 0.5;
+
+/// Values a particle's record carries across ranks: g, id, kind, then the state.
+const RECORD: usize = 17;
+
+/// The CPU backend with its particles split over ranks.
+pub struct DomainBackend<T: Real> {
+    ranks: &'static Ranks,
+    /// The scene's parameters (the local backend runs with re-sorting off: this type re-sorts).
+    params: SolverParams,
+    /// The scene's initial state (the rotating wall's reference positions, by id).
+    initial: Particles<T>,
+    local: CpuBackend<T>,
+    /// Global internal index of each local particle (ascending).
+    g: Vec<u32>,
+    /// Whether this rank owns each local particle.
+    owned: Vec<bool>,
+    /// Local index of each global index held here (u32::MAX where not).
+    local_of: Vec<u32>,
+    /// Local indices of owned particles in another rank's halo (sent after every step).
+    boundary: Vec<u32>,
+    /// Owned particles' positions at the last decomposition.
+    x_ref: Vec<f64>,
+    y_ref: Vec<f64>,
+    /// A particle moved far enough that the next step decomposes anew.
+    redo: bool,
+    n: usize,
+    fluid: usize,
+    /// Particles this rank held (owned, halo) at the last decomposition, and decompositions done.
+    pub counts: (usize, usize),
+    pub decompositions: u64,
+    /// Bytes this rank sent in halo exchanges and in the gathers of decompositions, and the
+    /// halo exchanges done.
+    sent_halo: u64,
+    sent_gather: u64,
+    exchanges: u64,
+}
+
+fn record<T: Real>(p: &Particles<T>, k: usize, g: u32, out: &mut Vec<f64>) {
+    out.extend_from_slice(&[
+        g as f64,
+        p.id[k] as f64,
+        p.kind[k] as u8 as f64,
+        p.x[k].f64(),
+        p.y[k].f64(),
+        p.vx[k].f64(),
+        p.vy[k].f64(),
+        p.ax[k].f64(),
+        p.ay[k].f64(),
+        p.mass[k].f64(),
+        p.rho[k].f64(),
+        p.p[k].f64(),
+        p.vol[k].f64(),
+        p.gx[k].f64(),
+        p.gy[k].f64(),
+        p.bx[k].f64(),
+        p.by[k].f64(),
+    ]);
+}
+
+/// Writes record `r` into slot k of `p` (T from f64: exact, since the record came from a T).
+fn put<T: Real>(p: &mut Particles<T>, k: usize, r: &[f64]) {
+    p.id[k] = r[1] as u32;
+    p.kind[k] = match r[2] as u8 {
+        0 => Kind::Normal,
+        1 => Kind::Superfluid,
+        _ => Kind::Wall,
+    };
+    let c = T::c;
+    p.x[k] = c(r[3]);
+    p.y[k] = c(r[4]);
+    p.vx[k] = c(r[5]);
+    p.vy[k] = c(r[6]);
+    p.ax[k] = c(r[7]);
+    p.ay[k] = c(r[8]);
+    p.mass[k] = c(r[9]);
+    p.rho[k] = c(r[10]);
+    p.p[k] = c(r[11]);
+    p.vol[k] = c(r[12]);
+    p.gx[k] = c(r[13]);
+    p.gy[k] = c(r[14]);
+    p.bx[k] = c(r[15]);
+    p.by[k] = c(r[16]);
+}
+
+fn with_len<T: Real>(n: usize) -> Particles<T> {
+    let z = T::zero();
+    Particles {
+        id: vec![0; n],
+        kind: vec![Kind::Normal; n],
+        x: vec![z; n],
+        y: vec![z; n],
+        vx: vec![z; n],
+        vy: vec![z; n],
+        ax: vec![z; n],
+        ay: vec![z; n],
+        mass: vec![z; n],
+        rho: vec![z; n],
+        p: vec![z; n],
+        vol: vec![z; n],
+        gx: vec![z; n],
+        gy: vec![z; n],
+        bx: vec![z; n],
+        by: vec![z; n],
+    }
+}
+
+/// Why a scene cannot run over ranks, if it cannot.
+pub fn unsupported(params: &SolverParams, n: usize, size: usize) -> Option<String> {
+    if params.vortex.is_some() {
+        return Some(
+            "vortex dynamics over several MPI ranks are not built yet (the detection needs every normal particle); run the scene as one process, or set `vortex.enabled = false`".into(),
+        );
+    }
+    let cells = crate::sph::grid::Grid::new(params.domain, (2.0 + params.neighbour_skin) * params.h)
+        .ncx as usize;
+    if size > cells || n < 2 * size {
+        return Some(format!(
+            "{size} MPI ranks for a domain {cells} neighbour cells across ({n} particles): each rank owns a slab of the domain along x, so at most {} ranks; use fewer ranks or a finer resolution",
+            cells.min(n / 2)
+        ));
+    }
+    let width = params.domain.width();
+    let halo = HALO_H * params.h;
+    if params.domain.periodic_x && width < 2.0 * halo + 1e-12 {
+        return Some(format!(
+            "the periodic domain is {width:.4e} cm across, less than twice the ranks' halo of {halo:.4e} cm ({HALO_H} h); run it as one process"
+        ));
+    }
+    None
+}
+
+impl<T: Real> DomainBackend<T> {
+    /// Splits a fresh scene's state over the ranks, sorts it as one process does and evaluates
+    /// the first accelerations and time step.
+    pub fn new(
+        ranks: &'static Ranks,
+        params: SolverParams,
+        particles: Particles<T>,
+    ) -> Result<Self, crate::Error> {
+        let n = particles.len();
+        if let Some(why) = unsupported(&params, n, ranks.size) {
+            return Err(crate::Error::Refused(why));
+        }
+        let mut b = Self::empty(ranks, params, particles.clone());
+        // one process re-sorts at the start, then evaluates
+        b.decompose(particles, true, 0.0, 0, 0.0);
+        b.local.evaluate();
+        let (dt, bad) = b.reduce();
+        b.fail(bad)?;
+        b.local.dt = dt;
+        b.exchange();
+        Ok(b)
+    }
+
+    /// Continues from a checkpoint's global state (one process's internal order).
+    pub fn restore(
+        ranks: &'static Ranks,
+        params: SolverParams,
+        initial: &Particles<T>,
+        saved: Particles<T>,
+        time: f64,
+        steps: u64,
+        dt: f64,
+    ) -> Result<Self, crate::Error> {
+        if let Some(why) = unsupported(&params, saved.len(), ranks.size) {
+            return Err(crate::Error::Refused(why));
+        }
+        let mut b = Self::empty(ranks, params, initial.clone());
+        b.decompose(saved, false, time, steps, dt);
+        Ok(b)
+    }
+
+    fn empty(ranks: &'static Ranks, params: SolverParams, initial: Particles<T>) -> Self {
+        let n = initial.len();
+        let fluid = initial.kind.iter().filter(|k| k.is_fluid()).count();
+        let mut local_params = params.clone();
+        local_params.resort_every = u64::MAX;
+        DomainBackend {
+            ranks,
+            local: CpuBackend::restore(
+                local_params,
+                &initial,
+                Particles::default(),
+                None,
+                0.0,
+                0,
+                0.0,
+            ),
+            params,
+            initial,
+            g: vec![],
+            owned: vec![],
+            local_of: vec![u32::MAX; n],
+            boundary: vec![],
+            x_ref: vec![],
+            y_ref: vec![],
+            redo: false,
+            n,
+            fluid,
+            counts: (0, 0),
+            decompositions: 0,
+            sent_halo: 0,
+            sent_gather: 0,
+            exchanges: 0,
+        }
+    }
+
+    /// The global state (internal order), gathered from every rank's owned particles.
+    fn gather(&self) -> Particles<T> {
+        self.gather_counted(&mut 0)
+    }
+
+    /// As [`DomainBackend::gather`], adding the bytes this rank sent to `sent`.
+    fn gather_counted(&self, sent: &mut u64) -> Particles<T> {
+        let p = &self.local.particles;
+        let mut mine = Vec::with_capacity(self.owned.len() * RECORD);
+        for k in 0..p.len() {
+            if self.owned[k] {
+                record(p, k, self.g[k], &mut mine);
+            }
+        }
+        *sent += mine.len() as u64 * 8;
+        let all = self.ranks.all_gather_f64(&mine);
+        let mut out = with_len::<T>(self.n);
+        for r in all.chunks_exact(RECORD) {
+            put(&mut out, r[0] as usize, r);
+        }
+        out
+    }
+
+    /// Takes this rank's particles and halo from the global state `global` (internal order),
+    /// after sorting it as one process does when `resort`; the local backend continues from
+    /// them at `time`, `steps`, `dt`.
+    fn decompose(&mut self, global: Particles<T>, resort: bool, time: f64, steps: u64, dt: f64) {
+        let t0 = Instant::now();
+        let mut global = global;
+        if resort {
+            let mut nb = crate::sph::grid::Neighbours::<T>::default();
+            nb.bin(&self.local.grid, &global.x, &global.y);
+            global.permute(&nb.sorted);
+        }
+        let n = global.len();
+        let size = self.ranks.size;
+        let d = self.params.domain;
+        // cuts at the quantiles of x: every rank owns about n / size particles
+        let mut xs: Vec<f64> = global.x.iter().map(|v| v.f64()).collect();
+        xs.sort_by(f64::total_cmp);
+        let cuts: Vec<f64> = (1..size).map(|r| xs[r * n / size]).collect();
+        let owner = |x: f64| cuts.iter().filter(|&&c| x >= c).count();
+        let rank = self.ranks.rank;
+        let lo = if rank == 0 { f64::MIN } else { cuts[rank - 1] };
+        let hi = if rank + 1 == size {
+            f64::MAX
+        } else {
+            cuts[rank]
+        };
+        let halo = HALO_H * self.params.h;
+        let width = d.width();
+        // distance from x to the slab [a, b) (minimum image across a periodic x)
+        let gap = |x: f64, a: f64, b: f64| -> f64 {
+            let plain = |x: f64| {
+                if x < a {
+                    a - x
+                } else if x >= b {
+                    x - b
+                } else {
+                    0.0
+                }
+            };
+            if d.periodic_x {
+                plain(x).min(plain(x - width)).min(plain(x + width))
+            } else {
+                plain(x)
+            }
+        };
+        let slabs: Vec<(f64, f64)> = (0..size)
+            .map(|r| {
+                (
+                    if r == 0 { f64::MIN } else { cuts[r - 1] },
+                    if r + 1 == size { f64::MAX } else { cuts[r] },
+                )
+            })
+            .collect();
+        let mut take = vec![];
+        let mut owned = vec![];
+        let mut boundary = vec![];
+        for k in 0..n {
+            let x = global.x[k].f64();
+            let mine = owner(x) == rank;
+            if mine || gap(x, lo, hi) < halo {
+                if mine
+                    && slabs
+                        .iter()
+                        .enumerate()
+                        .any(|(r, &(a, b))| r != rank && gap(x, a, b) < halo)
+                {
+                    boundary.push(take.len() as u32);
+                }
+                take.push(k);
+                owned.push(mine);
+            }
+        }
+        let mut local = with_len::<T>(take.len());
+        let mut rec = Vec::with_capacity(RECORD);
+        self.local_of.iter_mut().for_each(|v| *v = u32::MAX);
+        for (l, &k) in take.iter().enumerate() {
+            rec.clear();
+            record(&global, k, k as u32, &mut rec);
+            put(&mut local, l, &rec);
+            self.local_of[k] = l as u32;
+        }
+        self.x_ref = local.x.iter().map(|v| v.f64()).collect();
+        self.y_ref = local.y.iter().map(|v| v.f64()).collect();
+        self.counts = (
+            owned.iter().filter(|&&o| o).count(),
+            owned.iter().filter(|&&o| !o).count(),
+        );
+        self.g = take.iter().map(|&k| k as u32).collect();
+        self.owned = owned;
+        self.boundary = boundary;
+        let timers = std::mem::take(&mut self.local.timers);
+        let mut local_params = self.params.clone();
+        local_params.resort_every = u64::MAX;
+        self.local = CpuBackend::restore(local_params, &self.initial, local, None, time, steps, dt);
+        self.local.timers = timers;
+        self.redo = false;
+        self.decompositions += 1;
+        *self.local.timers.stages.entry("decomposition").or_default() += t0.elapsed();
+    }
+
+    /// Sends every owned particle in another rank's halo to the ranks, and takes the records of
+    /// this rank's halo particles.
+    fn exchange(&mut self) {
+        let t0 = Instant::now();
+        let p = &self.local.particles;
+        let mut mine = Vec::with_capacity(self.boundary.len() * RECORD);
+        for &k in &self.boundary {
+            record(p, k as usize, self.g[k as usize], &mut mine);
+        }
+        self.sent_halo += mine.len() as u64 * 8;
+        self.exchanges += 1;
+        let all = self.ranks.all_gather_f64(&mine);
+        let p = &mut self.local.particles;
+        for r in all.chunks_exact(RECORD) {
+            let l = self.local_of[r[0] as usize];
+            if l != u32::MAX && !self.owned[l as usize] {
+                put(p, l as usize, r);
+            }
+        }
+        *self.local.timers.stages.entry("halo_exchange").or_default() += t0.elapsed();
+    }
+
+    /// The time step over every rank's owned particles, the first unphysical particle (its
+    /// global index), and whether some particle moved far enough for a new decomposition; an
+    /// interrupt on any rank is raised on all.
+    fn reduce(&mut self) -> (f64, Option<usize>) {
+        let (v2, a2, bad) = self.local.scan_raw(Some(&self.owned));
+        let p = &self.local.particles;
+        let mut moved = 0.0f64;
+        for k in 0..p.len() {
+            if self.owned[k] {
+                let dx = p.x[k].f64() - self.x_ref[k];
+                let dy = p.y[k].f64() - self.y_ref[k];
+                moved = moved.max(dx * dx + dy * dy);
+            }
+        }
+        // maxima: a bad particle as −g so that the lowest global index wins
+        let mut v = [
+            v2,
+            a2,
+            bad.map_or(f64::MIN, |k| -(self.g[k] as f64)),
+            moved,
+            crate::run::signals::pending() as f64,
+        ];
+        self.ranks.max_f64(&mut v);
+        crate::run::signals::agree(v[4] as u8);
+        let limit = MOVE_H * self.params.h;
+        self.redo = v[3] > limit * limit;
+        let bad = (v[2] > f64::MIN).then(|| (-v[2]) as usize);
+        (self.params.time_step(v[0].sqrt(), v[1].sqrt()), bad)
+    }
+
+    /// The blow-up of global particle `bad`, described by the rank that owns it.
+    fn fail(&self, bad: Option<usize>) -> Result<(), BlowUp> {
+        let Some(g) = bad else { return Ok(()) };
+        let l = self.local_of[g];
+        let mine = l != u32::MAX && self.owned[l as usize];
+        let text: Vec<f64> = if mine {
+            let e = self.local.check(Some(l as usize)).err();
+            let what = e.map(|e| format!("{}\u{0}{}", e.particle, e.what));
+            what.unwrap_or_default().bytes().map(|b| b as f64).collect()
+        } else {
+            vec![]
+        };
+        let all = self.ranks.all_gather_f64(&text);
+        let s: String = all.iter().map(|&b| b as u8 as char).collect();
+        let s = String::from_utf8(all.iter().map(|&b| b as u8).collect()).unwrap_or(s);
+        let (id, what) = s.split_once('\u{0}').unwrap_or(("0", "is unphysical"));
+        Err(BlowUp {
+            step: self.local.steps,
+            time: self.local.time,
+            particle: id.parse().unwrap_or(0),
+            what: what.to_string(),
+        })
+    }
+}
+
+impl<T: Real> Backend for DomainBackend<T> {
+    fn name(&self) -> String {
+        format!("cpu-rayon {} × {} MPI ranks", T::NAME, self.ranks.size)
+    }
+
+    fn len(&self) -> usize {
+        self.n
+    }
+
+    fn fluid_len(&self) -> usize {
+        self.fluid
+    }
+
+    fn time(&self) -> f64 {
+        self.local.time
+    }
+
+    fn steps(&self) -> u64 {
+        self.local.steps
+    }
+
+    fn dt(&self) -> f64 {
+        self.local.dt
+    }
+
+    /// One process's step (`CpuBackend::step`), over this rank's particles: kick and drift, the
+    /// walls, at a re-sort step (or after large moves) a new decomposition, the passes, the
+    /// second kick, the collective time step and check, and the halo exchange.
+    fn step(&mut self) -> Result<(), BlowUp> {
+        let dt = self.local.dt;
+        let half = T::c(0.5 * dt);
+        let l = &mut self.local;
+        l.timers.time("integrate", || {
+            super::cpu::kick_drift(&mut l.particles, T::c(dt), &l.params);
+        });
+        l.time += dt;
+        l.steps += 1;
+        l.move_walls();
+        let resort = l.steps.is_multiple_of(self.params.resort_every);
+        if resort || self.redo {
+            let (time, steps) = (self.local.time, self.local.steps);
+            let mut sent = 0;
+            let global = self.gather_counted(&mut sent);
+            self.sent_gather += sent;
+            self.decompose(global, resort, time, steps, dt);
+        }
+        let l = &mut self.local;
+        l.evaluate();
+        l.timers
+            .time("integrate", || super::cpu::kick(&mut l.particles, half));
+        let t0 = Instant::now();
+        let (dt, bad) = self.reduce();
+        *self.local.timers.stages.entry("check").or_default() += t0.elapsed();
+        self.fail(bad)?;
+        self.local.dt = dt;
+        self.exchange();
+        Ok(())
+    }
+
+    fn snapshot(&self) -> Snapshot {
+        Snapshot::from_particles(&self.gather())
+    }
+
+    fn state_hash(&self) -> String {
+        super::state_hash(&self.gather())
+    }
+
+    fn timers(&self) -> &StageTimers {
+        &self.local.timers
+    }
+
+    fn precision(&self) -> &'static str {
+        T::NAME
+    }
+
+    /// The global state in one process's internal order: the same bytes as a one-process
+    /// checkpoint, so it resumes on any number of ranks.
+    fn encode_state(&self) -> Vec<u8> {
+        self.gather().encode()
+    }
+
+    fn params(&self) -> &SolverParams {
+        &self.params
+    }
+
+    /// The decomposition as this rank saw it (rank 0's, in the manifest): ranks, this rank's owned
+    /// and halo particles at the last decomposition, decompositions done, and bytes sent a step.
+    fn decomposition(&self) -> Option<serde_json::Value> {
+        let per = |b: u64| b as f64 / self.exchanges.max(1) as f64;
+        Some(serde_json::json!({
+            "ranks": self.ranks.size,
+            "rank": self.ranks.rank,
+            "owned_particles": self.counts.0,
+            "halo_particles": self.counts.1,
+            "halo_depth_h": HALO_H,
+            "decompositions": self.decompositions,
+            "halo_bytes_sent_per_step": per(self.sent_halo),
+            "gather_bytes_sent_per_step": per(self.sent_gather),
+        }))
+    }
+}
