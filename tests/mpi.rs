@@ -195,13 +195,27 @@ fn mpirun(n: u32, args: &[&str]) -> std::process::Command {
 }
 
 /// `run` of a scene as 1, 2 and 4 ranks: the same final state, bit for bit, and the same
-/// metrics.csv; the cavity and the small rotating cylinder (moving walls, two fluids, re-sorts
-/// and re-decompositions on the way), in f64 and in f32.
+/// metrics.csv and vortices.csv; the small vortex scene (detection, Magnus force), the cavity and
+/// the small rotating cylinder (moving walls, two fluids, re-sorts and re-decompositions on the
+/// way), in f64 and in f32.
 #[cfg(feature = "mpi")]
 #[test]
 fn run_over_ranks_matches_one_process() {
     let tmp = tempfile::tempdir().unwrap();
-    let cases: [(&str, &[&str]); 3] = [
+    let cases: [(&str, &[&str]); 4] = [
+        (
+            "configs/vortex_lattice_small.toml",
+            &[
+                "--set",
+                "cylinder.resolution=60",
+                "--set",
+                "cylinder.initial_state=\"rigid\"",
+                "--set",
+                "output.interval=0.005",
+                "--steps",
+                "400",
+            ],
+        ),
         (
             "configs/cavity_re100.toml",
             &["--set", "cavity.resolution=40", "--steps", "160"],
@@ -274,6 +288,11 @@ fn run_over_ranks_matches_one_process() {
                 metrics,
                 "{scene} on {n} ranks: metrics.csv"
             );
+            assert_eq!(
+                std::fs::read_to_string(dir.join("vortices.csv")).ok(),
+                std::fs::read_to_string(one.join("vortices.csv")).ok(),
+                "{scene} on {n} ranks: vortices.csv"
+            );
         }
     }
 }
@@ -284,50 +303,72 @@ fn run_over_ranks_matches_one_process() {
 #[test]
 fn checkpoint_on_four_ranks_resumes_on_one_and_two() {
     let tmp = tempfile::tempdir().unwrap();
-    let a = tmp.path().join("four");
-    let args = [
-        "run",
-        "--quiet",
-        "--threads",
-        "1",
-        "--set",
-        "cylinder.resolution=40",
-        "--set",
-        "output.frame_every=0",
-        "--set",
-        "output.checkpoint_every=100",
-        "--steps",
-        "300",
+    let scenes: [(&str, &[&str]); 2] = [
+        (
+            "configs/rotating_cylinder_small.toml",
+            &["--set", "cylinder.resolution=40"],
+        ),
+        (
+            "configs/vortex_lattice_small.toml",
+            &[
+                "--set",
+                "cylinder.resolution=60",
+                "--set",
+                "cylinder.initial_state=\"rigid\"",
+            ],
+        ),
     ];
-    let out = mpirun(4, &args)
-        .arg(root("configs/rotating_cylinder_small.toml"))
-        .arg("-o")
-        .arg(&a)
-        .output()
-        .unwrap();
-    assert_success(&out);
-    let reference = json(a.join("manifest.json"))["final_state_sha256"].clone();
-    for (name, ranks) in [("one", 1), ("two", 2)] {
-        let d = tmp.path().join(name);
-        copy_dir(&a, &d);
-        std::fs::remove_file(d.join("checkpoints/checkpoint_000000000300.bin")).unwrap();
-        let out = if ranks == 1 {
-            he4sph()
-                .arg("resume")
-                .arg(&d)
-                .arg("--quiet")
-                .output()
-                .unwrap()
-        } else {
-            mpirun(2, &["resume", "--quiet"]).arg(&d).output().unwrap()
-        };
+    for (k, (scene, extra)) in scenes.iter().enumerate() {
+        let a = tmp.path().join(format!("{k}-four"));
+        let mut args = vec![
+            "run",
+            "--quiet",
+            "--threads",
+            "1",
+            "--set",
+            "output.frame_every=0",
+            "--set",
+            "output.checkpoint_every=100",
+            "--steps",
+            "300",
+        ];
+        args.extend_from_slice(extra);
+        let out = mpirun(4, &args)
+            .arg(root(scene))
+            .arg("-o")
+            .arg(&a)
+            .output()
+            .unwrap();
         assert_success(&out);
-        let m = json(d.join("manifest.json"));
-        assert_eq!(m["steps"], 300);
-        assert_eq!(
-            m["final_state_sha256"], reference,
-            "resumed on {ranks} ranks"
-        );
+        let reference = json(a.join("manifest.json"))["final_state_sha256"].clone();
+        let vortices = std::fs::read_to_string(a.join("vortices.csv")).ok();
+        for (name, ranks) in [("one", 1), ("two", 2)] {
+            let d = tmp.path().join(format!("{k}-{name}"));
+            copy_dir(&a, &d);
+            std::fs::remove_file(d.join("checkpoints/checkpoint_000000000300.bin")).unwrap();
+            let out = if ranks == 1 {
+                he4sph()
+                    .arg("resume")
+                    .arg(&d)
+                    .arg("--quiet")
+                    .output()
+                    .unwrap()
+            } else {
+                mpirun(2, &["resume", "--quiet"]).arg(&d).output().unwrap()
+            };
+            assert_success(&out);
+            let m = json(d.join("manifest.json"));
+            assert_eq!(m["steps"], 300);
+            assert_eq!(
+                m["final_state_sha256"], reference,
+                "{scene}: resumed on {ranks} ranks"
+            );
+            assert_eq!(
+                std::fs::read_to_string(d.join("vortices.csv")).ok(),
+                vortices,
+                "{scene}: vortices.csv resumed on {ranks} ranks"
+            );
+        }
     }
 }
 
@@ -369,7 +410,22 @@ fn a_killed_rank_ends_the_job_and_the_checkpoint_resumes() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    // rank 1 runs in a scratch directory named after its process id
+    // rank 1 of this job: the he4sph process with this run's directory on its command line and
+    // rank 1 in its environment
+    let marker = a.to_string_lossy().to_string();
+    let rank1 = || -> Option<u32> {
+        std::fs::read_dir("/proc").ok()?.flatten().find_map(|e| {
+            let pid: u32 = e.file_name().to_string_lossy().parse().ok()?;
+            let cmd = std::fs::read(e.path().join("cmdline")).ok()?;
+            let cmd = String::from_utf8_lossy(&cmd);
+            let env = std::fs::read(e.path().join("environ")).ok()?;
+            let env = String::from_utf8_lossy(&env);
+            (cmd.contains(&marker)
+                && !cmd.starts_with("mpirun")
+                && env.split('\0').any(|v| v == "OMPI_COMM_WORLD_RANK=1"))
+            .then_some(pid)
+        })
+    };
     let t0 = std::time::Instant::now();
     let pid = loop {
         assert!(
@@ -380,17 +436,7 @@ fn a_killed_rank_ends_the_job_and_the_checkpoint_resumes() {
         let checkpoints = std::fs::read_dir(a.join("checkpoints"))
             .map(|d| d.count())
             .unwrap_or(0);
-        let rank1 = std::fs::read_dir(std::env::temp_dir())
-            .unwrap()
-            .flatten()
-            .filter_map(|e| {
-                e.file_name()
-                    .to_string_lossy()
-                    .strip_prefix("he4sph-rank1-")
-                    .and_then(|p| p.parse::<u32>().ok())
-            })
-            .find(|&p| std::path::Path::new(&format!("/proc/{p}")).exists());
-        if let (true, Some(p)) = (checkpoints >= 2, rank1) {
+        if let (true, Some(p)) = (checkpoints >= 2, rank1()) {
             break p;
         }
     };
@@ -452,7 +498,8 @@ fn checkpoint_steps(dir: &std::path::Path) -> Vec<u64> {
 }
 
 /// Over ranks, what is not built or cannot be split is refused with exit 2 before anything is
-/// written: vortex dynamics, the GPU backend, more ranks than the domain has cells across.
+/// written: the `contour` reading of Γ, the GPU backend, more ranks than the domain has cells
+/// across.
 #[cfg(feature = "mpi")]
 #[test]
 fn what_cannot_be_split_is_refused() {
@@ -460,8 +507,13 @@ fn what_cannot_be_split_is_refused() {
     let cases: [(&str, &[&str], &str); 3] = [
         (
             "configs/vortex_lattice_small.toml",
-            &["--set", "cylinder.resolution=40"],
-            "vortex",
+            &[
+                "--set",
+                "cylinder.resolution=40",
+                "--set",
+                "vortex.circulation=\"contour\"",
+            ],
+            "contour",
         ),
         (
             "configs/cavity_re100.toml",

@@ -331,6 +331,22 @@ impl<T: Real> CpuBackend<T> {
         }
     }
 
+    /// The vortex stage's sample (superfluid neighbours' velocity sum and count, the curl when
+    /// `curl`) of the particles at internal indices `index`, as the step computes it.
+    pub(crate) fn samples(&self, index: &[usize], curl: bool) -> Vec<Sample> {
+        let pass = SamplePass { curl };
+        let v = View {
+            p: &self.particles,
+            nb: &self.nb,
+            kernel: &self.kernel,
+        };
+        index
+            .par_iter()
+            .with_min_len(64)
+            .map(|&i| pass.gather(&v, i))
+            .collect()
+    }
+
     /// The time step from the fluid's largest speed and acceleration, and the first fluid
     /// particle (lowest index) whose state is unphysical, in one pass over the particles.
     fn scan(&self) -> (f64, Option<usize>) {

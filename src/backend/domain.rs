@@ -24,8 +24,10 @@
 //! checkpoints gather the global state on every rank, so every rank's driver takes the same
 //! path and only rank 0 writes.
 //!
-//! Not yet over ranks: vortex dynamics (the detection needs every normal particle and its
-//! forces reach members on several ranks) and the GPU backend; both are refused before a run.
+//! Vortex dynamics: at a detection step the ranks gather the normal particles and every rank
+//! detects on them (so all hold the same clusters); every step the members' records are gathered
+//! and every rank computes the same forces (`vortex_stage`). Not yet over ranks: the `contour`
+//! reading of Γ (it needs the superfluid's whole field) and the GPU backend; both are refused.
 
 use std::time::Instant;
 
@@ -68,6 +70,8 @@ pub struct DomainBackend<T: Real> {
     y_ref: Vec<f64>,
     /// A particle moved far enough that the next step decomposes anew.
     redo: bool,
+    /// The clusters and their forces (vortex dynamics), the same on every rank.
+    vortex: Option<crate::vortex::VortexState>,
     n: usize,
     fluid: usize,
     /// Particles this rank held (owned, halo) at the last decomposition, and decompositions done.
@@ -151,9 +155,13 @@ fn with_len<T: Real>(n: usize) -> Particles<T> {
 
 /// Why a scene cannot run over ranks, if it cannot.
 pub fn unsupported(params: &SolverParams, n: usize, size: usize) -> Option<String> {
-    if params.vortex.is_some() {
+    if params
+        .vortex
+        .as_ref()
+        .is_some_and(|v| v.circulation == crate::vortex::Circulation::Contour)
+    {
         return Some(
-            "vortex dynamics over several MPI ranks are not built yet (the detection needs every normal particle); run the scene as one process, or set `vortex.enabled = false`".into(),
+            "the `contour` reading of Γ over several MPI ranks is not built (it integrates the superfluid's whole velocity field around every cluster); use `vortex.circulation = \"spin\"` or `\"vorticity\"`, or run the scene as one process".into(),
         );
     }
     let cells = crate::sph::grid::Grid::new(params.domain, (2.0 + params.neighbour_skin) * params.h)
@@ -187,9 +195,18 @@ impl<T: Real> DomainBackend<T> {
             return Err(crate::Error::Refused(why));
         }
         let mut b = Self::empty(ranks, params, particles.clone());
+        b.vortex = b
+            .params
+            .vortex
+            .as_ref()
+            .map(|v| crate::vortex::VortexState {
+                xi_h: v.xi_h,
+                ..Default::default()
+            });
         // one process re-sorts at the start, then evaluates
         b.decompose(particles, true, 0.0, 0, 0.0);
         b.local.evaluate();
+        b.vortex_stage();
         let (dt, bad) = b.reduce();
         b.fail(bad)?;
         b.local.dt = dt;
@@ -198,11 +215,13 @@ impl<T: Real> DomainBackend<T> {
     }
 
     /// Continues from a checkpoint's global state (one process's internal order).
+    #[allow(clippy::too_many_arguments)]
     pub fn restore(
         ranks: &'static Ranks,
         params: SolverParams,
         initial: &Particles<T>,
         saved: Particles<T>,
+        vortex: Option<crate::vortex::VortexState>,
         time: f64,
         steps: u64,
         dt: f64,
@@ -211,6 +230,12 @@ impl<T: Real> DomainBackend<T> {
             return Err(crate::Error::Refused(why));
         }
         let mut b = Self::empty(ranks, params, initial.clone());
+        b.vortex = b.params.vortex.as_ref().map(|v| {
+            vortex.unwrap_or(crate::vortex::VortexState {
+                xi_h: v.xi_h,
+                ..Default::default()
+            })
+        });
         b.decompose(saved, false, time, steps, dt);
         Ok(b)
     }
@@ -220,6 +245,7 @@ impl<T: Real> DomainBackend<T> {
         let fluid = initial.kind.iter().filter(|k| k.is_fluid()).count();
         let mut local_params = params.clone();
         local_params.resort_every = u64::MAX;
+        local_params.vortex = None;
         DomainBackend {
             ranks,
             local: CpuBackend::restore(
@@ -240,6 +266,7 @@ impl<T: Real> DomainBackend<T> {
             x_ref: vec![],
             y_ref: vec![],
             redo: false,
+            vortex: None,
             n,
             fluid,
             counts: (0, 0),
@@ -366,6 +393,8 @@ impl<T: Real> DomainBackend<T> {
         let timers = std::mem::take(&mut self.local.timers);
         let mut local_params = self.params.clone();
         local_params.resort_every = u64::MAX;
+        // this type runs the vortex stage, over every rank's members
+        local_params.vortex = None;
         self.local = CpuBackend::restore(local_params, &self.initial, local, None, time, steps, dt);
         self.local.timers = timers;
         self.redo = false;
@@ -423,6 +452,119 @@ impl<T: Real> DomainBackend<T> {
         self.redo = v[3] > limit * limit;
         let bad = (v[2] > f64::MIN).then(|| (-v[2]) as usize);
         (self.params.time_step(v[0].sqrt(), v[1].sqrt()), bad)
+    }
+
+    /// One process's vortex stage (`CpuBackend::evaluate`, after the forces) over the ranks: at a
+    /// detection step every rank gathers the normal particles (id, position, mass: a sixth of the
+    /// fluid, 17 values each) and detects on them, so every rank holds the same clusters; every
+    /// step each rank samples the members it owns, the members' records are gathered in cluster
+    /// order, every rank computes the same Γ, centres and forces from them, and adds each
+    /// cluster's F/M to the members it holds.
+    fn vortex_stage(&mut self) {
+        let (Some(vp), Some(mut state)) = (self.params.vortex.clone(), self.vortex.take()) else {
+            return;
+        };
+        let d = crate::vortex::Dynamics { params: &vp };
+        let steps = self.local.steps;
+        if d.detects_at(steps) {
+            let t0 = Instant::now();
+            let p = &self.local.particles;
+            let mut mine = vec![];
+            for k in 0..p.len() {
+                if self.owned[k] && p.kind[k] == Kind::Normal {
+                    record(p, k, self.g[k], &mut mine);
+                }
+            }
+            let all = self.ranks.all_gather_f64(&mine);
+            let mut normals = with_len::<T>(all.len() / RECORD);
+            for (k, r) in all.chunks_exact(RECORD).enumerate() {
+                put(&mut normals, k, r);
+            }
+            d.detect(&normals, steps, &mut state);
+            *self.local.timers.stages.entry("vortex_detect").or_default() += t0.elapsed();
+        }
+        let t0 = Instant::now();
+        // the members this rank owns, by their place in cluster order
+        let mut id_local = std::collections::HashMap::new();
+        let p = &self.local.particles;
+        for k in 0..p.len() {
+            if self.owned[k] && p.kind[k] == Kind::Normal {
+                id_local.insert(p.id[k], k);
+            }
+        }
+        let (mut at, mut index) = (vec![], vec![]);
+        let mut offset = vec![0];
+        let mut m = 0;
+        for c in &state.clusters {
+            for id in &c.ids {
+                if let Some(&k) = id_local.get(id) {
+                    at.push(m);
+                    index.push(k);
+                }
+                m += 1;
+            }
+            offset.push(m);
+        }
+        let curl = vp.circulation == crate::vortex::Circulation::Vorticity;
+        let samples = self.local.samples(&index, curl);
+        let mut mine = Vec::with_capacity(index.len() * 11);
+        for ((&a, &k), s) in at.iter().zip(&index).zip(&samples) {
+            mine.extend_from_slice(&[
+                a as f64,
+                p.x[k].f64(),
+                p.y[k].f64(),
+                p.vx[k].f64(),
+                p.vy[k].f64(),
+                p.mass[k].f64(),
+                p.rho[k].f64(),
+                s.svx,
+                s.svy,
+                s.count as f64,
+                s.curl,
+            ]);
+        }
+        let all = self.ranks.all_gather_f64(&mine);
+        let mut recs = vec![[0.0f64; 11]; m];
+        for r in all.chunks_exact(11) {
+            recs[r[0] as usize].copy_from_slice(r);
+        }
+        // the members alone as a particle state, in cluster order (their values exact in T)
+        let mut members_p = Particles::<T>::default();
+        let mut all_samples = Vec::with_capacity(m);
+        for r in &recs {
+            members_p.push(Kind::Normal, r[1], r[2], r[3], r[4], r[5], r[6]);
+            all_samples.push(crate::vortex::sample::Sample {
+                svx: r[7],
+                svy: r[8],
+                count: r[9] as u32,
+                curl: r[10],
+            });
+        }
+        let members = crate::vortex::Members {
+            index: (0..m).collect(),
+            offset,
+        };
+        d.forces(&members_p, &members, &all_samples, &mut state);
+        // F/M on the members held here (halo copies too: the exchange overwrites them)
+        let mut local_of_id = std::collections::HashMap::new();
+        let p = &mut self.local.particles;
+        for k in 0..p.len() {
+            if p.kind[k] == Kind::Normal {
+                local_of_id.insert(p.id[k], k);
+            }
+        }
+        for c in &state.clusters {
+            let (ax, ay) = c.acceleration();
+            let (ax, ay) = (T::c(ax), T::c(ay));
+            for id in &c.ids {
+                if let Some(&k) = local_of_id.get(id) {
+                    p.ax[k] += ax;
+                    p.ay[k] += ay;
+                }
+            }
+        }
+        self.vortex = Some(state);
+        *self.local.timers.stages.entry("vortex_forces").or_default() += t0.elapsed();
     }
 
     /// The blow-up of global particle `bad`, described by the rank that owns it.
@@ -496,8 +638,9 @@ impl<T: Real> Backend for DomainBackend<T> {
             self.sent_gather += sent;
             self.decompose(global, resort, time, steps, dt);
         }
+        self.local.evaluate();
+        self.vortex_stage();
         let l = &mut self.local;
-        l.evaluate();
         l.timers
             .time("integrate", || super::cpu::kick(&mut l.particles, half));
         let t0 = Instant::now();
@@ -528,7 +671,15 @@ impl<T: Real> Backend for DomainBackend<T> {
     /// The global state in one process's internal order: the same bytes as a one-process
     /// checkpoint, so it resumes on any number of ranks.
     fn encode_state(&self) -> Vec<u8> {
-        self.gather().encode()
+        let mut out = self.gather().encode();
+        if let Some(v) = &self.vortex {
+            out.extend_from_slice(&v.encode());
+        }
+        out
+    }
+
+    fn vortices(&self) -> Option<&crate::vortex::VortexState> {
+        self.vortex.as_ref()
     }
 
     fn params(&self) -> &SolverParams {

@@ -155,7 +155,7 @@ pub fn restore<T: crate::sph::real::Real>(
     if let Some(ranks) = crate::run::ranks::scene_ranks() {
         over_ranks(kind)?;
         return Ok(Box::new(domain::DomainBackend::restore(
-            ranks, params, initial, saved, time, step, dt,
+            ranks, params, initial, saved, vortex, time, step, dt,
         )?));
     }
     match kind {
