@@ -63,6 +63,8 @@ pub struct DomainBackend<T: Real> {
     owned: Vec<bool>,
     /// Local index of each global index held here (u32::MAX where not).
     local_of: Vec<u32>,
+    /// Local index of each particle id held here (u32::MAX where not).
+    local_of_id: Vec<u32>,
     /// Local indices of owned particles in another rank's halo (sent after every step).
     boundary: Vec<u32>,
     /// Owned particles' positions at the last decomposition.
@@ -262,6 +264,7 @@ impl<T: Real> DomainBackend<T> {
             g: vec![],
             owned: vec![],
             local_of: vec![u32::MAX; n],
+            local_of_id: vec![u32::MAX; n],
             boundary: vec![],
             x_ref: vec![],
             y_ref: vec![],
@@ -375,11 +378,13 @@ impl<T: Real> DomainBackend<T> {
         let mut local = with_len::<T>(take.len());
         let mut rec = Vec::with_capacity(RECORD);
         self.local_of.iter_mut().for_each(|v| *v = u32::MAX);
+        self.local_of_id.iter_mut().for_each(|v| *v = u32::MAX);
         for (l, &k) in take.iter().enumerate() {
             rec.clear();
             record(&global, k, k as u32, &mut rec);
             put(&mut local, l, &rec);
             self.local_of[k] = l as u32;
+            self.local_of_id[global.id[k] as usize] = l as u32;
         }
         self.x_ref = local.x.iter().map(|v| v.f64()).collect();
         self.y_ref = local.y.iter().map(|v| v.f64()).collect();
@@ -456,7 +461,7 @@ impl<T: Real> DomainBackend<T> {
 
     /// One process's vortex stage (`CpuBackend::evaluate`, after the forces) over the ranks: at a
     /// detection step every rank gathers the normal particles (id, position, mass: a sixth of the
-    /// fluid, 17 values each) and detects on them, so every rank holds the same clusters; every
+    /// fluid, 4 values each) and detects on them, so every rank holds the same clusters; every
     /// step each rank samples the members it owns, the members' records are gathered in cluster
     /// order, every rank computes the same Γ, centres and forces from them, and adds each
     /// cluster's F/M to the members it holds.
@@ -468,38 +473,40 @@ impl<T: Real> DomainBackend<T> {
         let steps = self.local.steps;
         if d.detects_at(steps) {
             let t0 = Instant::now();
+            // what the detection reads: id, position, mass (exact in f64)
             let p = &self.local.particles;
             let mut mine = vec![];
             for k in 0..p.len() {
                 if self.owned[k] && p.kind[k] == Kind::Normal {
-                    record(p, k, self.g[k], &mut mine);
+                    mine.extend_from_slice(&[
+                        p.id[k] as f64,
+                        p.x[k].f64(),
+                        p.y[k].f64(),
+                        p.mass[k].f64(),
+                    ]);
                 }
             }
             let all = self.ranks.all_gather_f64(&mine);
-            let mut normals = with_len::<T>(all.len() / RECORD);
-            for (k, r) in all.chunks_exact(RECORD).enumerate() {
-                put(&mut normals, k, r);
+            let mut normals = Particles::<T>::default();
+            for r in all.chunks_exact(4) {
+                normals.push(Kind::Normal, r[1], r[2], 0.0, 0.0, r[3], 1.0);
+                *normals.id.last_mut().expect("pushed") = r[0] as u32;
             }
             d.detect(&normals, steps, &mut state);
             *self.local.timers.stages.entry("vortex_detect").or_default() += t0.elapsed();
         }
         let t0 = Instant::now();
         // the members this rank owns, by their place in cluster order
-        let mut id_local = std::collections::HashMap::new();
         let p = &self.local.particles;
-        for k in 0..p.len() {
-            if self.owned[k] && p.kind[k] == Kind::Normal {
-                id_local.insert(p.id[k], k);
-            }
-        }
         let (mut at, mut index) = (vec![], vec![]);
         let mut offset = vec![0];
         let mut m = 0;
         for c in &state.clusters {
-            for id in &c.ids {
-                if let Some(&k) = id_local.get(id) {
+            for &id in &c.ids {
+                let k = self.local_of_id[id as usize];
+                if k != u32::MAX && self.owned[k as usize] {
                     at.push(m);
-                    index.push(k);
+                    index.push(k as usize);
                 }
                 m += 1;
             }
@@ -546,20 +553,15 @@ impl<T: Real> DomainBackend<T> {
         };
         d.forces(&members_p, &members, &all_samples, &mut state);
         // F/M on the members held here (halo copies too: the exchange overwrites them)
-        let mut local_of_id = std::collections::HashMap::new();
         let p = &mut self.local.particles;
-        for k in 0..p.len() {
-            if p.kind[k] == Kind::Normal {
-                local_of_id.insert(p.id[k], k);
-            }
-        }
         for c in &state.clusters {
             let (ax, ay) = c.acceleration();
             let (ax, ay) = (T::c(ax), T::c(ay));
-            for id in &c.ids {
-                if let Some(&k) = local_of_id.get(id) {
-                    p.ax[k] += ax;
-                    p.ay[k] += ay;
+            for &id in &c.ids {
+                let k = self.local_of_id[id as usize];
+                if k != u32::MAX {
+                    p.ax[k as usize] += ax;
+                    p.ay[k as usize] += ay;
                 }
             }
         }
