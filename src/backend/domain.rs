@@ -17,12 +17,14 @@
 //! one process's) resumes on any number of ranks.
 //!
 //! The decomposition is redone at every re-sort and whenever a particle has moved half a
-//! smoothing length since the last one: the ranks then gather the whole state (each rank holds
-//! it for a moment: O(N) memory per rank, fine on one machine, not the way to thousands of
-//! ranks), cut anew (the rebalancing) and take their particles and halos. Reductions (the time
-//! step, the blow-up check, the interrupt) are collective every step; snapshots, hashes and
-//! checkpoints gather the global state on every rank, so every rank's driver takes the same
-//! path and only rank 0 writes.
+//! smoothing length since the last one (`migrate`), without gathering the state: new cuts from a
+//! histogram of x summed over the ranks (the rebalancing), at a re-sort the new internal order by
+//! a counting sort over the ranks (cell counts summed; only the cells a cut passes through share
+//! their particles' order), then each rank sends its owned particles within the halo of another
+//! rank's new slab (those that change owner among them) and takes its particles from its own and
+//! those. Reductions (the time step, the blow-up check, the interrupt) are collective every step;
+//! snapshots, hashes and checkpoints gather the global state on every rank (at output steps), so
+//! every rank's driver takes the same path and only rank 0 writes.
 //!
 //! Vortex dynamics: at a detection step the ranks gather the normal particles and every rank
 //! detects on them (so all hold the same clusters); every step the members' records are gathered
@@ -79,7 +81,7 @@ pub struct DomainBackend<T: Real> {
     /// Particles this rank held (owned, halo) at the last decomposition, and decompositions done.
     pub counts: (usize, usize),
     pub decompositions: u64,
-    /// Bytes this rank sent in halo exchanges and in the gathers of decompositions, and the
+    /// Bytes this rank sent in halo exchanges and in the migrations of decompositions, and the
     /// halo exchanges done.
     sent_halo: u64,
     sent_gather: u64,
@@ -303,88 +305,234 @@ impl<T: Real> DomainBackend<T> {
         out
     }
 
-    /// Takes this rank's particles and halo from the global state `global` (internal order),
-    /// after sorting it as one process does when `resort`; the local backend continues from
-    /// them at `time`, `steps`, `dt`.
+    /// Takes this rank's particles and halo from the global state `global` (internal order, held
+    /// by every rank: a fresh scene or a checkpoint), after sorting it as one process does when
+    /// `resort`; the local backend continues from them at `time`, `steps`, `dt`.
     fn decompose(&mut self, global: Particles<T>, resort: bool, time: f64, steps: u64, dt: f64) {
-        let t0 = Instant::now();
         let mut global = global;
         if resort {
             let mut nb = crate::sph::grid::Neighbours::<T>::default();
             nb.bin(&self.local.grid, &global.x, &global.y);
             global.permute(&nb.sorted);
         }
-        let n = global.len();
-        let size = self.ranks.size;
-        let d = self.params.domain;
-        // cuts at the quantiles of x: every rank owns about n / size particles
-        let mut xs: Vec<f64> = global.x.iter().map(|v| v.f64()).collect();
-        xs.sort_by(f64::total_cmp);
-        let cuts: Vec<f64> = (1..size).map(|r| xs[r * n / size]).collect();
-        let owner = |x: f64| cuts.iter().filter(|&&c| x >= c).count();
-        let rank = self.ranks.rank;
-        let lo = if rank == 0 { f64::MIN } else { cuts[rank - 1] };
-        let hi = if rank + 1 == size {
-            f64::MAX
+        let xs: Vec<f64> = global.x.iter().map(|v| v.f64()).collect();
+        let cuts = self.cuts(&xs, false);
+        let mut pool = Vec::with_capacity(global.len() * RECORD);
+        for k in 0..global.len() {
+            record(&global, k, k as u32, &mut pool);
+        }
+        self.install(&pool, &cuts, time, steps, dt);
+    }
+
+    /// A new decomposition in the middle of a step (after the drift, when every particle held
+    /// here is exact), without gathering the state: new cuts from a histogram of the owned
+    /// particles' x over all ranks; at a re-sort step the new internal order by a counting sort
+    /// over the ranks (`resort_ids`); then every rank sends its owned particles that lie within
+    /// the halo of another rank's new slab (the particles that change owner among them), and
+    /// takes its own particles and those records.
+    fn migrate(&mut self, resort: bool) {
+        let t0 = Instant::now();
+        let g = if resort {
+            self.resort_ids()
         } else {
-            cuts[rank]
+            self.g.clone()
         };
-        let halo = HALO_H * self.params.h;
-        let width = d.width();
-        // distance from x to the slab [a, b) (minimum image across a periodic x)
-        let gap = |x: f64, a: f64, b: f64| -> f64 {
-            let plain = |x: f64| {
-                if x < a {
-                    a - x
-                } else if x >= b {
-                    x - b
-                } else {
-                    0.0
-                }
-            };
-            if d.periodic_x {
-                plain(x).min(plain(x - width)).min(plain(x + width))
-            } else {
-                plain(x)
+        let p = &self.local.particles;
+        let owned_x: Vec<f64> = (0..p.len())
+            .filter(|&k| self.owned[k])
+            .map(|k| p.x[k].f64())
+            .collect();
+        let cuts = self.cuts(&owned_x, true);
+        let slabs = self.slabs(&cuts);
+        let (mut keep, mut send) = (vec![], vec![]);
+        for k in 0..p.len() {
+            if !self.owned[k] {
+                continue;
             }
+            let x = p.x[k].f64();
+            record(p, k, g[k], &mut keep);
+            if slabs
+                .iter()
+                .enumerate()
+                .any(|(r, &(a, b))| r != self.ranks.rank && self.gap(x, a, b) < self.halo())
+            {
+                record(p, k, g[k], &mut send);
+            }
+        }
+        let recv = self.ranks.all_gather_f64(&send);
+        self.sent_gather += send.len() as u64 * 8;
+        keep.extend_from_slice(&recv);
+        let (time, steps, dt) = (self.local.time, self.local.steps, self.local.dt);
+        self.install(&keep, &cuts, time, steps, dt);
+        *self.local.timers.stages.entry("decomposition").or_default() += t0.elapsed();
+    }
+
+    /// The internal order after one process's re-sort (a stable counting sort of the particles by
+    /// Morton cell, `CpuBackend::resort`), for the particles this rank owns (u32::MAX for the
+    /// others): the global count of every cell summed over the ranks gives each cell's first
+    /// index; within a cell the particles keep their order, which only the cells cut by a slab
+    /// boundary need to share (their owned particles' cell and index are gathered).
+    fn resort_ids(&mut self) -> Vec<u32> {
+        let grid = &self.local.grid;
+        let p = &self.local.particles;
+        let key = |k: usize| {
+            let (cx, cy) = grid.cell_of(p.x[k].f64(), p.y[k].f64());
+            crate::sph::grid::morton(cx, cy) as usize
         };
-        let slabs: Vec<(f64, f64)> = (0..size)
+        let owned: Vec<usize> = (0..p.len()).filter(|&k| self.owned[k]).collect();
+        let keys: Vec<usize> = owned.iter().map(|&k| key(k)).collect();
+        let mut mine = vec![0.0f64; grid.nkeys];
+        for &c in &keys {
+            mine[c] += 1.0;
+        }
+        let mut all = mine.clone();
+        self.ranks.sum_f64(&mut all);
+        // first index of each cell
+        let mut base = vec![0u64; grid.nkeys];
+        let mut at = 0u64;
+        for c in 0..grid.nkeys {
+            base[c] = at;
+            at += all[c] as u64;
+        }
+        // cells with particles on other ranks: their owned particles' (cell, index) shared
+        let mut shared = vec![];
+        for (&k, &c) in owned.iter().zip(&keys) {
+            if mine[c] != all[c] {
+                shared.extend_from_slice(&[c as f64, self.g[k] as f64]);
+            }
+        }
+        let shared = self.ranks.all_gather_f64(&shared);
+        let mut in_cell: std::collections::HashMap<usize, Vec<u32>> = Default::default();
+        for r in shared.chunks_exact(2) {
+            in_cell.entry(r[0] as usize).or_default().push(r[1] as u32);
+        }
+        in_cell.values_mut().for_each(|v| v.sort_unstable());
+        // this rank's own particles in each cell, by their old index
+        let mut order: Vec<usize> = (0..owned.len()).collect();
+        order.sort_unstable_by_key(|&j| (keys[j], self.g[owned[j]]));
+        let mut out = vec![u32::MAX; p.len()];
+        let mut j = 0;
+        while j < order.len() {
+            let c = keys[order[j]];
+            let mut e = j;
+            while e < order.len() && keys[order[e]] == c {
+                e += 1;
+            }
+            for (pos, &o) in order[j..e].iter().enumerate() {
+                let k = owned[o];
+                let within = match in_cell.get(&c) {
+                    Some(v) => v.partition_point(|&x| x < self.g[k]) as u64,
+                    None => pos as u64,
+                };
+                out[k] = (base[c] + within) as u32;
+            }
+            j = e;
+        }
+        out
+    }
+
+    /// Cuts along x giving every rank about as many particles: the bin edges of a histogram of
+    /// `xs` (over all ranks when `reduce`; the same on every rank either way).
+    fn cuts(&self, xs: &[f64], reduce: bool) -> Vec<f64> {
+        const BINS: usize = 8192;
+        let d = self.params.domain;
+        let pad = 4.0 * self.params.h;
+        let (lo, hi) = (d.x0 - pad, d.x1 + pad);
+        let w = (hi - lo) / BINS as f64;
+        let mut hist = vec![0.0f64; BINS];
+        for &x in xs {
+            hist[(((x - lo) / w).floor().max(0.0) as usize).min(BINS - 1)] += 1.0;
+        }
+        if reduce {
+            self.ranks.sum_f64(&mut hist);
+        }
+        let n: f64 = hist.iter().sum();
+        let size = self.ranks.size;
+        let mut cuts = Vec::with_capacity(size - 1);
+        let mut cum = 0.0;
+        let mut b = 0;
+        for r in 1..size {
+            let want = (r as f64 * n / size as f64).floor();
+            while b < BINS && cum + hist[b] <= want {
+                cum += hist[b];
+                b += 1;
+            }
+            cuts.push(lo + b as f64 * w);
+        }
+        cuts
+    }
+
+    fn halo(&self) -> f64 {
+        HALO_H * self.params.h
+    }
+
+    /// Every rank's slab [a, b) under `cuts`.
+    fn slabs(&self, cuts: &[f64]) -> Vec<(f64, f64)> {
+        let size = self.ranks.size;
+        (0..size)
             .map(|r| {
                 (
                     if r == 0 { f64::MIN } else { cuts[r - 1] },
                     if r + 1 == size { f64::MAX } else { cuts[r] },
                 )
             })
-            .collect();
-        let mut take = vec![];
-        let mut owned = vec![];
-        let mut boundary = vec![];
-        for k in 0..n {
-            let x = global.x[k].f64();
-            let mine = owner(x) == rank;
-            if mine || gap(x, lo, hi) < halo {
-                if mine
-                    && slabs
-                        .iter()
-                        .enumerate()
-                        .any(|(r, &(a, b))| r != rank && gap(x, a, b) < halo)
-                {
-                    boundary.push(take.len() as u32);
-                }
-                take.push(k);
-                owned.push(mine);
+            .collect()
+    }
+
+    /// Distance from x to the slab [a, b) (minimum image across a periodic x).
+    fn gap(&self, x: f64, a: f64, b: f64) -> f64 {
+        let d = self.params.domain;
+        let plain = |x: f64| {
+            if x < a {
+                a - x
+            } else if x >= b {
+                x - b
+            } else {
+                0.0
             }
+        };
+        if d.periodic_x {
+            let width = d.width();
+            plain(x).min(plain(x - width)).min(plain(x + width))
+        } else {
+            plain(x)
         }
+    }
+
+    /// Takes as this rank's particles those of the records `pool` (each with its internal index;
+    /// a particle may come twice) that it owns under `cuts` or that lie within its halo, in
+    /// internal order, and continues the local backend from them.
+    fn install(&mut self, pool: &[f64], cuts: &[f64], time: f64, steps: u64, dt: f64) {
+        let rank = self.ranks.rank;
+        let slabs = self.slabs(cuts);
+        let (lo, hi) = slabs[rank];
+        let halo = self.halo();
+        let owner = |x: f64| cuts.iter().filter(|&&c| x >= c).count();
+        let mut take: Vec<&[f64]> = pool
+            .chunks_exact(RECORD)
+            .filter(|r| owner(r[3]) == rank || self.gap(r[3], lo, hi) < halo)
+            .collect();
+        take.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        take.dedup_by(|a, b| a[0] == b[0]);
         let mut local = with_len::<T>(take.len());
-        let mut rec = Vec::with_capacity(RECORD);
+        let mut owned = Vec::with_capacity(take.len());
+        let mut boundary = vec![];
         self.local_of.iter_mut().for_each(|v| *v = u32::MAX);
         self.local_of_id.iter_mut().for_each(|v| *v = u32::MAX);
-        for (l, &k) in take.iter().enumerate() {
-            rec.clear();
-            record(&global, k, k as u32, &mut rec);
-            put(&mut local, l, &rec);
-            self.local_of[k] = l as u32;
-            self.local_of_id[global.id[k] as usize] = l as u32;
+        for (l, r) in take.iter().enumerate() {
+            put(&mut local, l, r);
+            let mine = owner(r[3]) == rank;
+            if mine
+                && slabs
+                    .iter()
+                    .enumerate()
+                    .any(|(q, &(a, b))| q != rank && self.gap(r[3], a, b) < halo)
+            {
+                boundary.push(l as u32);
+            }
+            owned.push(mine);
+            self.local_of[r[0] as usize] = l as u32;
+            self.local_of_id[r[1] as usize] = l as u32;
         }
         self.x_ref = local.x.iter().map(|v| v.f64()).collect();
         self.y_ref = local.y.iter().map(|v| v.f64()).collect();
@@ -392,7 +540,7 @@ impl<T: Real> DomainBackend<T> {
             owned.iter().filter(|&&o| o).count(),
             owned.iter().filter(|&&o| !o).count(),
         );
-        self.g = take.iter().map(|&k| k as u32).collect();
+        self.g = take.iter().map(|r| r[0] as u32).collect();
         self.owned = owned;
         self.boundary = boundary;
         let timers = std::mem::take(&mut self.local.timers);
@@ -404,7 +552,6 @@ impl<T: Real> DomainBackend<T> {
         self.local.timers = timers;
         self.redo = false;
         self.decompositions += 1;
-        *self.local.timers.stages.entry("decomposition").or_default() += t0.elapsed();
     }
 
     /// Sends every owned particle in another rank's halo to the ranks, and takes the records of
@@ -634,11 +781,7 @@ impl<T: Real> Backend for DomainBackend<T> {
         l.move_walls();
         let resort = l.steps.is_multiple_of(self.params.resort_every);
         if resort || self.redo {
-            let (time, steps) = (self.local.time, self.local.steps);
-            let mut sent = 0;
-            let global = self.gather_counted(&mut sent);
-            self.sent_gather += sent;
-            self.decompose(global, resort, time, steps, dt);
+            self.migrate(resort);
         }
         self.local.evaluate();
         self.vortex_stage();
@@ -700,7 +843,7 @@ impl<T: Real> Backend for DomainBackend<T> {
             "halo_depth_h": HALO_H,
             "decompositions": self.decompositions,
             "halo_bytes_sent_per_step": per(self.sent_halo),
-            "gather_bytes_sent_per_step": per(self.sent_gather),
+            "migration_bytes_sent_per_step": per(self.sent_gather),
         }))
     }
 }

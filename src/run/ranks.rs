@@ -181,6 +181,18 @@ impl Ranks {
         mine.to_vec()
     }
 
+    /// The element-wise sum of every rank's `values`, on every rank.
+    pub fn sum_f64(&self, values: &mut [f64]) {
+        #[cfg(feature = "mpi")]
+        if let Some(u) = &self.universe {
+            use mpi::collective::{CommunicatorCollectives, SystemOperation};
+            let local = values.to_vec();
+            u.world()
+                .all_reduce_into(&local[..], values, SystemOperation::sum());
+        }
+        let _ = values;
+    }
+
     /// The element-wise maximum of every rank's `values`, on every rank.
     pub fn max_f64(&self, values: &mut [f64]) {
         #[cfg(feature = "mpi")]
