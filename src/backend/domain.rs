@@ -345,18 +345,18 @@ impl<T: Real> DomainBackend<T> {
         let cuts = self.cuts(&owned_x, true);
         let slabs = self.slabs(&cuts);
         let (mut keep, mut send) = (vec![], vec![]);
-        for k in 0..p.len() {
+        for (k, &gk) in g.iter().enumerate() {
             if !self.owned[k] {
                 continue;
             }
             let x = p.x[k].f64();
-            record(p, k, g[k], &mut keep);
+            record(p, k, gk, &mut keep);
             if slabs
                 .iter()
                 .enumerate()
                 .any(|(r, &(a, b))| r != self.ranks.rank && self.gap(x, a, b) < self.halo())
             {
-                record(p, k, g[k], &mut send);
+                record(p, k, gk, &mut send);
             }
         }
         let recv = self.ranks.all_gather_f64(&send);
