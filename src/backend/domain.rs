@@ -86,6 +86,8 @@ pub struct DomainBackend<T: Real> {
     sent_halo: u64,
     sent_gather: u64,
     exchanges: u64,
+    /// The largest rank's local particles over the mean, at the last decomposition.
+    imbalance: f64,
 }
 
 fn record<T: Real>(p: &Particles<T>, k: usize, g: u32, out: &mut Vec<f64>) {
@@ -279,6 +281,7 @@ impl<T: Real> DomainBackend<T> {
             sent_halo: 0,
             sent_gather: 0,
             exchanges: 0,
+            imbalance: 1.0,
         }
     }
 
@@ -540,6 +543,13 @@ impl<T: Real> DomainBackend<T> {
             owned.iter().filter(|&&o| o).count(),
             owned.iter().filter(|&&o| !o).count(),
         );
+        // the load: the largest rank's local particles (owned and halo: what a step costs) over
+        // the mean
+        let mut load = [(self.counts.0 + self.counts.1) as f64, 0.0];
+        load[1] = load[0];
+        self.ranks.max_f64(&mut load[..1]);
+        self.ranks.sum_f64(&mut load[1..]);
+        self.imbalance = load[0] / (load[1] / self.ranks.size as f64).max(1.0);
         self.g = take.iter().map(|r| r[0] as u32).collect();
         self.owned = owned;
         self.boundary = boundary;
@@ -841,6 +851,7 @@ impl<T: Real> Backend for DomainBackend<T> {
             "owned_particles": self.counts.0,
             "halo_particles": self.counts.1,
             "halo_depth_h": HALO_H,
+            "load_imbalance": self.imbalance,
             "decompositions": self.decompositions,
             "halo_bytes_sent_per_step": per(self.sent_halo),
             "migration_bytes_sent_per_step": per(self.sent_gather),
