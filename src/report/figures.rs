@@ -223,9 +223,20 @@ fn rotating(runs: &[Run], labels: &[String], figs: &mut Vec<Figure>, nums: &mut 
                 style: Style::Dashed,
             });
         }
+        if let Some(f) = m.last("feynman_finite") {
+            c.series.push(Series {
+                label: format!(
+                    "finite container {}",
+                    crate::render::annotate::format_value((f * 10.0).round() / 10.0)
+                ),
+                points: vec![(0.0, f), (t_end, f)],
+                colour: [175, 175, 175],
+                style: Style::Dashed,
+            });
+        }
         figs.push(Figure {
             stem: "vortex_count".into(),
-            caption: "Vortices (clusters with Γ ≥ qκ) against time, with Feynman's count 2Ω/κ × the fluid area (metrics.csv `n_vortices`, `feynman_target`).".into(),
+            caption: "Vortices (clusters with Γ ≥ qκ) against time, with Feynman's count 2Ω/κ × the fluid area, and that count less a vortex-free annulus one Wigner–Seitz radius wide along the wall, N_F (1 − 2 r_v/R) (metrics.csv `n_vortices`, `feynman_target`, `feynman_finite`).".into(),
             chart: c,
         });
         if runs.len() > 1 {
@@ -254,6 +265,18 @@ fn rotating(runs: &[Run], labels: &[String], figs: &mut Vec<Figure>, nums: &mut 
                 "plateau / Feynman",
                 fmt(p / f),
                 "the two numbers above",
+            ));
+        }
+        if let (Some(p), Some(f)) = (plateau, m.last("feynman_finite")) {
+            nums.push(num(
+                "Feynman's count in a finite container, N_F (1 − 2 r_v/R)",
+                fmt(f),
+                "metrics.csv `feynman_finite`, last row",
+            ));
+            nums.push(num(
+                "plateau / finite-container count",
+                fmt(p / f),
+                "the plateau and the number above",
             ));
         }
         nums.push(num(

@@ -360,3 +360,36 @@ pub fn circulation_budget<T: Real>(p: &Particles<T>, spin: f64, kappa: f64) -> f
 pub fn feynman_target(omega: f64, kappa: f64, fluid_area: f64) -> f64 {
     2.0 * omega.abs() / kappa * fluid_area
 }
+
+/// Feynman's count in a finite container: the lattice fills the disc (area A, radius
+/// R = √(A/π)) but for a vortex-free annulus along the wall whose width is of the order of the
+/// Wigner–Seitz radius r_v = √(κ/(2πΩ)), so N ≈ N_F (1 − 2 r_v/R) (Ruutu et al. 1997), taken here
+/// with a width of r_v. At N_F ≈ 30 the annulus takes about a third of the count; at the paper's
+/// N_F ≈ 300, a tenth.
+pub fn feynman_finite(omega: f64, kappa: f64, fluid_area: f64) -> f64 {
+    let nf = feynman_target(omega, kappa, fluid_area);
+    if omega == 0.0 || fluid_area <= 0.0 {
+        return nf;
+    }
+    let rv = (kappa / (2.0 * std::f64::consts::PI * omega.abs())).sqrt();
+    let r = (fluid_area / std::f64::consts::PI).sqrt();
+    (nf * (1.0 - 2.0 * rv / r)).max(0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    /// The small vortex scene's numbers (D = 0.2 cm, Ω = 5 rad/s, κ = 0.01 cm²/s): N_F = 31.4,
+    /// r_v = 0.0178 cm, so N_F (1 − 2 r_v/R) = 20.2; at the paper's κ ≈ 1e-3 the annulus costs a
+    /// tenth of the count.
+    #[test]
+    fn finite_container_count() {
+        let a = std::f64::consts::PI * 0.1 * 0.1;
+        let nf = super::feynman_target(5.0, 0.01, a);
+        let nfin = super::feynman_finite(5.0, 0.01, a);
+        assert!((nf - 31.416).abs() < 1e-3, "{nf}");
+        assert!((nfin - 20.21).abs() < 0.01, "{nfin}");
+        let ratio = super::feynman_finite(5.0, 9.97e-4, a) / super::feynman_target(5.0, 9.97e-4, a);
+        assert!((ratio - 0.887).abs() < 0.002, "{ratio}");
+        assert_eq!(super::feynman_finite(0.0, 0.01, a), 0.0);
+    }
+}

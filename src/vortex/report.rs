@@ -33,6 +33,7 @@ pub const COLUMNS: &[&str] = &[
     "lattice_defects",
     "lattice_spacing",
     "vortex_spin_rate",
+    "feynman_finite",
 ];
 
 /// Columns of `vortices.csv`.
@@ -116,6 +117,7 @@ pub fn values(state: &VortexState, vp: &VortexParams, s: &Snapshot, omega: f64) 
         l.defects as f64,
         l.spacing,
         mean_spin_rate(state, qk),
+        super::feynman_finite(omega, vp.kappa, fluid_area(s, vp.dp)),
     ]
 }
 
