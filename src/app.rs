@@ -109,7 +109,7 @@ fn rerun_target(a: &crate::cli::RerunArgs) -> crate::telemetry::rerun_sink::Targ
 /// Prints the one-line summary of a finished run and its validation numbers (rank 0 alone over
 /// several MPI ranks).
 fn report(s: &RunSummary) {
-    if !crate::run::ranks::is_root() {
+    if !crate::ranks::is_root() {
         return;
     }
     println!(
@@ -273,7 +273,7 @@ fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
         None => default_dir(&format!("sweep-{name}"))?,
     };
     // under mpirun (feature `mpi`) point k runs on rank k mod size; rank 0 writes sweep.csv
-    let ranks = crate::run::ranks::Ranks::init()?;
+    let ranks = crate::ranks::Ranks::init()?;
     // the sweep directory is rank 0's until it ends; each point's `run` locks its own
     let _lock = if ranks.rank == 0 {
         Some(prepare_dir(&dir, a.overrides.force)?)
@@ -363,7 +363,7 @@ fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
         for s in sets {
             cmd.arg("--set").arg(s);
         }
-        crate::run::ranks::strip_launcher_env(&mut cmd);
+        crate::ranks::strip_launcher_env(&mut cmd);
         let out = cmd
             .output()
             .map_err(|e| Error::Other(format!("cannot start a sweep run: {e}")))?;

@@ -12,7 +12,7 @@ fn main() -> ExitCode {
             ExitCode::from(e.exit_code())
         }
     };
-    he4sph::run::ranks::finish();
+    he4sph::ranks::finish();
     code
 }
 

@@ -35,7 +35,7 @@ use std::time::Instant;
 
 use super::cpu::CpuBackend;
 use super::{Backend, BlowUp, StageTimers};
-use crate::run::ranks::Ranks;
+use crate::ranks::Ranks;
 use crate::sph::params::SolverParams;
 use crate::sph::real::Real;
 use crate::sph::state::{Kind, Particles, Snapshot};
@@ -606,10 +606,10 @@ impl<T: Real> DomainBackend<T> {
             a2,
             bad.map_or(f64::MIN, |k| -(self.g[k] as f64)),
             moved,
-            crate::run::signals::pending() as f64,
+            crate::signals::pending() as f64,
         ];
         self.ranks.max_f64(&mut v);
-        crate::run::signals::agree(v[4] as u8);
+        crate::signals::agree(v[4] as u8);
         let limit = MOVE_H * self.params.h;
         self.redo = v[3] > limit * limit;
         let bad = (v[2] > f64::MIN).then(|| (-v[2]) as usize);

@@ -121,7 +121,7 @@ pub fn open<T: crate::sph::real::Real>(
     params: crate::sph::params::SolverParams,
     particles: crate::sph::state::Particles<T>,
 ) -> Result<Box<dyn Backend>, crate::Error> {
-    if let Some(ranks) = crate::run::ranks::scene_ranks() {
+    if let Some(ranks) = crate::ranks::scene_ranks() {
         over_ranks(kind)?;
         return Ok(Box::new(domain::DomainBackend::new(
             ranks, params, particles,
@@ -152,7 +152,7 @@ pub fn restore<T: crate::sph::real::Real>(
     step: u64,
     dt: f64,
 ) -> Result<Box<dyn Backend>, crate::Error> {
-    if let Some(ranks) = crate::run::ranks::scene_ranks() {
+    if let Some(ranks) = crate::ranks::scene_ranks() {
         over_ranks(kind)?;
         return Ok(Box::new(domain::DomainBackend::restore(
             ranks, params, initial, saved, vortex, time, step, dt,

@@ -107,7 +107,7 @@ fn start_point(o: &CalibrateOptions, out: &Path, c: f64, k: usize) -> Result<()>
     for s in &o.sets {
         cmd.arg("--set").arg(s);
     }
-    super::ranks::strip_launcher_env(&mut cmd);
+    crate::ranks::strip_launcher_env(&mut cmd);
     eprintln!("calibrate: run {k} at Cω = {c:.6} into {}", dir.display());
     let out = cmd
         .status()
@@ -186,7 +186,7 @@ pub fn calibrate(o: &CalibrateOptions) -> Result<()> {
     };
     // under mpirun (feature `mpi`) the two first runs go to ranks 0 and 1 at once; rank 0 then
     // extrapolates and runs the check alone
-    let ranks = super::ranks::Ranks::init()?;
+    let ranks = crate::ranks::Ranks::init()?;
     let _lock = if ranks.rank == 0 {
         Some(super::prepare_dir(&out, o.force)?)
     } else {

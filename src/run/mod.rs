@@ -9,9 +9,7 @@ pub mod calibrate;
 mod driver;
 mod manifest;
 mod observers;
-pub mod ranks;
 pub mod schedule;
-pub(crate) mod signals;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -32,6 +30,7 @@ use crate::telemetry::available_memory;
 use crate::telemetry::rerun_sink::Target as RerunTarget;
 use crate::validation;
 use crate::vortex::VortexState;
+use crate::{ranks, signals};
 use driver::{Carried, Driver};
 use schedule::Schedule;
 
