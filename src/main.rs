@@ -8,7 +8,19 @@ fn main() -> ExitCode {
     let code = match he4sph::app::dispatch(cli) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e}");
+            // over MPI ranks rank 0 reports what every rank stopped on; the others add only
+            // what may be their own
+            match he4sph::ranks::scene_ranks() {
+                Some(r) if r.rank > 0 => {
+                    if !matches!(
+                        e,
+                        he4sph::Error::Interrupted { .. } | he4sph::Error::BlowUp(_)
+                    ) {
+                        eprintln!("error (rank {}): {e}", r.rank);
+                    }
+                }
+                _ => eprintln!("error: {e}"),
+            }
             ExitCode::from(e.exit_code())
         }
     };

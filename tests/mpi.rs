@@ -497,8 +497,8 @@ fn checkpoint_steps(dir: &std::path::Path) -> Vec<u64> {
         .collect()
 }
 
-/// Over ranks, what is not built or cannot be split is refused with exit 2 before anything is
-/// written: the `contour` reading of Γ, the GPU backend, more ranks than the domain has cells
+/// Over ranks, what is not built or cannot be split is refused with exit 2 before the run
+/// directory is made: the `contour` reading of Γ, the GPU backend, more ranks than the domain has cells
 /// across.
 #[cfg(feature = "mpi")]
 #[test]
@@ -540,6 +540,6 @@ fn what_cannot_be_split_is_refused() {
         assert!(!out.status.success(), "{scene}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(says), "{scene}: {err}");
-        assert!(!dir.join("metrics.csv").exists(), "{scene}: wrote metrics");
+        assert!(!dir.exists(), "{scene}: made the run directory");
     }
 }

@@ -248,6 +248,9 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
     resolve_backend(&mut scene);
     let scene = scene;
     check_memory(&scene)?;
+    if let Some(r) = ranks {
+        refuse_over_ranks(&scene, r.size)?;
+    }
     let dir = match (&opts.out, root) {
         (_, false) => rank_scratch(ranks),
         (Some(d), true) => d.clone(),
@@ -319,6 +322,21 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
         let _ = std::fs::remove_dir_all(&dir);
     }
     result
+}
+
+/// What one scene over `size` ranks cannot do, refused before the run directory is made (the
+/// same checks as `backend::domain` makes when it opens).
+fn refuse_over_ranks(scene: &Scene, size: usize) -> Result<()> {
+    if scene.run.backend == crate::config::BackendKind::Gpu {
+        return Err(Error::Refused(
+            "`--backend gpu` over several MPI ranks is not built; the ranks split the scene on the CPU backend (`--backend cpu`)".into(),
+        ));
+    }
+    let setup = scenes::build::<f64>(scene);
+    match backend::domain::unsupported(&setup.params, setup.particles.len(), size) {
+        Some(why) => Err(Error::Refused(why)),
+        None => Ok(()),
+    }
 }
 
 /// The scratch directory of an MPI rank other than 0 (it writes nothing that stays).
