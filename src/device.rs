@@ -61,6 +61,26 @@ pub fn open_with(
     features: wgpu::Features,
     optional: wgpu::Features,
 ) -> Result<Device, String> {
+    open_explaining(label, features, optional, no_adapter_help)
+}
+
+/// Why the GPU solver found no device, with how to fix it.
+pub fn no_solver_adapter_help(detail: &str) -> String {
+    format!(
+        "no GPU adapter for the GPU solver ({detail}). `--backend gpu` needs a wgpu adapter: a \
+         GPU driver, or a software one (Debian/Ubuntu: `apt-get install -y mesa-vulkan-drivers` \
+         for Vulkan lavapipe); `WGPU_BACKEND=vulkan` picks one. `--backend cpu` (or `auto`) runs \
+         the scene without an adapter"
+    )
+}
+
+/// As [`open_with`], explaining a missing adapter with `help`.
+pub fn open_explaining(
+    label: &str,
+    features: wgpu::Features,
+    optional: wgpu::Features,
+    help: fn(&str) -> String,
+) -> Result<Device, String> {
     // Vulkan (or Metal/DX12) first; GL only where none serves, since probing EGL prints display
     // warnings on headless machines. `WGPU_BACKEND` overrides both.
     let tries = match wgpu::Backends::from_env() {
@@ -86,7 +106,7 @@ pub fn open_with(
             Err(e) => last = format!("{backends:?}: {e}"),
         }
     }
-    let adapter = found.ok_or_else(|| no_adapter_help(&last))?;
+    let adapter = found.ok_or_else(|| help(&last))?;
     let info = adapter.get_info();
     let limits = adapter.limits();
     let features = features | (optional & adapter.features());
@@ -98,7 +118,7 @@ pub fn open_with(
         memory_hints: wgpu::MemoryHints::Performance,
         trace: wgpu::Trace::Off,
     }))
-    .map_err(|e| no_adapter_help(&format!("{} refused a device: {e}", info.name)))?;
+    .map_err(|e| help(&format!("{} refused a device: {e}", info.name)))?;
     Ok(Device {
         device,
         queue,

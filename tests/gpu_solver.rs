@@ -424,6 +424,12 @@ fn gpu_backend_refusals_and_auto_fallback() {
         err.contains("--backend gpu") && err.contains("mesa-vulkan-drivers"),
         "{err}"
     );
+    // refused before the run directory is made, and pointing at the CPU backend
+    assert!(!tmp.path().join("g").exists());
+    assert!(
+        err.contains("--backend cpu") && !err.contains("frame_every"),
+        "{err}"
+    );
     let out = no_adapter("auto", "a");
     assert_success(&out);
     let err = String::from_utf8_lossy(&out.stderr);

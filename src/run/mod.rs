@@ -251,6 +251,16 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
     if let Some(r) = ranks {
         refuse_over_ranks(&scene, r.size)?;
     }
+    if scene.run.backend == crate::config::BackendKind::Gpu {
+        // no adapter: refused before the run directory is made
+        crate::device::open_explaining(
+            "he4sph probe",
+            wgpu::Features::empty(),
+            wgpu::Features::empty(),
+            crate::device::no_solver_adapter_help,
+        )
+        .map_err(|e| Error::Refused(format!("`--backend gpu`: {e}")))?;
+    }
     let dir = match (&opts.out, root) {
         (_, false) => rank_scratch(ranks),
         (Some(d), true) => d.clone(),

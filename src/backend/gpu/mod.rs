@@ -524,17 +524,13 @@ impl GpuBackend {
         if let Some(why) = unsupported(&params) {
             return Err(crate::Error::Refused(why));
         }
-        let dev = crate::device::open_with(
+        let dev = crate::device::open_explaining(
             "he4sph solver",
             wgpu::Features::empty(),
             wgpu::Features::TIMESTAMP_QUERY,
+            crate::device::no_solver_adapter_help,
         )
-        .map_err(|e| {
-            crate::Error::Refused(format!(
-                "`--backend gpu`: {}",
-                e.replace("for rendering", "for the GPU solver")
-            ))
-        })?;
+        .map_err(|e| crate::Error::Refused(format!("`--backend gpu`: {e}")))?;
         let n = initial.len();
         let grid = params::grid(&params);
         let ncells = grid.ncx * grid.ncy;
