@@ -14,7 +14,11 @@ use he4sph::scenes;
 use he4sph::sph::state::{Particles, Snapshot};
 
 fn gpu(sc: &Scene) -> Option<GpuBackend> {
-    let setup = scenes::build::<f32>(sc);
+    gpu_of(scenes::build::<f32>(sc))
+}
+
+/// The GPU backend over `setup`, or None (with the peer message) where no adapter serves.
+fn gpu_of(setup: scenes::Setup<f32>) -> Option<GpuBackend> {
     match GpuBackend::new(setup.params, setup.particles) {
         Ok(b) => Some(b),
         Err(e) => {
@@ -207,12 +211,8 @@ fn vortex_parity(circulation: &str) {
     let setup = four_discs(circulation);
     let dp = setup.params.dp;
     let mut c = CpuBackend::new(setup.params.clone(), setup.particles.clone()).unwrap();
-    let mut g = match GpuBackend::new(setup.params, setup.particles) {
-        Ok(g) => g,
-        Err(e) => {
-            peer(false, &format!("a wgpu adapter for the GPU solver ({e})"));
-            return;
-        }
+    let Some(mut g) = gpu_of(setup) else {
+        return;
     };
     for _ in 0..60 {
         c.step().unwrap();
@@ -565,12 +565,8 @@ fn frames_from_the_device_match_frames_from_the_snapshot() {
     let setup = four_discs("spin");
     let (dp, h) = (setup.params.dp, setup.params.h);
     let spin = setup.params.two_fluid.as_ref().map(|t| t.spin).unwrap();
-    let mut g = match GpuBackend::new(setup.params, setup.particles) {
-        Ok(g) => g,
-        Err(e) => {
-            peer(false, &format!("a wgpu adapter for the GPU solver ({e})"));
-            return;
-        }
+    let Some(mut g) = gpu_of(setup) else {
+        return;
     };
     for _ in 0..12 {
         g.step().unwrap();
@@ -723,12 +719,8 @@ fn friction_moves_angular_momentum_between_species_on_the_device() {
         }
     }
     let mut c = CpuBackend::new(setup.params.clone(), setup.particles.clone()).unwrap();
-    let mut g = match GpuBackend::new(setup.params, setup.particles) {
-        Ok(g) => g,
-        Err(e) => {
-            peer(false, &format!("a wgpu adapter for the GPU solver ({e})"));
-            return;
-        }
+    let Some(mut g) = gpu_of(setup) else {
+        return;
     };
     let species = |s: &Snapshot, kind: Option<he4sph::sph::state::Kind>| {
         (0..s.x.len())

@@ -52,23 +52,21 @@ fn several_ranks_are_refused_with_what_to_do() {
         "{err}"
     );
     assert!(!tmp.path().join("r").exists());
-    if !cfg!(feature = "mpi") {
-        let out = he4sph()
-            .env("PMI_SIZE", "3")
-            .args(["sweep"])
-            .arg(root("configs/taylor_green.toml"))
-            .args(["--grid", "taylor_green.resolution=16", "--steps", "5", "-o"])
-            .arg(tmp.path().join("s"))
-            .output()
-            .unwrap();
-        assert_eq!(out.status.code(), Some(2));
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(
-            err.contains("--features mpi") && err.contains("libopenmpi-dev"),
-            "{err}"
-        );
-        assert!(!tmp.path().join("s").exists());
-    }
+    let out = he4sph()
+        .env("PMI_SIZE", "3")
+        .args(["sweep"])
+        .arg(root("configs/taylor_green.toml"))
+        .args(["--grid", "taylor_green.resolution=16", "--steps", "5", "-o"])
+        .arg(tmp.path().join("s"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--features mpi") && err.contains("libopenmpi-dev"),
+        "{err}"
+    );
+    assert!(!tmp.path().join("s").exists());
 }
 
 /// `mpirun -np 2` and `-np 4 --oversubscribe` run a sweep's points on the ranks and write the same
@@ -79,14 +77,7 @@ fn sweep_over_ranks_matches_one_process() {
     let tmp = tempfile::tempdir().unwrap();
     let sweep = |dir: &std::path::Path, ranks: Option<u32>| {
         let mut cmd = match ranks {
-            Some(n) => {
-                let mut c = std::process::Command::new("mpirun");
-                c.env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-                    .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-                    .args(["-np", &n.to_string(), "--oversubscribe"])
-                    .arg(env!("CARGO_BIN_EXE_he4sph"));
-                c
-            }
+            Some(n) => mpirun(n, &[]),
             None => he4sph(),
         };
         let out = cmd
@@ -137,16 +128,7 @@ fn sweep_over_ranks_matches_one_process() {
 fn calibrate_over_ranks_matches_one_process() {
     let tmp = tempfile::tempdir().unwrap();
     let calibrate = |dir: &std::path::Path, ranks: bool| {
-        let mut cmd = if ranks {
-            let mut c = std::process::Command::new("mpirun");
-            c.env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-                .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-                .args(["-np", "2", "--oversubscribe"])
-                .arg(env!("CARGO_BIN_EXE_he4sph"));
-            c
-        } else {
-            he4sph()
-        };
+        let mut cmd = if ranks { mpirun(2, &[]) } else { he4sph() };
         let out = cmd
             .arg("calibrate")
             .arg(root("configs/vortex_lattice_small.toml"))

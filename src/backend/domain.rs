@@ -287,11 +287,6 @@ impl<T: Real> DomainBackend<T> {
 
     /// The global state (internal order), gathered from every rank's owned particles.
     fn gather(&self) -> Particles<T> {
-        self.gather_counted(&mut 0)
-    }
-
-    /// As [`DomainBackend::gather`], adding the bytes this rank sent to `sent`.
-    fn gather_counted(&self, sent: &mut u64) -> Particles<T> {
         let p = &self.local.particles;
         let mut mine = Vec::with_capacity(self.owned.len() * RECORD);
         for k in 0..p.len() {
@@ -299,7 +294,6 @@ impl<T: Real> DomainBackend<T> {
                 record(p, k, self.g[k], &mut mine);
             }
         }
-        *sent += mine.len() as u64 * 8;
         let all = self.ranks.all_gather_f64(&mine);
         let mut out = with_len::<T>(self.n);
         for r in all.chunks_exact(RECORD) {
@@ -644,31 +638,25 @@ impl<T: Real> DomainBackend<T> {
                 }
             }
             let all = self.ranks.all_gather_f64(&mine);
-            let mut normals = Particles::<T>::default();
-            for r in all.chunks_exact(4) {
-                normals.push(Kind::Normal, r[1], r[2], 0.0, 0.0, r[3], 1.0);
-                *normals.id.last_mut().expect("pushed") = r[0] as u32;
-            }
+            let normals: Particles<T> =
+                crate::vortex::normals_alone(all.chunks_exact(4).map(|r| [r[0], r[1], r[2], r[3]]));
             d.detect(&normals, steps, &mut state);
             *self.local.timers.stages.entry("vortex_detect").or_default() += t0.elapsed();
         }
         let t0 = Instant::now();
         // the members this rank owns, by their place in cluster order
         let p = &self.local.particles;
+        let members = crate::vortex::Members::in_cluster_order(&state);
+        let ids = state.clusters.iter().flat_map(|c| &c.ids);
         let (mut at, mut index) = (vec![], vec![]);
-        let mut offset = vec![0];
-        let mut m = 0;
-        for c in &state.clusters {
-            for &id in &c.ids {
-                let k = self.local_of_id[id as usize];
-                if k != u32::MAX && self.owned[k as usize] {
-                    at.push(m);
-                    index.push(k as usize);
-                }
-                m += 1;
+        for (a, &id) in ids.enumerate() {
+            let k = self.local_of_id[id as usize];
+            if k != u32::MAX && self.owned[k as usize] {
+                at.push(a);
+                index.push(k as usize);
             }
-            offset.push(m);
         }
+        let m = members.index.len();
         let curl = vp.circulation == crate::vortex::Circulation::Vorticity;
         let samples = self.local.samples(&index, curl);
         let mut mine = Vec::with_capacity(index.len() * 11);
@@ -693,21 +681,9 @@ impl<T: Real> DomainBackend<T> {
             recs[r[0] as usize].copy_from_slice(r);
         }
         // the members alone as a particle state, in cluster order (their values exact in T)
-        let mut members_p = Particles::<T>::default();
-        let mut all_samples = Vec::with_capacity(m);
-        for r in &recs {
-            members_p.push(Kind::Normal, r[1], r[2], r[3], r[4], r[5], r[6]);
-            all_samples.push(crate::vortex::sample::Sample {
-                svx: r[7],
-                svy: r[8],
-                count: r[9] as u32,
-                curl: r[10],
-            });
-        }
-        let members = crate::vortex::Members {
-            index: (0..m).collect(),
-            offset,
-        };
+        let (members_p, all_samples) = crate::vortex::members_alone::<T>(
+            recs.iter().map(|r| std::array::from_fn(|k| r[k + 1])),
+        );
         d.forces(&members_p, &members, &all_samples, &mut state);
         // F/M on the members held here (halo copies too: the exchange overwrites them)
         let p = &mut self.local.particles;
@@ -739,8 +715,8 @@ impl<T: Real> DomainBackend<T> {
             vec![]
         };
         let all = self.ranks.all_gather_f64(&text);
-        let s: String = all.iter().map(|&b| b as u8 as char).collect();
-        let s = String::from_utf8(all.iter().map(|&b| b as u8).collect()).unwrap_or(s);
+        let bytes: Vec<u8> = all.iter().map(|&b| b as u8).collect();
+        let s = String::from_utf8_lossy(&bytes);
         let (id, what) = s.split_once('\u{0}').unwrap_or(("0", "is unphysical"));
         Err(BlowUp {
             step: self.local.steps,

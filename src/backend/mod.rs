@@ -175,7 +175,7 @@ pub fn restore<T: crate::sph::real::Real>(
 }
 
 /// Over several MPI ranks only the CPU backend runs (refused with exit 2 otherwise).
-fn over_ranks(kind: crate::config::BackendKind) -> Result<(), crate::Error> {
+pub fn over_ranks(kind: crate::config::BackendKind) -> Result<(), crate::Error> {
     if kind == crate::config::BackendKind::Gpu {
         return Err(crate::Error::Refused(
             "`--backend gpu` over several MPI ranks is not built; the ranks split the scene on the CPU backend (`--backend cpu`)".into(),

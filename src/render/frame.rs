@@ -417,34 +417,26 @@ pub fn draw(
         }
         Field::Species | Field::Velocity | Field::Forces | Field::Cluster => {
             let (parts, lut) = if field == Field::Cluster {
-                let ids = need_diag()?.cluster_ids();
-                let s = need_diag()?.snapshot;
-                let mut colours = vec![colour::SUPERFLUID, colour::WALL];
-                colours.extend((1..=253).map(colour::cluster_colour));
-                // the clusters are the host's: their colours go with the snapshot's particles
-                let parts = (0..n)
-                    .map(|k| {
-                        let DVec2 { x, y } = view.to_px(s.x[k], s.y[k]);
-                        GpuParticle {
-                            x: x as f32,
-                            y: y as f32,
-                            r: (settings.radius_factor
-                                * (s.mass[k] / s.rho[k] / std::f64::consts::PI).sqrt()
-                                / view.cm_per_pixel) as f32,
-                            value: match s.kind[k] {
-                                Kind::Wall => 1.0,
-                                Kind::Superfluid => 0.0,
-                                // ids cycle through the 253 colours; unclustered normal
-                                // particles stay normal
-                                Kind::Normal if ids[k] == 0 => 255.0,
-                                Kind::Normal => (2 + (ids[k] - 1) % 253) as f32,
-                            },
+                // ids cycle through the 253 colours; unclustered normal particles stay normal
+                let slots = need_diag()?
+                    .cluster_ids()
+                    .iter()
+                    .map(|&id| {
+                        if id == 0 {
+                            255
+                        } else {
+                            2 + (id as u32 - 1) % 253
                         }
                     })
                     .collect();
+                let mut colours = vec![colour::SUPERFLUID, colour::WALL];
+                colours.extend((1..=253).map(colour::cluster_colour));
                 let mut lut = lut_of(&colours, fill);
                 lut[255] = colormap::pack(colour::NORMAL);
-                (Inputs::Host(parts), lut)
+                (
+                    inputs(ctx, view, settings, SplatValue::Slots(slots))?.0,
+                    lut,
+                )
             } else {
                 (
                     inputs(ctx, view, settings, SplatValue::Species)?.0,

@@ -337,11 +337,7 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
 /// What one scene over `size` ranks cannot do, refused before the run directory is made (the
 /// same checks as `backend::domain` makes when it opens).
 fn refuse_over_ranks(scene: &Scene, size: usize) -> Result<()> {
-    if scene.run.backend == crate::config::BackendKind::Gpu {
-        return Err(Error::Refused(
-            "`--backend gpu` over several MPI ranks is not built; the ranks split the scene on the CPU backend (`--backend cpu`)".into(),
-        ));
-    }
+    backend::over_ranks(scene.run.backend)?;
     let setup = scenes::build::<f64>(scene);
     match backend::domain::unsupported(&setup.params, setup.particles.len(), size) {
         Some(why) => Err(Error::Refused(why)),

@@ -142,6 +142,54 @@ pub struct Members {
     pub offset: Vec<usize>,
 }
 
+impl Members {
+    /// The members of `state`'s clusters as the indices of a state that holds them alone, in
+    /// cluster order (`members_alone`): index k is the k-th member.
+    pub fn in_cluster_order(state: &VortexState) -> Members {
+        let mut offset = Vec::with_capacity(state.clusters.len() + 1);
+        offset.push(0);
+        for c in &state.clusters {
+            offset.push(offset[offset.len() - 1] + c.ids.len());
+        }
+        Members {
+            index: (0..offset[offset.len() - 1]).collect(),
+            offset,
+        }
+    }
+}
+
+/// The members alone as a particle state and their samples, from their records in cluster order
+/// (x, y, vx, vy, mass, ρ, then the sample's Σvx, Σvy, count, curl), for
+/// [`Dynamics::forces`] with [`Members::in_cluster_order`]: what a backend that gathers the
+/// members' records (the GPU's read-back, the MPI ranks') computes the forces from.
+pub fn members_alone<T: Real>(
+    records: impl Iterator<Item = [f64; 10]>,
+) -> (Particles<T>, Vec<sample::Sample>) {
+    let mut p = Particles::<T>::default();
+    let mut samples = vec![];
+    for r in records {
+        p.push(Kind::Normal, r[0], r[1], r[2], r[3], r[4], r[5]);
+        samples.push(sample::Sample {
+            svx: r[6],
+            svy: r[7],
+            count: r[8] as u32,
+            curl: r[9],
+        });
+    }
+    (p, samples)
+}
+
+/// The normal particles alone, from (id, x, y, mass): what [`Dynamics::detect`] reads, for a
+/// backend that gathers them (the GPU's compacted read-back, the MPI ranks').
+pub fn normals_alone<T: Real>(records: impl Iterator<Item = [f64; 4]>) -> Particles<T> {
+    let mut p = Particles::<T>::default();
+    for [id, x, y, mass] in records {
+        p.push(Kind::Normal, x, y, 0.0, 0.0, mass, 1.0);
+        *p.id.last_mut().expect("pushed") = id as u32;
+    }
+    p
+}
+
 /// The vortex stage of a step, over one backend's particle state.
 pub struct Dynamics<'a> {
     pub params: &'a VortexParams,

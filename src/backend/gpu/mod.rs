@@ -37,7 +37,6 @@ use std::time::Instant;
 use super::{Backend, BlowUp, StageTimers};
 use crate::sph::params::SolverParams;
 use crate::sph::state::{Kind, Particles, Snapshot};
-use crate::vortex::sample::Sample;
 use crate::vortex::{Dynamics, Members, VortexState};
 
 /// The shared part of every pass (prepended to each file below).
@@ -1241,12 +1240,11 @@ impl GpuBackend {
             .map(|w| [w[0], w[1], w[2], w[3]])
             .collect();
         recs.sort_unstable_by_key(|r| r[0]);
-        let mut p = Particles::<f32>::default();
-        for r in &recs {
-            let f = |w: u32| f32::from_bits(w) as f64;
-            p.push(Kind::Normal, f(r[1]), f(r[2]), 0.0, 0.0, f(r[3]), 1.0);
-            *p.id.last_mut().expect("pushed") = r[0];
-        }
+        let f = |w: u32| f32::from_bits(w) as f64;
+        let p = crate::vortex::normals_alone(
+            recs.iter()
+                .map(|r| [r[0] as f64, f(r[1]), f(r[2]), f(r[3])]),
+        );
         Ok(p)
     }
 
@@ -1330,25 +1328,10 @@ impl GpuBackend {
             }
         }
         // the members alone as a particle state, in cluster order, for the CPU's own code
-        let mut p = Particles::<f32>::default();
-        let mut samples = Vec::with_capacity(m);
-        for r in recs.chunks_exact(12) {
-            p.push(
-                Kind::Normal,
-                r[0] as f64,
-                r[1] as f64,
-                r[2] as f64,
-                r[3] as f64,
-                r[4] as f64,
-                r[5] as f64,
-            );
-            samples.push(Sample {
-                svx: r[6] as f64,
-                svy: r[7] as f64,
-                count: r[8] as u32,
-                curl: r[9] as f64,
-            });
-        }
+        let (p, samples) = crate::vortex::members_alone::<f32>(
+            recs.chunks_exact(12)
+                .map(|r| std::array::from_fn(|k| r[k] as f64)),
+        );
         // the `contour` reading needs the superfluid's velocity field: the whole state then
         let full = contour.then(|| full.unwrap_or_else(|| self.download()));
         let state = self.vortex.as_mut().expect("vortex state");
@@ -1362,14 +1345,7 @@ impl GpuBackend {
                 d.forces(&full, &members, &samples, state);
             }
             None => {
-                let mut members = Members {
-                    index: (0..m).collect(),
-                    offset: vec![0],
-                };
-                for c in &state.clusters {
-                    let last = members.offset[members.offset.len() - 1];
-                    members.offset.push(last + c.ids.len());
-                }
+                let members = Members::in_cluster_order(state);
                 d.forces(&p, &members, &samples, state);
             }
         }
