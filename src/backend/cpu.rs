@@ -173,7 +173,7 @@ impl<T: Real> CpuBackend<T> {
         let perm = self.nb.sorted.clone();
         p.permute(&perm);
         // indices changed: the lists must be rebuilt
-        self.nb = Neighbours::default();
+        self.nb.invalidate();
     }
 
     /// The passes of `sph::passes` at the current positions and velocities: neighbours, density

@@ -87,10 +87,12 @@ impl Grid {
     }
 }
 
-/// Calls `f(j, dx, dy, r²)` for every particle j ≠ i within the support, in cell order.
+/// Writes every particle j ≠ i within `support2` of i into `out`, in cell order, and returns how
+/// many there are. Only the first `out.len() − 1` are kept: the last slot takes the writes of the
+/// visits beyond them, so a count ≥ `out.len()` means `out` was too short.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn visit_candidates<T: Real>(
+fn collect_candidates<T: Real, const PX: bool, const PY: bool>(
     grid: &Grid,
     keys: &[u32],
     cell_start: &[u32],
@@ -99,13 +101,15 @@ fn visit_candidates<T: Real>(
     y: &[T],
     i: usize,
     support2: T,
-    mut f: impl FnMut(u32, T, T, T),
-) {
-    let (px, py) = (grid.domain.periodic_x, grid.domain.periodic_y);
+    out: &mut [u32],
+) -> usize {
+    let (px, py) = (PX, PY);
     let lx = T::c(grid.domain.width());
     let ly = T::c(grid.domain.height());
     let (cx, cy) = demorton(keys[i]);
     let (xi, yi) = (x[i], y[i]);
+    let last = out.len() - 1;
+    let mut k = 0usize;
     for oy in -1i64..=1 {
         let mut ny = cy as i64 + oy;
         if ny < 0 || ny >= grid.ncy as i64 {
@@ -123,19 +127,18 @@ fn visit_candidates<T: Real>(
                 nx = nx.rem_euclid(grid.ncx as i64);
             }
             let key = morton(nx as u32, ny as u32) as usize;
+            // Every visited j is written and kept only when it is a candidate: no branch on the
+            // distance, which is true for about a third of the visits and unpredictable.
             for &j in &sorted[cell_start[key] as usize..cell_start[key + 1] as usize] {
-                if j as usize == i {
-                    continue;
-                }
                 let dx = min_image(xi - x[j as usize], lx, px);
                 let dy = min_image(yi - y[j as usize], ly, py);
                 let r2 = dx * dx + dy * dy;
-                if r2 < support2 {
-                    f(j, dx, dy, r2);
-                }
+                out[k.min(last)] = j;
+                k += ((r2 < support2) & (j as usize != i)) as usize;
             }
         }
     }
+    k
 }
 
 /// The minimum-image separation along a periodic axis of length `l` (unchanged when not periodic).
@@ -315,28 +318,31 @@ impl<T: Real> Neighbours<T> {
                 .par_chunks_mut(stride)
                 .zip(self.cand_count.par_iter_mut())
                 .enumerate()
-                .map(|(i, (out, count))| {
-                    let mut k = 0usize;
-                    visit_candidates(
-                        grid,
-                        keys,
-                        cell_start,
-                        sorted,
-                        x,
-                        y,
-                        i,
-                        reach2,
-                        |j, _, _, _| {
-                            if k < stride {
-                                out[k] = j;
-                            }
-                            k += 1;
-                        },
-                    );
-                    out[..k.min(stride)].sort_unstable();
-                    *count = k.min(stride) as u32;
-                    k
-                })
+                .map_init(
+                    || vec![0u32; stride + 1],
+                    |buf, (i, (out, count))| {
+                        // the periodic flags as constants: no test of them per visit
+                    let k = match (self.periodic_x, self.periodic_y) {
+                        (false, false) => collect_candidates::<T, false, false>(
+                            grid, keys, cell_start, sorted, x, y, i, reach2, buf,
+                        ),
+                        (true, false) => collect_candidates::<T, true, false>(
+                            grid, keys, cell_start, sorted, x, y, i, reach2, buf,
+                        ),
+                        (false, true) => collect_candidates::<T, false, true>(
+                            grid, keys, cell_start, sorted, x, y, i, reach2, buf,
+                        ),
+                        (true, true) => collect_candidates::<T, true, true>(
+                            grid, keys, cell_start, sorted, x, y, i, reach2, buf,
+                        ),
+                    };
+                        let kept = k.min(stride);
+                        out[..kept].copy_from_slice(&buf[..kept]);
+                        out[..kept].sort_unstable();
+                        *count = kept as u32;
+                        k
+                    },
+                )
                 .max()
                 .unwrap_or(0);
             if max <= stride {
@@ -359,6 +365,13 @@ impl<T: Real> Neighbours<T> {
             })
             .reduce(|| T::zero(), |a, b| a.max(b))
             .sqrt()
+    }
+
+    /// Marks the lists stale (the particles were renumbered): the next [`Neighbours::refresh`]
+    /// fails, and the rebuild reuses the buffers and the stride of the last build.
+    pub fn invalidate(&mut self) {
+        self.x_ref.clear();
+        self.y_ref.clear();
     }
 
     /// True when the candidate lists still hold every neighbour at the new positions; false when
