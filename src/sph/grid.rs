@@ -109,7 +109,10 @@ fn collect_candidates<T: Real, const PX: bool, const PY: bool>(
     let (cx, cy) = demorton(keys[i]);
     let (xi, yi) = (x[i], y[i]);
     let last = out.len() - 1;
-    let mut k = 0usize;
+    // the cells in ascending key: particles are numbered in key order at each re-sort, so the
+    // candidates then come out (nearly) ascending and the sort that follows is (nearly) free
+    let mut cells = [0usize; 9];
+    let mut nc = 0;
     for oy in -1i64..=1 {
         let mut ny = cy as i64 + oy;
         if ny < 0 || ny >= grid.ncy as i64 {
@@ -126,16 +129,22 @@ fn collect_candidates<T: Real, const PX: bool, const PY: bool>(
                 }
                 nx = nx.rem_euclid(grid.ncx as i64);
             }
-            let key = morton(nx as u32, ny as u32) as usize;
-            // Every visited j is written and kept only when it is a candidate: no branch on the
-            // distance, which is true for about a third of the visits and unpredictable.
-            for &j in &sorted[cell_start[key] as usize..cell_start[key + 1] as usize] {
-                let dx = min_image(xi - x[j as usize], lx, px);
-                let dy = min_image(yi - y[j as usize], ly, py);
-                let r2 = dx * dx + dy * dy;
-                out[k.min(last)] = j;
-                k += ((r2 < support2) & (j as usize != i)) as usize;
-            }
+            cells[nc] = morton(nx as u32, ny as u32) as usize;
+            nc += 1;
+        }
+    }
+    let cells = &mut cells[..nc];
+    cells.sort_unstable();
+    let mut k = 0usize;
+    for &key in cells.iter() {
+        // Every visited j is written and kept only when it is a candidate: no branch on the
+        // distance, which is true for about a third of the visits and unpredictable.
+        for &j in &sorted[cell_start[key] as usize..cell_start[key + 1] as usize] {
+            let dx = min_image(xi - x[j as usize], lx, px);
+            let dy = min_image(yi - y[j as usize], ly, py);
+            let r2 = dx * dx + dy * dy;
+            out[k.min(last)] = j;
+            k += ((r2 < support2) & (j as usize != i)) as usize;
         }
     }
     k
