@@ -331,20 +331,20 @@ impl<T: Real> Neighbours<T> {
                     || vec![0u32; stride + 1],
                     |buf, (i, (out, count))| {
                         // the periodic flags as constants: no test of them per visit
-                    let k = match (self.periodic_x, self.periodic_y) {
-                        (false, false) => collect_candidates::<T, false, false>(
-                            grid, keys, cell_start, sorted, x, y, i, reach2, buf,
-                        ),
-                        (true, false) => collect_candidates::<T, true, false>(
-                            grid, keys, cell_start, sorted, x, y, i, reach2, buf,
-                        ),
-                        (false, true) => collect_candidates::<T, false, true>(
-                            grid, keys, cell_start, sorted, x, y, i, reach2, buf,
-                        ),
-                        (true, true) => collect_candidates::<T, true, true>(
-                            grid, keys, cell_start, sorted, x, y, i, reach2, buf,
-                        ),
-                    };
+                        let k = match (self.periodic_x, self.periodic_y) {
+                            (false, false) => collect_candidates::<T, false, false>(
+                                grid, keys, cell_start, sorted, x, y, i, reach2, buf,
+                            ),
+                            (true, false) => collect_candidates::<T, true, false>(
+                                grid, keys, cell_start, sorted, x, y, i, reach2, buf,
+                            ),
+                            (false, true) => collect_candidates::<T, false, true>(
+                                grid, keys, cell_start, sorted, x, y, i, reach2, buf,
+                            ),
+                            (true, true) => collect_candidates::<T, true, true>(
+                                grid, keys, cell_start, sorted, x, y, i, reach2, buf,
+                            ),
+                        };
                         let kept = k.min(stride);
                         out[..kept].copy_from_slice(&buf[..kept]);
                         out[..kept].sort_unstable();
