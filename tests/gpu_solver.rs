@@ -626,8 +626,21 @@ fn frames_from_the_device_match_frames_from_the_snapshot() {
         // the same values in f32; pixel positions differ by f32 rounding of the view transform,
         // which moves a disc's edge across a pixel centre now and then
         assert!(share < 1e-4, "{field:?}: {share}");
-        assert_eq!(a.meta.value_min, b.meta.value_min, "{field:?}");
-        assert_eq!(a.meta.value_max, b.meta.value_max, "{field:?}");
+        // the colour-bar range: the same to a few f32 roundings (the device forms 2ω m/ρ in
+        // another order than the host)
+        let close = |x: f64, y: f64| (x - y).abs() <= 5e-7 * x.abs().max(y.abs());
+        assert!(
+            close(a.meta.value_min, b.meta.value_min),
+            "{field:?}: {} against {}",
+            a.meta.value_min,
+            b.meta.value_min
+        );
+        assert!(
+            close(a.meta.value_max, b.meta.value_max),
+            "{field:?}: {} against {}",
+            a.meta.value_max,
+            b.meta.value_max
+        );
         assert_eq!(a.meta.particles, b.meta.particles);
     }
     assert_eq!(

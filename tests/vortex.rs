@@ -348,6 +348,80 @@ fn point_vortices_relax_to_a_feynman_lattice() {
     );
 }
 
+/// The small vortex scene's numbers for point vortices (κ = 0.01 cm²/s, Ω = 5 rad/s, N = 31 ≈ its
+/// Feynman count in a disc of R = 0.1 cm), relaxed as above with the scene's ξh: they fill a disc
+/// of the vessel's radius at Feynman's density, and their order, measured as the runs measure it
+/// (ψ6 over the points off the hull), is the reference for the scene's ψ6 beside the random one.
+#[test]
+fn a_feynman_count_of_point_vortices_fills_the_small_vessel() {
+    let (kappa, omega, rho_s, radius) = (1e-2, 5.0, 0.12, 0.1);
+    let feynman = 2.0 * omega / kappa;
+    let n = (feynman * std::f64::consts::PI * radius * radius).round() as usize;
+    let inter = Interaction {
+        rho_s,
+        q_kappa: kappa,
+        xi_h: 0.0051,
+        min_gap: 1e-6,
+        capped: true,
+    };
+    let b = lattice::triangular_spacing(omega, kappa);
+    let mut outer = vec![];
+    let mut psi = vec![];
+    for seed in [11, 12, 13] {
+        let mut rng = he4sph::sph::rng::SplitMix64::new(seed);
+        let mut x: Vec<(f64, f64)> = (0..n)
+            .map(|_| {
+                let (a, c) = (rng.next_f64(), rng.next_f64());
+                let (r, t) = (0.8 * radius * a.sqrt(), 2.0 * std::f64::consts::PI * c);
+                (r * t.cos(), r * t.sin())
+            })
+            .collect();
+        let gammas = vec![kappa; n];
+        let steps = 20000;
+        for step in 0..steps {
+            let rep = inter.forces(&x, &gammas);
+            let f: Vec<(f64, f64)> = x
+                .iter()
+                .zip(&rep)
+                .map(|(&(px, py), r)| {
+                    let m = magnus_force(rho_s, (-omega * py, omega * px), kappa, kappa);
+                    (m.0 + r.0, m.1 + r.1)
+                })
+                .collect();
+            let fmax = f.iter().map(|f| f.0.hypot(f.1)).fold(0.0, f64::max);
+            let frac = 0.02 * (1.0 - 0.9 * step as f64 / steps as f64);
+            let s = frac * b / fmax.max(1e-300);
+            for (p, f) in x.iter_mut().zip(&f) {
+                p.0 += s * f.0;
+                p.1 += s * f.1;
+            }
+        }
+        let rmax = x.iter().map(|p| p.0.hypot(p.1)).fold(0.0, f64::max);
+        let l = lattice::measure(&x);
+        eprintln!(
+            "N = {n}, seed {seed}: outermost at {:.4} cm (R = {radius}), {l:?}",
+            rmax
+        );
+        outer.push(rmax);
+        psi.push(l.psi6);
+    }
+    let random = lattice::random_reference(n, radius, 1).psi6;
+    eprintln!("psi6 of the relaxed sets {psi:?}, of random points {random:.3}");
+    // the outer ring of a Feynman-density disc of N_F vortices sits just inside the vessel's
+    // radius (half a spacing in, for a lattice whose cells fill the disc)
+    for r in &outer {
+        assert!(
+            (r / radius - 0.9).abs() < 0.1,
+            "outermost {r} against R = {radius}"
+        );
+    }
+    // in equilibrium the centres are more ordered than random points
+    assert!(
+        psi.iter().all(|&p| p > random),
+        "{psi:?} against random {random}"
+    );
+}
+
 /// The Voronoi regions on the dp mesh equal a brute-force nearest-site search, also with a few
 /// sites far from most of the mesh (the case that once made the ring search crawl).
 #[test]
