@@ -183,25 +183,28 @@ impl Ranks {
 
     /// The element-wise sum of every rank's `values`, on every rank.
     pub fn sum_f64(&self, values: &mut [f64]) {
-        #[cfg(feature = "mpi")]
-        if let Some(u) = &self.universe {
-            use mpi::collective::{CommunicatorCollectives, SystemOperation};
-            let local = values.to_vec();
-            u.world()
-                .all_reduce_into(&local[..], values, SystemOperation::sum());
-        }
-        let _ = values;
+        self.all_reduce_f64(values, false);
     }
 
     /// The element-wise maximum of every rank's `values`, on every rank.
     pub fn max_f64(&self, values: &mut [f64]) {
+        self.all_reduce_f64(values, true);
+    }
+
+    /// The element-wise sum (or maximum) of every rank's `values`, on every rank; unchanged in
+    /// one process.
+    fn all_reduce_f64(&self, values: &mut [f64], max: bool) {
         #[cfg(feature = "mpi")]
         if let Some(u) = &self.universe {
             use mpi::collective::{CommunicatorCollectives, SystemOperation};
             let local = values.to_vec();
-            u.world()
-                .all_reduce_into(&local[..], values, SystemOperation::max());
+            let op = if max {
+                SystemOperation::max()
+            } else {
+                SystemOperation::sum()
+            };
+            u.world().all_reduce_into(&local[..], values, op);
         }
-        let _ = values;
+        let _ = (values, max);
     }
 }

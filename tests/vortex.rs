@@ -283,6 +283,37 @@ fn cluster_circulation_area_and_centre() {
     assert_eq!(ids, st.clusters.iter().map(|c| c.id).collect::<Vec<_>>());
 }
 
+/// Relaxes point vortices of Γ = κ under the Magnus force of the rigid rotation V = Ω × r and
+/// their repulsion, overdamped: each moves along its force, at most 2 % of a spacing `b` per
+/// step at first, 0.2 % at the end (20 000 steps).
+fn relax(
+    x: &mut [(f64, f64)],
+    inter: &Interaction,
+    (kappa, omega, rho_s): (f64, f64, f64),
+    b: f64,
+) {
+    let gammas = vec![kappa; x.len()];
+    let steps = 20000;
+    for step in 0..steps {
+        let rep = inter.forces(x, &gammas);
+        let f: Vec<(f64, f64)> = x
+            .iter()
+            .zip(&rep)
+            .map(|(&(px, py), r)| {
+                let m = magnus_force(rho_s, (-omega * py, omega * px), kappa, kappa);
+                (m.0 + r.0, m.1 + r.1)
+            })
+            .collect();
+        let fmax = f.iter().map(|f| f.0.hypot(f.1)).fold(0.0, f64::max);
+        let frac = 0.02 * (1.0 - 0.9 * step as f64 / steps as f64);
+        let s = frac * b / fmax.max(1e-300);
+        for (p, f) in x.iter_mut().zip(&f) {
+            p.0 += s * f.0;
+            p.1 += s * f.1;
+        }
+    }
+}
+
 /// N point vortices of Γ = κ under the Magnus force of a rigidly rotating superfluid and their
 /// repulsion, overdamped, relax to a triangular lattice at Feynman's density (SPEC §4).
 #[test]
@@ -306,29 +337,8 @@ fn point_vortices_relax_to_a_feynman_lattice() {
             (r * t.cos(), r * t.sin())
         })
         .collect();
-    let gammas = vec![kappa; n];
     let b = lattice::triangular_spacing(omega, kappa);
-    let steps = 20000;
-    for step in 0..steps {
-        let rep = inter.forces(&x, &gammas);
-        let f: Vec<(f64, f64)> = x
-            .iter()
-            .zip(&rep)
-            .map(|(&(px, py), r)| {
-                let m = magnus_force(rho_s, (-omega * py, omega * px), kappa, kappa);
-                (m.0 + r.0, m.1 + r.1)
-            })
-            .collect();
-        let fmax = f.iter().map(|f| f.0.hypot(f.1)).fold(0.0, f64::max);
-        // overdamped: each vortex moves along its force, at most 2 % of a spacing per step at
-        // first, 0.2 % at the end
-        let frac = 0.02 * (1.0 - 0.9 * step as f64 / steps as f64);
-        let s = frac * b / fmax.max(1e-300);
-        for (p, f) in x.iter_mut().zip(&f) {
-            p.0 += s * f.0;
-            p.1 += s * f.1;
-        }
-    }
+    relax(&mut x, &inter, (kappa, omega, rho_s), b);
     let mut r: Vec<f64> = x.iter().map(|p| p.0.hypot(p.1)).collect();
     r.sort_by(f64::total_cmp);
     let rh = r[n / 2 - 1];
@@ -376,26 +386,7 @@ fn a_feynman_count_of_point_vortices_fills_the_small_vessel() {
                 (r * t.cos(), r * t.sin())
             })
             .collect();
-        let gammas = vec![kappa; n];
-        let steps = 20000;
-        for step in 0..steps {
-            let rep = inter.forces(&x, &gammas);
-            let f: Vec<(f64, f64)> = x
-                .iter()
-                .zip(&rep)
-                .map(|(&(px, py), r)| {
-                    let m = magnus_force(rho_s, (-omega * py, omega * px), kappa, kappa);
-                    (m.0 + r.0, m.1 + r.1)
-                })
-                .collect();
-            let fmax = f.iter().map(|f| f.0.hypot(f.1)).fold(0.0, f64::max);
-            let frac = 0.02 * (1.0 - 0.9 * step as f64 / steps as f64);
-            let s = frac * b / fmax.max(1e-300);
-            for (p, f) in x.iter_mut().zip(&f) {
-                p.0 += s * f.0;
-                p.1 += s * f.1;
-            }
-        }
+        relax(&mut x, &inter, (kappa, omega, rho_s), b);
         let rmax = x.iter().map(|p| p.0.hypot(p.1)).fold(0.0, f64::max);
         let l = lattice::measure(&x);
         eprintln!(
