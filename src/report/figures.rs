@@ -212,28 +212,22 @@ fn rotating(runs: &[Run], labels: &[String], figs: &mut Vec<Figure>, nums: &mut 
             .iter()
             .filter_map(|r| r.metrics().last("time"))
             .fold(0.0, f64::max);
-        if let Some(f) = m.last("feynman_target") {
-            c.series.push(Series {
-                label: format!(
-                    "Feynman {}",
-                    crate::render::annotate::format_value((f * 10.0).round() / 10.0)
-                ),
-                points: vec![(0.0, f), (t_end, f)],
-                colour: GREY,
-                style: Style::Dashed,
-            });
-        }
-        if let Some(f) = m.last("feynman_finite") {
-            c.series.push(Series {
-                label: format!(
-                    "finite container {}",
-                    crate::render::annotate::format_value((f * 10.0).round() / 10.0)
-                ),
-                points: vec![(0.0, f), (t_end, f)],
-                colour: [175, 175, 175],
-                style: Style::Dashed,
-            });
-        }
+        // a reference count as a dashed line over the whole run
+        let mut reference = |column: &str, name: &str, colour: [u8; 3]| {
+            if let Some(f) = m.last(column) {
+                c.series.push(Series {
+                    label: format!(
+                        "{name} {}",
+                        crate::render::annotate::format_value((f * 10.0).round() / 10.0)
+                    ),
+                    points: vec![(0.0, f), (t_end, f)],
+                    colour,
+                    style: Style::Dashed,
+                });
+            }
+        };
+        reference("feynman_target", "Feynman", GREY);
+        reference("feynman_finite", "finite container", [175, 175, 175]);
         figs.push(Figure {
             stem: "vortex_count".into(),
             caption: "Vortices (clusters with Γ ≥ qκ) against time, with Feynman's count 2Ω/κ × the fluid area, and that count less a vortex-free annulus one Wigner–Seitz radius wide along the wall, N_F (1 − 2 r_v/R) (metrics.csv `n_vortices`, `feynman_target`, `feynman_finite`).".into(),
