@@ -87,9 +87,9 @@ impl Grid {
     }
 }
 
-/// Writes every particle j ≠ i within `support2` of i into `out`, in cell order, and returns how
-/// many there are. Only the first `out.len() − 1` are kept: the last slot takes the writes of the
-/// visits beyond them, so a count ≥ `out.len()` means `out` was too short.
+/// Writes every particle j ≠ i within `support2` of i into `out`, cell by cell in ascending key,
+/// and returns how many there are. Only the first `out.len() − 1` are kept: the last slot takes
+/// the writes of the visits beyond them, so a count ≥ `out.len()` means `out` was too short.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn collect_candidates<T: Real, const PX: bool, const PY: bool>(
