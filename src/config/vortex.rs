@@ -33,7 +33,8 @@ pub struct VortexConfig {
     pub interaction: bool,
     /// `[vortex] interaction_circulation`: `"full"` (Γk Γl, Eq. 24 as printed; default) or
     /// `"capped"` (min(Γ, qκ) for each, as Eq. 20 caps the Magnus force; the paper derives the
-    /// repulsion for quantised vortices, Eqs. 21–23). An option to measure, not SPEC's reading.
+    /// repulsion for quantised vortices, Eqs. 21–23). Not SPEC's literal reading; the small vortex
+    /// scene takes it (it reaches Feynman's count with it, BENCHMARKS.md).
     pub interaction_capped: bool,
 }
 
