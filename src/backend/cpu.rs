@@ -70,6 +70,22 @@ fn gather_into<T: Real, G: Gather<T>>(pass: &G, v: &View<'_, T>, out: &mut Vec<G
         });
 }
 
+/// As [`gather_into`] for a pass that few particles take part in (the walls): only their entries
+/// are written, and the others keep whatever they held, so the caller must read the entries of
+/// taking particles only (`apply_walls` does).
+fn gather_some_into<T: Real, G: Gather<T>>(pass: &G, v: &View<'_, T>, out: &mut Vec<G::Out>) {
+    out.resize(v.p.len(), G::Out::default());
+    let kind = &v.p.kind;
+    out.par_iter_mut()
+        .with_min_len(1024)
+        .enumerate()
+        .for_each(|(i, o)| {
+            if pass.gathers(kind[i]) {
+                *o = pass.gather(v, i);
+            }
+        });
+}
+
 /// The rayon backend, generic over the precision.
 pub struct CpuBackend<T: Real> {
     pub(crate) params: SolverParams,
@@ -254,7 +270,7 @@ impl<T: Real> CpuBackend<T> {
                 nb: &self.nb,
                 kernel,
             };
-            gather_into(&pass, &v, &mut b.walls);
+            gather_some_into(&pass, &v, &mut b.walls);
             apply_walls(&mut self.particles, &b.walls, &mut b.ghost_n);
         });
         let surface = tf.is_some_and(|t| t.surface_tension > 0.0);

@@ -208,19 +208,28 @@ impl<T: Real> Forces<'_, T> {
         let (mut tx, mut ty) = (zero, zero);
         let (mut sfx, mut sfy) = (zero, zero);
         let (mut gx, mut gy) = (zero, zero);
+        // every index below is < n (the lists hold particle indices): one test of j, not one
+        // per array
+        let n = p.len();
+        let kind = &p.kind[..n];
+        let (vol, rho, pr, mass) = (&p.vol[..n], &p.rho[..n], &p.p[..n], &p.mass[..n]);
+        let (vx, vy, wx, wy) = (&p.vx[..n], &p.vy[..n], &p.gx[..n], &p.gy[..n]);
+        let ghost_n = self.ghost_n;
+        let reaction = reaction.map(|s| &s[..n]);
         v.pairs(i, |q| {
             let j = q.j;
+            assert!(j < n);
             let (dx, dy) = (q.dx, q.dy);
             let r = q.r2.sqrt();
             let f = k.grad_factor(r);
-            let kj = p.kind[j];
-            let vol_j = p.vol[j];
+            let kj = kind[j];
+            let vol_j = vol[j];
             if self.base {
-                let (rho_j, p_j, m_j) = (p.rho[j], p.p[j], p.mass[j]);
+                let (rho_j, p_j, m_j) = (rho[j], pr[j], mass[j]);
                 let (vxj, vyj) = if kj == Kind::Wall {
-                    (p.gx[j], p.gy[j])
+                    (wx[j], wy[j])
                 } else {
-                    (p.vx[j], p.vy[j])
+                    (vx[j], vy[j])
                 };
                 let mut pt = if self.riemann && r < self.dp && r > self.tiny {
                     let c = T::c(0.5) * (self.speed[ki as usize] + self.speed[kj as usize]);
@@ -248,7 +257,7 @@ impl<T: Real> Forces<'_, T> {
                     Viscosity::Species { nu, share } => {
                         let wall = kj == Kind::Wall;
                         let rj = species_density(rho_j, share);
-                        let (gx, gy) = self.ghost_n[j];
+                        let (gx, gy) = ghost_n[j];
                         let es = select(
                             kj == Kind::Superfluid,
                             zero,

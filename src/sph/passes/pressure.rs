@@ -44,14 +44,18 @@ impl<T: Real> Gather<T> for Pressure<'_, T> {
     #[inline]
     fn gather(&self, v: &View<'_, T>, i: usize) -> PressureOut<T> {
         let p = v.p;
-        let (kind, vol, raw) = (&p.kind, &p.vol, self.p_tait);
+        // every neighbour index is < n: one test of j, not one per array
+        let n = p.len();
+        let (kind, vol, raw) = (&p.kind[..n], &p.vol[..n], &self.p_tait[..n]);
+        let (vx, vy) = (&p.vx[..n], &p.vy[..n]);
         let friction = self.friction.filter(|_| kind[i] == Kind::Superfluid);
         let zero = T::zero();
         let (mut num, mut den) = pressure_interpolant_term(raw[i], vol[i], self.w0);
-        let (vxi, vyi) = (p.vx[i], p.vy[i]);
+        let (vxi, vyi) = (vx[i], vy[i]);
         let (mut sx, mut sy, mut sw) = (zero, zero, zero);
         v.pairs(i, |q| {
             let j = q.j;
+            assert!(j < n);
             let w = v.kernel.w(q.r2.sqrt());
             if self.interpolate && kind[j].is_fluid() {
                 let (a, b) = pressure_interpolant_term(raw[j], vol[j], w);
@@ -65,8 +69,8 @@ impl<T: Real> Gather<T> for Pressure<'_, T> {
                 } else {
                     zero
                 };
-                sx += wc * (vxi - p.vx[j]);
-                sy += wc * (vyi - p.vy[j]);
+                sx += wc * (vxi - vx[j]);
+                sy += wc * (vyi - vy[j]);
                 sw += wc;
             }
         });
