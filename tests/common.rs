@@ -229,3 +229,29 @@ pub fn fluid_momentum(s: &he4sph::sph::state::Snapshot) -> (f64, f64, f64) {
     }
     (px, py, scale)
 }
+
+/// The state hash of `sc` after `steps` steps with the passes' SIMD lanes on and off, and
+/// whether the lanes ran (this CPU and precision have them).
+pub fn hashes_with_and_without_lanes(
+    sc: &he4sph::config::Scene,
+    steps: u64,
+) -> (String, String, bool) {
+    let run = |simd: bool| {
+        let mut sc = sc.clone();
+        sc.run.simd = simd;
+        let mut b = he4sph::run::make_backend(&sc).unwrap();
+        for _ in 0..steps {
+            b.step().unwrap();
+        }
+        (b.state_hash(), b.simd())
+    };
+    let ((on, lanes), (off, none)) = (run(true), run(false));
+    assert_eq!(none, "off");
+    #[cfg(target_arch = "x86_64")]
+    if sc.run.precision == he4sph::config::Precision::F64
+        && std::arch::is_x86_feature_detected!("avx2")
+    {
+        assert_eq!(lanes, "avx2", "the lanes did not run on a CPU with AVX2");
+    }
+    (on, off, lanes == "avx2")
+}

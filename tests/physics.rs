@@ -101,6 +101,26 @@ fn deterministic_across_thread_counts() {
     assert_ne!(h1, b.state_hash(), "the seed must matter");
 }
 
+/// The passes' SIMD lanes (`run.simd`, AVX2 in f64) give the scalar passes' state bit for bit:
+/// Taylor–Green (periodic images) with collisions, and the cavity (walls, viscosity, transport
+/// velocity). Where the CPU has no AVX2 both runs are scalar and the test says so.
+#[test]
+fn simd_lanes_equal_the_scalar_passes_bit_for_bit() {
+    for (text, sets) in [
+        (
+            TG,
+            &["taylor_green.resolution=24", "sph.collision=true"][..],
+        ),
+        (CAVITY, &["cavity.resolution=24"][..]),
+    ] {
+        let (on, off, lanes) = hashes_with_and_without_lanes(&scene(text, sets), 60);
+        assert_eq!(on, off, "lanes and scalar passes differ on {sets:?}");
+        if !lanes {
+            eprintln!("no AVX2 here: both runs were scalar");
+        }
+    }
+}
+
 /// At the stability bound the cavity stays bounded; at 3× the bound it is caught as a blow-up with
 /// a message naming step and particle.
 #[test]

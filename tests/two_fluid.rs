@@ -306,6 +306,29 @@ fn thermomechanical_counterflow() {
     assert!(!uniform.terms().contains(&"thermomechanical"));
 }
 
+/// The passes' SIMD lanes give the scalar passes' state bit for bit on the two-fluid cylinder:
+/// as it is (the superfluid's force sums in lanes, with Riemann and the interface pressure), and
+/// with every term on (the force lanes then stand aside; density and pressure still run in
+/// lanes, the friction sums included).
+#[test]
+fn simd_lanes_equal_the_scalar_passes_on_the_cylinder() {
+    for sets in [
+        &["two_fluid.interface_tension=0.05"][..],
+        &[
+            "two_fluid.interface_model=\"hu_adams_csf\"",
+            "two_fluid.interface_tension=0.03",
+            "cylinder.temperature_gradient=0.001",
+            "spin.c_omega=0.05",
+        ][..],
+    ] {
+        let (on, off, lanes) = hashes_with_and_without_lanes(&scene(CYL, sets), 120);
+        assert_eq!(on, off, "lanes and scalar passes differ with {sets:?}");
+        if !lanes {
+            eprintln!("no AVX2 here: both runs were scalar");
+        }
+    }
+}
+
 /// Same seed, 1 and 2 threads, every two-fluid term on (mutual friction against fluid and wall,
 /// rotational force, the thermomechanical term of a gradient, the Hu–Adams interface stress,
 /// Riemann and collisions): identical state hash.

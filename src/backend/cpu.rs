@@ -12,7 +12,7 @@ use crate::sph::passes::density::{Density, DensityOut};
 use crate::sph::passes::forces::{Accel, Forces};
 use crate::sph::passes::pressure::{Pressure, PressureOut};
 use crate::sph::passes::walls::{WallOut, Walls};
-use crate::sph::passes::{rest_densities, Gather, View};
+use crate::sph::passes::{lanes, rest_densities, Gather, View};
 use crate::sph::real::Real;
 use crate::sph::state::{Kind, Particles, Snapshot};
 use crate::sph::terms::mutual_friction_tsuzuki2021::friction_coefficient;
@@ -33,6 +33,8 @@ struct Buffers<T> {
     ghost_n: Vec<(T, T)>,
     stress: Vec<Stress<T>>,
     accel: Vec<Accel<T>>,
+    /// The kinds as i32, for the SIMD lanes.
+    kind32: Vec<i32>,
     /// Vortex stage: particle id → internal index, and the members' samples.
     id_index: Vec<u32>,
     samples: Vec<Sample>,
@@ -84,6 +86,78 @@ fn gather_some_into<T: Real, G: Gather<T>>(pass: &G, v: &View<'_, T>, out: &mut 
                 *o = pass.gather(v, i);
             }
         });
+}
+
+/// As [`gather_into`], with the particles in groups of four consecutive ones, each group by
+/// `four` (the pass's SIMD lanes, equal to its gathers bit for bit) and the last few by the
+/// gather.
+fn gather_fours_into<T: Real, G: Gather<T>>(
+    pass: &G,
+    v: &View<'_, T>,
+    out: &mut Vec<G::Out>,
+    four: impl Fn(usize) -> [G::Out; 4] + Sync,
+) {
+    out.resize(v.p.len(), G::Out::default());
+    let kind = &v.p.kind;
+    out.par_chunks_mut(4)
+        .with_min_len(64)
+        .enumerate()
+        .for_each(|(c, o)| {
+            let i0 = 4 * c;
+            if o.len() == 4 {
+                o.copy_from_slice(&four(i0));
+            } else {
+                for (l, o) in o.iter_mut().enumerate() {
+                    *o = if pass.gathers(kind[i0 + l]) {
+                        pass.gather(v, i0 + l)
+                    } else {
+                        G::Out::default()
+                    };
+                }
+            }
+        });
+}
+
+/// The force pass with the particles of kind `lanes` four at a time in SIMD lanes
+/// ([`Forces::gather4`], equal to the gather bit for bit), taken in ascending index within
+/// blocks of consecutive particles, and the others (and each block's last few) by the gather.
+fn forces_into<T: Real>(
+    pass: &Forces<'_, T>,
+    v: &View<'_, T>,
+    kind32: &[i32],
+    lanes: Kind,
+    out: &mut Vec<Accel<T>>,
+) {
+    const BLOCK: usize = 1024;
+    out.resize(v.p.len(), Accel::default());
+    let kind = &v.p.kind;
+    out.par_chunks_mut(BLOCK).enumerate().for_each(|(c, o)| {
+        let a = c * BLOCK;
+        let (mut group, mut g) = ([0usize; 4], 0);
+        for l in 0..o.len() {
+            let i = a + l;
+            let k = kind[i];
+            if k == lanes {
+                group[g] = i;
+                g += 1;
+                if g == 4 {
+                    for (&i, r) in group.iter().zip(pass.gather4(v, kind32, k, group)) {
+                        o[i - a] = r;
+                    }
+                    g = 0;
+                }
+            } else {
+                o[l] = if pass.gathers(k) {
+                    pass.gather(v, i)
+                } else {
+                    Accel::default()
+                };
+            }
+        }
+        for &i in &group[..g] {
+            o[i - a] = pass.gather(v, i);
+        }
+    });
 }
 
 /// The rayon backend, generic over the precision.
@@ -211,6 +285,15 @@ impl<T: Real> CpuBackend<T> {
         let w0 = kernel.w(T::zero());
         let b = &mut self.buf;
         let t = &mut self.timers;
+        let lanes = params.simd && lanes::available::<T>();
+        if lanes {
+            let kind = &self.particles.kind;
+            b.kind32.resize(kind.len(), 0);
+            b.kind32
+                .par_iter_mut()
+                .zip(kind.par_iter())
+                .for_each(|(d, &k)| *d = k as i32);
+        }
         t.time("density", || {
             let pass = Density::new(params, self.eos, w0);
             let v = View {
@@ -218,7 +301,11 @@ impl<T: Real> CpuBackend<T> {
                 nb: &self.nb,
                 kernel,
             };
-            gather_into(&pass, &v, &mut b.density);
+            if lanes {
+                gather_fours_into(&pass, &v, &mut b.density, |i0| pass.gather4(&v, i0));
+            } else {
+                gather_into(&pass, &v, &mut b.density);
+            }
             apply_density(
                 &mut self.particles,
                 &b.density,
@@ -252,7 +339,13 @@ impl<T: Real> CpuBackend<T> {
                     nb: &self.nb,
                     kernel,
                 };
-                gather_into(&pass, &v, &mut b.pressure);
+                if lanes {
+                    let kind32 = &b.kind32;
+                    let four = |i0| pass.gather4(&v, kind32, i0);
+                    gather_fours_into(&pass, &v, &mut b.pressure, four);
+                } else {
+                    gather_into(&pass, &v, &mut b.pressure);
+                }
                 apply_pressure(&p.kind, &b.pressure, &mut p.p);
             } else {
                 copy_fluid(&p.kind, &b.p_tait, &mut p.p);
@@ -299,7 +392,11 @@ impl<T: Real> CpuBackend<T> {
                 nb: &self.nb,
                 kernel,
             };
-            gather_into(&pass, &v, &mut b.accel);
+            if lanes && pass.lanes_serve(Kind::Superfluid) {
+                forces_into(&pass, &v, &b.kind32, Kind::Superfluid, &mut b.accel);
+            } else {
+                gather_into(&pass, &v, &mut b.accel);
+            }
             apply_accel(
                 &mut self.particles,
                 &b.accel,
@@ -693,6 +790,14 @@ pub fn mutual_friction<T: Real>(
 impl<T: Real> Backend for CpuBackend<T> {
     fn name(&self) -> String {
         format!("cpu-rayon {}", T::NAME)
+    }
+
+    fn simd(&self) -> &'static str {
+        if self.params.simd && lanes::available::<T>() {
+            "avx2"
+        } else {
+            "off"
+        }
     }
 
     fn params(&self) -> &SolverParams {

@@ -62,6 +62,10 @@ pub trait Backend: Send {
     fn state_hash(&self) -> String;
     /// Per-stage wall time.
     fn timers(&self) -> &StageTimers;
+    /// The SIMD lanes the passes run in (`"avx2"`), or `"off"` (manifest `simd`).
+    fn simd(&self) -> &'static str {
+        "off"
+    }
     /// "f64" or "f32".
     fn precision(&self) -> &'static str;
     /// The full particle state, bit-exact, for a checkpoint (see `output::checkpoint`).

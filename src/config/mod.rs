@@ -75,6 +75,11 @@ pub struct RunSection {
     pub precision: Precision,
     /// Worker threads; 0 = one per core. Default 0.
     pub threads: u64,
+    /// Run the CPU passes' sums four particles at a time in SIMD lanes where the CPU has AVX2
+    /// and the precision is f64 (the density and pressure passes, and the force pass of the
+    /// superfluid); `false` runs them one particle at a time. The results are the same bit for
+    /// bit either way (the manifest's `simd` says which ran). Default `true`.
+    pub simd: bool,
     /// `"cpu"`, `"gpu"` (wgpu compute in f32, on any adapter) or `"auto"` (the GPU backend on a
     /// hardware adapter, else the CPU; an explicit `run.precision = "f64"` keeps it on the CPU);
     /// `--backend` sets it. Default `"cpu"`. The manifest
@@ -95,6 +100,7 @@ impl Default for RunSection {
             safety: 1.0,
             precision: Precision::F64,
             threads: 0,
+            simd: true,
             backend: BackendKind::Cpu,
             precision_set: false,
         }
@@ -402,6 +408,7 @@ impl Scene {
                 _ => Precision::F64,
             },
             threads: r.u64("run.threads", d.threads, 0, 1024)?,
+            simd: r.bool("run.simd", d.simd)?,
             backend: match r.opt_string("run.backend")?.as_deref() {
                 None | Some("cpu") => BackendKind::Cpu,
                 Some("gpu") => BackendKind::Gpu,

@@ -29,6 +29,7 @@ pub fn manifest(
         "backend": b.name(),
         "adapter": b.adapter(),
         "precision": b.precision(),
+        "simd": b.simd(),
         // reads of the whole state from the device (GPU backend): rows, VTK, checkpoints,
         // detections and the hash; frames are splatted on the device (`frames_from`)
         "device_state_reads": b.state_reads(),

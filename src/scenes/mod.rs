@@ -57,6 +57,7 @@ pub fn base_params(
         restitution: s.restitution,
         shepard_pressure: s.shepard_pressure,
         resort_every: s.resort_every,
+        simd: scene.run.simd,
         neighbour_skin: s.neighbour_skin,
         transport_pressure: s.transport_velocity * p0,
         safety: scene.run.safety,

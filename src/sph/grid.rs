@@ -250,6 +250,16 @@ impl<T: Real> Neighbours<T> {
         }
     }
 
+    /// The raw lists: (candidates, counts, stride), row i at `i * stride`.
+    pub fn raw(&self) -> (&[u32], &[u32], usize) {
+        (&self.cand, &self.cand_count, self.stride)
+    }
+
+    /// (lx, ly, periodic in x, periodic in y) of the minimum image.
+    pub fn images(&self) -> (T, T, bool, bool) {
+        (self.lx, self.ly, self.periodic_x, self.periodic_y)
+    }
+
     /// The neighbours of particle i within the kernel support, collected (for tests and analysis;
     /// passes use [`Neighbours::for_each`]).
     pub fn of(&self, i: usize, x: &[T], y: &[T]) -> Vec<Pair<T>> {

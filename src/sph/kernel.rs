@@ -40,6 +40,11 @@ impl<T: Real> CubicSpline<T> {
         self.sigma * T::c(0.25) * (a * a * a - T::c(4.0) * b * b * b)
     }
 
+    /// (1/h, σ) of the closed forms.
+    pub fn constants(&self) -> (T, T) {
+        (self.inv_h, self.sigma)
+    }
+
     /// (dW/dr)/r, so that ∇ᵢWᵢⱼ = f · (rᵢ − rⱼ); σ/(4h²) [12(1 − q)₊² − 3(2 − q)₊²]/q, branch-free.
     /// At r = 0 it returns 0 (∇W = 0 there either way, and coincident particles give no NaN).
     #[inline(always)]

@@ -100,6 +100,9 @@ pub struct SolverParams {
     pub neighbour_skin: f64,
     /// Re-sort particles along the Morton curve every this many steps.
     pub resort_every: u64,
+    /// Run the passes' SIMD lanes where the CPU has them (`run.simd`); the results are the
+    /// same bit for bit either way.
+    pub simd: bool,
     /// Safety factor multiplying all three time-step bounds.
     pub safety: f64,
     /// The domain (bounding box, periodicity).

@@ -22,6 +22,8 @@ pub trait Real:
     fn put_le(self, out: &mut Vec<u8>);
     /// Reads a value from `BYTES` little-endian bytes.
     fn get_le(b: &[u8]) -> Self;
+    /// The slice as f64s, when this is f64 (for the passes' SIMD lanes).
+    fn as_f64s(s: &[Self]) -> Option<&[f64]>;
 }
 
 impl Real for f64 {
@@ -46,6 +48,9 @@ impl Real for f64 {
         a.copy_from_slice(&b[..8]);
         f64::from_le_bytes(a)
     }
+    fn as_f64s(s: &[Self]) -> Option<&[f64]> {
+        Some(s)
+    }
 }
 
 impl Real for f32 {
@@ -69,5 +74,8 @@ impl Real for f32 {
         let mut a = [0u8; 4];
         a.copy_from_slice(&b[..4]);
         f32::from_le_bytes(a)
+    }
+    fn as_f64s(_: &[Self]) -> Option<&[f64]> {
+        None
     }
 }

@@ -2,10 +2,10 @@
 //! the Tait pressure of each fluid particle, and from the same pairs the pair-collision velocity
 //! correction (Jacobi: every correction from the pre-collision velocities).
 
-use super::{Gather, View};
+use super::{lanes, Gather, View};
 use crate::sph::params::SolverParams;
 use crate::sph::real::Real;
-use crate::sph::state::Kind;
+use crate::sph::state::{Kind, Particles};
 use crate::sph::terms::collision_shakibaeinia2012::collision_dv;
 use crate::sph::terms::tait::Tait;
 
@@ -61,29 +61,42 @@ impl<T: Real> Gather<T> for Density<T> {
         v.pairs(i, |q| {
             let r = q.r2.sqrt();
             wsum += k.w(r);
-            if let Some((dc2, e)) = self.collision {
-                let r2 = r * r;
-                if r2 < dc2 {
-                    let j = q.j;
-                    let ratio = if p.kind[j] == Kind::Wall {
-                        T::one()
-                    } else {
-                        p.mass[j] / (p.mass[i] + p.mass[j])
-                    };
-                    let (a, b) = collision_dv(
-                        p.vx[i] - p.vx[j],
-                        p.vy[i] - p.vy[j],
-                        q.dx,
-                        q.dy,
-                        r2,
-                        e,
-                        ratio,
-                    );
+            if let Some((dc2, _)) = self.collision {
+                if r * r < dc2 {
+                    let (a, b) = self.collide(p, i, q.j, q.dx, q.dy, r);
                     sx += a;
                     sy += b;
                 }
             }
         });
+        self.close(p, i, wsum, (sx, sy))
+    }
+}
+
+impl<T: Real> Density<T> {
+    /// The collision correction of pair (i, j) at r < αc dp (collisions on).
+    #[inline(always)]
+    fn collide(&self, p: &Particles<T>, i: usize, j: usize, dx: T, dy: T, r: T) -> (T, T) {
+        let (_, e) = self.collision.expect("collisions");
+        let ratio = if p.kind[j] == Kind::Wall {
+            T::one()
+        } else {
+            p.mass[j] / (p.mass[i] + p.mass[j])
+        };
+        collision_dv(
+            p.vx[i] - p.vx[j],
+            p.vy[i] - p.vy[j],
+            dx,
+            dy,
+            r * r,
+            e,
+            ratio,
+        )
+    }
+
+    /// Particle i's output from Σ W and the collision sums.
+    #[inline(always)]
+    fn close(&self, p: &Particles<T>, i: usize, wsum: T, (sx, sy): (T, T)) -> DensityOut<T> {
         let m = p.mass[i];
         let rho = m * (self.w0 + wsum);
         DensityOut {
@@ -95,5 +108,48 @@ impl<T: Real> Gather<T> for Density<T> {
             dvx: sx,
             dvy: sy,
         }
+    }
+}
+
+impl<T: Real> Density<T> {
+    /// The gathers of particles i0..i0 + 4 in SIMD lanes, equal to [`Gather::gather`] of each
+    /// bit for bit. Only where [`lanes::available`] (f64 with AVX2).
+    pub fn gather4(&self, v: &View<'_, T>, i0: usize) -> [DensityOut<T>; 4] {
+        let p = v.p;
+        let zero = (T::zero(), T::zero());
+        #[cfg(target_arch = "x86_64")]
+        let (w, dv) = {
+            assert!(lanes::available::<T>());
+            let geo = lanes::geo(v);
+            let (inv_h, sigma) = v.kernel.constants();
+            let dc2 = self.collision.map_or(-1.0, |(d, _)| d.f64());
+            let mut dv = [zero; 4];
+            // SAFETY: AVX2 is present (asserted above)
+            let w = unsafe {
+                lanes::density4(
+                    &geo,
+                    inv_h.f64(),
+                    sigma.f64(),
+                    dc2,
+                    i0,
+                    |l, j, dx, dy, r| {
+                        let (a, b) = self.collide(p, i0 + l, j, T::c(dx), T::c(dy), T::c(r));
+                        dv[l].0 += a;
+                        dv[l].1 += b;
+                    },
+                )
+            };
+            (w.map(T::c), dv)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let (w, dv) = unreachable!("no lanes on this target");
+        std::array::from_fn(|l| {
+            let i = i0 + l;
+            if self.gathers(p.kind[i]) {
+                self.close(p, i, w[l], dv[l])
+            } else {
+                DensityOut::default()
+            }
+        })
     }
 }

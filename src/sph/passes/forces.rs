@@ -13,7 +13,7 @@
 //!    friction (zero: only the superfluid has one, from pass 2).
 
 use super::pressure::PressureOut;
-use super::{Gather, View};
+use super::{lanes, Gather, View};
 use crate::sph::params::SolverParams;
 use crate::sph::real::Real;
 use crate::sph::state::Kind;
@@ -125,6 +125,25 @@ fn select<T: Real>(c: bool, a: T, b: T) -> T {
     }
 }
 
+/// One particle's running sums, one pair per term.
+#[derive(Clone, Copy, Debug, Default)]
+struct Sums<T> {
+    fx: T,
+    fy: T,
+    avx: T,
+    avy: T,
+    tbx: T,
+    tby: T,
+    cx: T,
+    cy: T,
+    tx: T,
+    ty: T,
+    sfx: T,
+    sfy: T,
+    gx: T,
+    gy: T,
+}
+
 /// One fluid particle's accelerations.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Accel<T> {
@@ -187,7 +206,7 @@ impl<T: Real> Forces<'_, T> {
     ) -> Accel<T> {
         let (p, k) = (v.p, v.kernel);
         let zero = T::zero();
-        let (rho_i, p_i, m_i, vol_i) = (p.rho[i], p.p[i], p.mass[i], p.vol[i]);
+        let (rho_i, p_i, vol_i) = (p.rho[i], p.p[i], p.vol[i]);
         let ki = p.kind[i];
         let (vxi, vyi) = (p.vx[i], p.vy[i]);
         // superfluid particles are inviscid
@@ -217,8 +236,9 @@ impl<T: Real> Forces<'_, T> {
         let ghost_n = self.ghost_n;
         let reaction = reaction.map(|s| &s[..n]);
         v.pairs(i, |q| {
-            let j = q.j;
-            assert!(j < n);
+            // < n already (the lists hold particle indices); the clamp tells the compiler so,
+            // and every load below goes without a bounds test
+            let j = q.j.min(n - 1);
             let (dx, dy) = (q.dx, q.dy);
             let r = q.r2.sqrt();
             let f = k.grad_factor(r);
@@ -307,12 +327,54 @@ impl<T: Real> Forces<'_, T> {
                 }
             }
             if let Some(shares) = reaction {
-                let w = if kj == Kind::Superfluid { k.w(r) } else { zero };
+                // W times 1 or 0 (W ≥ 0, so exactly W or +0): no branch on the random kind
+                let w = k.w(r) * T::c(f64::from(u8::from(kj == Kind::Superfluid)));
                 let g = &shares[j];
                 gx += g.share_x * w;
                 gy += g.share_y * w;
             }
         });
+        let sums = Sums {
+            fx,
+            fy,
+            avx,
+            avy,
+            tbx,
+            tby,
+            cx,
+            cy,
+            tx,
+            ty,
+            sfx,
+            sfy,
+            gx,
+            gy,
+        };
+        self.finish::<FRIC>(v, i, sums)
+    }
+
+    /// A particle's accelerations from its sums (each term's own, added in the listed order).
+    #[inline(always)]
+    fn finish<const FRIC: bool>(&self, v: &View<'_, T>, i: usize, s: Sums<T>) -> Accel<T> {
+        let p = v.p;
+        let zero = T::zero();
+        let (m_i, ki) = (p.mass[i], p.kind[i]);
+        let Sums {
+            fx,
+            fy,
+            avx,
+            avy,
+            tbx,
+            tby,
+            cx,
+            cy,
+            tx,
+            ty,
+            sfx,
+            sfy,
+            gx,
+            gy,
+        } = s;
         let (mut ax, mut ay) = (fx / m_i + avx, fy / m_i + avy);
         if let Some((coef, _)) = self.rotational {
             // zero on superfluid particles (added all the same, as a sum of separate passes did)
@@ -344,5 +406,69 @@ impl<T: Real> Forces<'_, T> {
             (zero, zero)
         };
         Accel { ax, ay, bx, by }
+    }
+}
+
+impl<T: Real> Forces<'_, T> {
+    /// Whether [`Forces::gather4`] serves particles of kind `kind` in this pass: those whose sum
+    /// has the pressure terms only (the superfluid's, in a scene without the transport velocity,
+    /// a temperature gradient or surface tension), where [`lanes::available`].
+    pub fn lanes_serve(&self, kind: Kind) -> bool {
+        let normal = kind == Kind::Normal;
+        let visc = normal && !matches!(self.viscosity, Viscosity::Off);
+        let rot = normal && self.rotational.is_some();
+        let fric = normal && self.friction.is_some();
+        let extra =
+            self.transport.is_some() || self.thermomechanical.is_some() || self.surface.is_some();
+        kind.is_fluid() && self.base && !visc && !rot && !fric && !extra && lanes::available::<T>()
+    }
+
+    /// The gathers of four particles `il` of kind `kind`, one that [`Forces::lanes_serve`], in
+    /// SIMD lanes: equal to [`Gather::gather`] of each bit for bit. `kind32` holds the kinds as
+    /// i32.
+    pub fn gather4(
+        &self,
+        v: &View<'_, T>,
+        kind32: &[i32],
+        kind: Kind,
+        il: [usize; 4],
+    ) -> [Accel<T>; 4] {
+        assert!(self.lanes_serve(kind));
+        assert!(il.iter().all(|&i| v.p.kind[i] == kind));
+        #[cfg(target_arch = "x86_64")]
+        let (fx, fy) = {
+            let p = v.p;
+            let f = lanes::f64s::<T>;
+            let (inv_h, sigma) = v.kernel.constants();
+            let input = lanes::PressureInput {
+                kind: kind32,
+                vol: f(&p.vol),
+                rho: f(&p.rho),
+                p: f(&p.p),
+                vx: f(&p.vx),
+                vy: f(&p.vy),
+                gx: f(&p.gx),
+                gy: f(&p.gy),
+                inv_h: inv_h.f64(),
+                grad: (sigma * T::c(0.25) * inv_h * inv_h).f64(),
+                riemann: self.riemann,
+                dp: self.dp.f64(),
+                tiny: self.tiny.f64(),
+                speed: self.speed.map(|s| s.f64()),
+                interface: self.interface.f64(),
+            };
+            // SAFETY: AVX2 is present (lanes_serve, asserted above)
+            unsafe { lanes::pressure_force4(&lanes::geo(v), &input, kind as i32, il) }
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let (fx, fy): ([f64; 4], [f64; 4]) = unreachable!("no lanes on this target");
+        std::array::from_fn(|l| {
+            let sums = Sums {
+                fx: T::c(fx[l]),
+                fy: T::c(fy[l]),
+                ..Sums::default()
+            };
+            self.finish::<false>(v, il[l], sums)
+        })
     }
 }

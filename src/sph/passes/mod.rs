@@ -25,6 +25,7 @@
 pub mod colour;
 pub mod density;
 pub mod forces;
+pub mod lanes;
 pub mod pressure;
 pub mod walls;
 

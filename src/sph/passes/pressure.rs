@@ -5,7 +5,7 @@
 //! neighbours, the acceleration −Fs/ρs and the reaction share gᵢ = mᵢ Fs(i)/(ρs Σⱼ Wᵢⱼ) that
 //! each normal neighbour j gathers in pass 5 as gᵢ Wᵢⱼ/mⱼ.
 
-use super::{Gather, View};
+use super::{lanes, Gather, View};
 use crate::sph::real::Real;
 use crate::sph::state::Kind;
 use crate::sph::terms::mutual_friction_tsuzuki2021::mutual_friction_superfluid;
@@ -54,8 +54,9 @@ impl<T: Real> Gather<T> for Pressure<'_, T> {
         let (vxi, vyi) = (vx[i], vy[i]);
         let (mut sx, mut sy, mut sw) = (zero, zero, zero);
         v.pairs(i, |q| {
-            let j = q.j;
-            assert!(j < n);
+            // < n already (the lists hold particle indices); the clamp tells the compiler so,
+            // and every load below goes without a bounds test
+            let j = q.j.min(n - 1);
             let w = v.kernel.w(q.r2.sqrt());
             if self.interpolate && kind[j].is_fluid() {
                 let (a, b) = pressure_interpolant_term(raw[j], vol[j], w);
@@ -74,6 +75,26 @@ impl<T: Real> Gather<T> for Pressure<'_, T> {
                 sw += wc;
             }
         });
+        self.close(v, i, friction.is_some(), num, den, (sx, sy, sw))
+    }
+}
+
+impl<T: Real> Pressure<'_, T> {
+    /// Particle i's output from its sums; `friction` when the particle has one (superfluid).
+    #[inline(always)]
+    fn close(
+        &self,
+        v: &View<'_, T>,
+        i: usize,
+        friction: bool,
+        num: T,
+        den: T,
+        (sx, sy, sw): (T, T, T),
+    ) -> PressureOut<T> {
+        let p = v.p;
+        let zero = T::zero();
+        let friction = self.friction.filter(|_| friction);
+        let raw = self.p_tait;
         let ((fax, fay), (share_x, share_y)) = match friction {
             Some((cl_s, _)) => mutual_friction_superfluid(cl_s, (sx, sy), sw, p.mass[i]),
             None => ((zero, zero), (zero, zero)),
@@ -85,5 +106,47 @@ impl<T: Real> Gather<T> for Pressure<'_, T> {
             share_x,
             share_y,
         }
+    }
+}
+
+impl<T: Real> Pressure<'_, T> {
+    /// The gathers of particles i0..i0 + 4 in SIMD lanes, equal to [`Gather::gather`] of each
+    /// bit for bit; `kind32` holds the kinds as i32. Only where [`lanes::available`].
+    pub fn gather4(&self, v: &View<'_, T>, kind32: &[i32], i0: usize) -> [PressureOut<T>; 4] {
+        let p = v.p;
+        let selfterm: [(T, T); 4] = std::array::from_fn(|l| {
+            pressure_interpolant_term(self.p_tait[i0 + l], p.vol[i0 + l], self.w0)
+        });
+        #[cfg(target_arch = "x86_64")]
+        let s = {
+            assert!(lanes::available::<T>());
+            let (inv_h, sigma) = v.kernel.constants();
+            let input = lanes::InterpolantInput {
+                kind: kind32,
+                p_tait: lanes::f64s(self.p_tait),
+                vol: lanes::f64s(&p.vol),
+                vx: lanes::f64s(&p.vx),
+                vy: lanes::f64s(&p.vy),
+                inv_h: inv_h.f64(),
+                sigma: sigma.f64(),
+                interpolate: self.interpolate,
+                friction: self.friction.map(|(_, walls)| walls),
+            };
+            let (num0, den0) = (selfterm.map(|t| t.0.f64()), selfterm.map(|t| t.1.f64()));
+            // SAFETY: AVX2 is present (asserted above)
+            unsafe { lanes::interpolant4(&lanes::geo(v), &input, i0, num0, den0) }
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let s: lanes::InterpolantSums = unreachable!("no lanes on this target");
+        std::array::from_fn(|l| {
+            let i = i0 + l;
+            if !self.gathers(p.kind[i]) {
+                return PressureOut::default();
+            }
+            let t = |a: [f64; 4]| T::c(a[l]);
+            let sums = (t(s.sx), t(s.sy), t(s.sw));
+            let friction = p.kind[i] == Kind::Superfluid;
+            self.close(v, i, friction, t(s.num), t(s.den), sums)
+        })
     }
 }

@@ -1,0 +1,538 @@
+//! The passes' pair sums for four particles at a time in AVX2 lanes (f64, x86-64 with AVX2; see
+//! [`available`]). Each lane is one particle i and walks i's own candidate list in ascending
+//! order, with the scalar pass's operations in the scalar pass's order (no fused multiply-add, no
+//! reassociation), so every lane's sums equal the scalar pass's bit for bit: the state hash, a
+//! resumed run and a run over MPI ranks do not depend on whether the lanes ran (`run.simd`).
+//! A lane whose list is shorter than the others' adds +0 after its end, which leaves its sums as
+//! they are (a sum that starts at +0 and adds finite values is never −0).
+//!
+//! Why lanes of particles and not of pairs: four pairs of one particle in lanes would sum its
+//! terms in another order, and which pairs share a lane would depend on when the lists were
+//! built.
+
+#[cfg(target_arch = "x86_64")]
+use std::arch::x86_64::*;
+
+use super::View;
+use crate::sph::real::Real;
+
+/// Whether the lanes run here: f64 on a CPU with AVX2.
+pub fn available<T: Real>() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        T::as_f64s(&[]).is_some() && std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// The slice as f64s (the lanes run only in f64: [`available`]).
+pub fn f64s<T: Real>(s: &[T]) -> &[f64] {
+    T::as_f64s(s).expect("the lanes run in f64")
+}
+
+/// The lanes' view of the lists and positions.
+pub fn geo<'a, T: Real>(v: &View<'a, T>) -> Geo<'a> {
+    let (cand, count, stride) = v.nb.raw();
+    let (lx, ly, px, py) = v.nb.images();
+    Geo {
+        cand,
+        count,
+        stride,
+        x: f64s(&v.p.x),
+        y: f64s(&v.p.y),
+        images: (lx.f64(), ly.f64(), px, py),
+    }
+}
+
+/// The neighbour lists and positions the lanes walk.
+pub struct Geo<'a> {
+    pub cand: &'a [u32],
+    pub count: &'a [u32],
+    pub stride: usize,
+    pub x: &'a [f64],
+    pub y: &'a [f64],
+    /// (lx, ly, periodic in x, periodic in y) of the minimum image.
+    pub images: (f64, f64, bool, bool),
+}
+
+impl Geo<'_> {
+    fn check(&self, arrays: &[usize], il: &[usize; 4]) {
+        let n = self.x.len();
+        assert!(n < (i32::MAX as usize) / 8);
+        assert!(self.y.len() == n && self.count.len() >= n && self.cand.len() >= n * self.stride);
+        assert!(
+            arrays.iter().all(|&a| a >= n),
+            "a lane array is shorter than the state"
+        );
+        assert!(il.iter().all(|&i| i < n));
+        assert!(il.iter().all(|&i| self.count[i] as usize <= self.stride));
+    }
+}
+
+/// Four values at indices `j` (each < the array's length, checked by the caller), by scalar
+/// loads: on this kind of machine they cost less than the gather instruction.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn load4(a: &[f64], j: [usize; 4]) -> __m256d {
+    _mm256_set_pd(
+        *a.get_unchecked(j[3]),
+        *a.get_unchecked(j[2]),
+        *a.get_unchecked(j[1]),
+        *a.get_unchecked(j[0]),
+    )
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn kinds4(kind: &[i32], j: [usize; 4]) -> __m128i {
+    _mm_set_epi32(
+        *kind.get_unchecked(j[3]),
+        *kind.get_unchecked(j[2]),
+        *kind.get_unchecked(j[1]),
+        *kind.get_unchecked(j[0]),
+    )
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn set4(a: [f64; 4]) -> __m256d {
+    _mm256_loadu_pd(a.as_ptr())
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn get4(v: __m256d) -> [f64; 4] {
+    let mut a = [0.0; 4];
+    _mm256_storeu_pd(a.as_mut_ptr(), v);
+    a
+}
+
+/// −a, as the scalar negation (the sign bit flipped).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn neg(a: __m256d) -> __m256d {
+    _mm256_xor_pd(a, _mm256_set1_pd(-0.0))
+}
+
+/// An i32 lane mask widened to the f64 lanes.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn widen(m: __m128i) -> __m256d {
+    _mm256_castsi256_pd(_mm256_cvtepi32_epi64(m))
+}
+
+/// The minimum image of four separations, as `grid::min_image` gives each.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn min_image4(d: __m256d, l: f64, periodic: bool) -> __m256d {
+    if !periodic {
+        return d;
+    }
+    let above = _mm256_cmp_pd::<_CMP_GT_OQ>(d, _mm256_set1_pd(0.5 * l));
+    let below = _mm256_cmp_pd::<_CMP_LT_OQ>(d, _mm256_set1_pd(-(0.5 * l)));
+    let lv = _mm256_set1_pd(l);
+    let r = _mm256_blendv_pd(d, _mm256_add_pd(d, lv), below);
+    _mm256_blendv_pd(r, _mm256_sub_pd(d, lv), above)
+}
+
+/// One step k of four lanes' walks: the lanes' k-th candidates (a lane past its list's end takes
+/// its own particle, masked out by `valid`), and their separations.
+#[cfg(target_arch = "x86_64")]
+struct Step {
+    j: [usize; 4],
+    valid: __m128i,
+    dx: __m256d,
+    dy: __m256d,
+    r: __m256d,
+}
+
+/// The four lanes' candidate walks.
+#[cfg(target_arch = "x86_64")]
+struct Walk<'a> {
+    g: &'a Geo<'a>,
+    il: [usize; 4],
+    counts: [u32; 4],
+    cnt: __m128i,
+    xi: __m256d,
+    yi: __m256d,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl<'a> Walk<'a> {
+    #[target_feature(enable = "avx2")]
+    unsafe fn new(g: &'a Geo<'a>, il: [usize; 4]) -> Self {
+        let counts = il.map(|i| g.count[i]);
+        Walk {
+            g,
+            il,
+            counts,
+            cnt: _mm_loadu_si128(counts.as_ptr() as *const __m128i),
+            xi: set4(il.map(|i| g.x[i])),
+            yi: set4(il.map(|i| g.y[i])),
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.counts.iter().copied().max().unwrap_or(0) as usize
+    }
+
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn step(&self, k: usize) -> Step {
+        let g = self.g;
+        let n = g.x.len();
+        let j: [usize; 4] = std::array::from_fn(|l| {
+            if k < self.counts[l] as usize {
+                // in range: i < n, k < count ≤ stride, cand.len() ≥ n·stride (Geo::check).
+                // The lists hold particle indices (< n) by construction; the clamp keeps every
+                // load below in bounds without a branch (a test per lane and step cost the
+                // lanes a third of their gain).
+                (*g.cand.get_unchecked(self.il[l] * g.stride + k) as usize).min(n - 1)
+            } else {
+                self.il[l]
+            }
+        });
+        debug_assert!(
+            j.iter().all(|&j| j < n),
+            "a candidate index beyond the state"
+        );
+        let (lx, ly, px, py) = g.images;
+        let dx = min_image4(_mm256_sub_pd(self.xi, load4(g.x, j)), lx, px);
+        let dy = min_image4(_mm256_sub_pd(self.yi, load4(g.y, j)), ly, py);
+        let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+        Step {
+            j,
+            valid: _mm_cmpgt_epi32(self.cnt, _mm_set1_epi32(k as i32)),
+            dx,
+            dy,
+            r: _mm256_sqrt_pd(r2),
+        }
+    }
+}
+
+/// W(r) of the cubic spline, as `CubicSpline::w`: σ/4 [(2 − q)₊³ − 4(1 − q)₊³].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn w4(r: __m256d, inv_h: f64, sigma: f64) -> __m256d {
+    let zero = _mm256_setzero_pd();
+    let q = _mm256_mul_pd(r, _mm256_set1_pd(inv_h));
+    let a = _mm256_max_pd(_mm256_sub_pd(_mm256_set1_pd(2.0), q), zero);
+    let b = _mm256_max_pd(_mm256_sub_pd(_mm256_set1_pd(1.0), q), zero);
+    let a3 = _mm256_mul_pd(_mm256_mul_pd(a, a), a);
+    let b3 = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(4.0), b), b), b);
+    _mm256_mul_pd(_mm256_set1_pd(sigma * 0.25), _mm256_sub_pd(a3, b3))
+}
+
+/// Pass 1's Σ W of particles i0..i0 + 4, calling `collide(lane, j, dx, dy, r)` in each lane's
+/// order for its pairs with r·r < `dc2` (the pair collisions, summed by the caller).
+///
+/// # Safety
+/// The CPU must have AVX2 ([`available`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub unsafe fn density4(
+    g: &Geo,
+    inv_h: f64,
+    sigma: f64,
+    dc2: f64,
+    i0: usize,
+    mut collide: impl FnMut(usize, usize, f64, f64, f64),
+) -> [f64; 4] {
+    let il = std::array::from_fn(|l| i0 + l);
+    g.check(&[], &il);
+    let walk = Walk::new(g, il);
+    let dcv = _mm256_set1_pd(dc2);
+    let mut acc = _mm256_setzero_pd();
+    for k in 0..walk.len() {
+        let s = walk.step(k);
+        let vm = widen(s.valid);
+        acc = _mm256_add_pd(acc, _mm256_and_pd(vm, w4(s.r, inv_h, sigma)));
+        let rr = _mm256_mul_pd(s.r, s.r);
+        let hit = _mm256_movemask_pd(_mm256_and_pd(vm, _mm256_cmp_pd::<_CMP_LT_OQ>(rr, dcv)));
+        if hit != 0 {
+            let (dx, dy, r) = (get4(s.dx), get4(s.dy), get4(s.r));
+            for l in 0..4 {
+                if hit & (1 << l) != 0 {
+                    collide(l, s.j[l], dx[l], dy[l], r[l]);
+                }
+            }
+        }
+    }
+    get4(acc)
+}
+
+/// Pass 2's sums of particles i0..i0 + 4 (see `passes::pressure`).
+pub struct InterpolantSums {
+    /// Σ pⱼVⱼW and Σ VⱼW over fluid neighbours, from the self terms on.
+    pub num: [f64; 4],
+    pub den: [f64; 4],
+    /// Σ wc (vᵢ − vⱼ) and Σ wc, wc = W on normal (and, with `walls`, wall) neighbours.
+    pub sx: [f64; 4],
+    pub sy: [f64; 4],
+    pub sw: [f64; 4],
+}
+
+/// What pass 2 reads besides the geometry.
+pub struct InterpolantInput<'a> {
+    pub kind: &'a [i32],
+    pub p_tait: &'a [f64],
+    pub vol: &'a [f64],
+    pub vx: &'a [f64],
+    pub vy: &'a [f64],
+    pub inv_h: f64,
+    pub sigma: f64,
+    pub interpolate: bool,
+    /// Some(walls) when the friction sums are wanted (for every lane; the caller keeps those
+    /// of its superfluid particles).
+    pub friction: Option<bool>,
+}
+
+/// Pass 2's sums of particles i0..i0 + 4, `num0`/`den0` their self terms.
+///
+/// # Safety
+/// The CPU must have AVX2 ([`available`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub unsafe fn interpolant4(
+    g: &Geo,
+    d: &InterpolantInput,
+    i0: usize,
+    num0: [f64; 4],
+    den0: [f64; 4],
+) -> InterpolantSums {
+    let il = std::array::from_fn(|l| i0 + l);
+    g.check(
+        &[
+            d.kind.len(),
+            d.p_tait.len(),
+            d.vol.len(),
+            d.vx.len(),
+            d.vy.len(),
+        ],
+        &il,
+    );
+    let walk = Walk::new(g, il);
+    let zero = _mm256_setzero_pd();
+    let vxi = set4(il.map(|i| d.vx[i]));
+    let vyi = set4(il.map(|i| d.vy[i]));
+    let (normal, wall) = (_mm_set1_epi32(0), _mm_set1_epi32(2));
+    let mut num = set4(num0);
+    let mut den = set4(den0);
+    let (mut sx, mut sy, mut sw) = (zero, zero, zero);
+    for k in 0..walk.len() {
+        let s = walk.step(k);
+        let w = w4(s.r, d.inv_h, d.sigma);
+        let kj = kinds4(d.kind, s.j);
+        if d.interpolate {
+            let m = widen(_mm_andnot_si128(_mm_cmpeq_epi32(kj, wall), s.valid));
+            let vj = load4(d.vol, s.j);
+            let pj = load4(d.p_tait, s.j);
+            let a = _mm256_mul_pd(_mm256_mul_pd(pj, vj), w);
+            num = _mm256_add_pd(num, _mm256_and_pd(m, a));
+            den = _mm256_add_pd(den, _mm256_and_pd(m, _mm256_mul_pd(vj, w)));
+        }
+        if let Some(walls) = d.friction {
+            let mut take = _mm_cmpeq_epi32(kj, normal);
+            if walls {
+                take = _mm_or_si128(take, _mm_cmpeq_epi32(kj, wall));
+            }
+            let wc = _mm256_and_pd(widen(take), w);
+            let vm = widen(s.valid);
+            let ex = _mm256_mul_pd(wc, _mm256_sub_pd(vxi, load4(d.vx, s.j)));
+            let ey = _mm256_mul_pd(wc, _mm256_sub_pd(vyi, load4(d.vy, s.j)));
+            sx = _mm256_add_pd(sx, _mm256_and_pd(vm, ex));
+            sy = _mm256_add_pd(sy, _mm256_and_pd(vm, ey));
+            sw = _mm256_add_pd(sw, _mm256_and_pd(vm, wc));
+        }
+    }
+    InterpolantSums {
+        num: get4(num),
+        den: get4(den),
+        sx: get4(sx),
+        sy: get4(sy),
+        sw: get4(sw),
+    }
+}
+
+/// What pass 5's pressure sums read besides the geometry (the f64 state, kinds as i32).
+pub struct PressureInput<'a> {
+    pub kind: &'a [i32],
+    pub vol: &'a [f64],
+    pub rho: &'a [f64],
+    pub p: &'a [f64],
+    pub vx: &'a [f64],
+    pub vy: &'a [f64],
+    /// The walls' ghost velocities.
+    pub gx: &'a [f64],
+    pub gy: &'a [f64],
+    pub inv_h: f64,
+    /// ((σ·0.25)·(1/h))·(1/h), ∇W's constant in the scalar order.
+    pub grad: f64,
+    pub riemann: bool,
+    pub dp: f64,
+    pub tiny: f64,
+    pub speed: [f64; 3],
+    /// k·p0 of unlike fluid pairs; 0 = none.
+    pub interface: f64,
+}
+
+/// Pass 5's pressure sums Σ −(Vᵢ² + Vⱼ²) p̃ ∇ᵢW (Hu–Adams with p̃, the Riemann pressure for
+/// pairs closer than dp, plus the interface pressure) of four particles `il` of kind `ki`, for
+/// particles whose sum has no other term (the superfluid's: see `Forces::lanes_serve`).
+///
+/// # Safety
+/// The CPU must have AVX2 ([`available`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub unsafe fn pressure_force4(
+    g: &Geo,
+    d: &PressureInput,
+    ki: i32,
+    il: [usize; 4],
+) -> ([f64; 4], [f64; 4]) {
+    g.check(
+        &[
+            d.kind.len(),
+            d.vol.len(),
+            d.rho.len(),
+            d.p.len(),
+            d.vx.len(),
+            d.vy.len(),
+            d.gx.len(),
+            d.gy.len(),
+        ],
+        &il,
+    );
+    assert!((0..3).contains(&ki));
+    let walk = Walk::new(g, il);
+    let zero = _mm256_setzero_pd();
+    let one = _mm256_set1_pd(1.0);
+    let three = _mm256_set1_pd(3.0);
+    let rho_i = set4(il.map(|i| d.rho[i]));
+    let p_i = set4(il.map(|i| d.p[i]));
+    let vol_i = set4(il.map(|i| d.vol[i]));
+    let vxi = set4(il.map(|i| d.vx[i]));
+    let vyi = set4(il.map(|i| d.vy[i]));
+    let vol_i2 = _mm256_mul_pd(vol_i, vol_i);
+    let speed_i = _mm256_set1_pd(d.speed[ki as usize]);
+    let (kiv, wall) = (_mm_set1_epi32(ki), _mm_set1_epi32(2));
+    let (mut fx, mut fy) = (zero, zero);
+    for k in 0..walk.len() {
+        let s = walk.step(k);
+        let (dx, dy, r) = (s.dx, s.dy, s.r);
+        // ∇W's factor, as CubicSpline::grad_factor
+        let q = _mm256_mul_pd(r, _mm256_set1_pd(d.inv_h));
+        let a = _mm256_max_pd(_mm256_sub_pd(_mm256_set1_pd(2.0), q), zero);
+        let b = _mm256_max_pd(_mm256_sub_pd(one, q), zero);
+        let num = _mm256_sub_pd(
+            _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(12.0), b), b),
+            _mm256_mul_pd(_mm256_mul_pd(three, a), a),
+        );
+        let f = _mm256_div_pd(
+            _mm256_mul_pd(_mm256_set1_pd(d.grad), num),
+            _mm256_max_pd(q, _mm256_set1_pd(1e-12)),
+        );
+        let kj = kinds4(d.kind, s.j);
+        let vol_j = load4(d.vol, s.j);
+        let rho_j = load4(d.rho, s.j);
+        let p_j = load4(d.p, s.j);
+        // p̃ = (ρj pi + ρi pj)/(ρi + ρj)
+        let mut pt = _mm256_div_pd(
+            _mm256_add_pd(_mm256_mul_pd(rho_j, p_i), _mm256_mul_pd(rho_i, p_j)),
+            _mm256_add_pd(rho_i, rho_j),
+        );
+        if d.riemann {
+            let close = _mm256_and_pd(
+                _mm256_and_pd(
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(r, _mm256_set1_pd(d.dp)),
+                    _mm256_cmp_pd::<_CMP_GT_OQ>(r, _mm256_set1_pd(d.tiny)),
+                ),
+                widen(s.valid),
+            );
+            if _mm256_movemask_pd(close) != 0 {
+                pt = _mm256_blendv_pd(
+                    pt,
+                    riemann4(d, &s, kj, (rho_i, p_i, vxi, vyi), (rho_j, p_j), speed_i),
+                    close,
+                );
+            }
+        }
+        if d.interface > 0.0 {
+            let like = _mm_or_si128(_mm_cmpeq_epi32(kj, kiv), _mm_cmpeq_epi32(kj, wall));
+            let unlike = widen(_mm_andnot_si128(like, _mm_set1_epi32(-1)));
+            pt = _mm256_add_pd(pt, _mm256_and_pd(unlike, _mm256_set1_pd(d.interface)));
+        }
+        // −(Vi² + Vj²) p̃ f (dx, dy)
+        let sv = _mm256_mul_pd(
+            _mm256_mul_pd(neg(_mm256_add_pd(vol_i2, _mm256_mul_pd(vol_j, vol_j))), pt),
+            f,
+        );
+        let vm = widen(s.valid);
+        fx = _mm256_add_pd(fx, _mm256_and_pd(vm, _mm256_mul_pd(sv, dx)));
+        fy = _mm256_add_pd(fy, _mm256_and_pd(vm, _mm256_mul_pd(sv, dy)));
+    }
+    (get4(fx), get4(fy))
+}
+
+/// The Riemann pressure of four pairs, as `riemann_zhang2017::riemann_pressure`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn riemann4(
+    d: &PressureInput,
+    s: &Step,
+    kj: __m128i,
+    (rho_i, p_i, vxi, vyi): (__m256d, __m256d, __m256d, __m256d),
+    (rho_j, p_j): (__m256d, __m256d),
+    speed_i: __m256d,
+) -> __m256d {
+    let zero = _mm256_setzero_pd();
+    let is_wall = widen(_mm_cmpeq_epi32(kj, _mm_set1_epi32(2)));
+    let vxj = _mm256_blendv_pd(load4(d.vx, s.j), load4(d.gx, s.j), is_wall);
+    let vyj = _mm256_blendv_pd(load4(d.vy, s.j), load4(d.gy, s.j), is_wall);
+    let k64 = _mm256_cvtepi32_epi64(kj);
+    let speed_j = _mm256_blendv_pd(
+        _mm256_blendv_pd(
+            _mm256_set1_pd(d.speed[0]),
+            _mm256_set1_pd(d.speed[1]),
+            _mm256_castsi256_pd(_mm256_cmpeq_epi64(k64, _mm256_set1_epi64x(1))),
+        ),
+        _mm256_set1_pd(d.speed[2]),
+        _mm256_castsi256_pd(_mm256_cmpeq_epi64(k64, _mm256_set1_epi64x(2))),
+    );
+    let c = _mm256_mul_pd(_mm256_set1_pd(0.5), _mm256_add_pd(speed_i, speed_j));
+    let ex = _mm256_div_pd(s.dx, s.r);
+    let ey = _mm256_div_pd(s.dy, s.r);
+    let ul = neg(_mm256_add_pd(
+        _mm256_mul_pd(ex, vxi),
+        _mm256_mul_pd(ey, vyi),
+    ));
+    let ur = neg(_mm256_add_pd(
+        _mm256_mul_pd(ex, vxj),
+        _mm256_mul_pd(ey, vyj),
+    ));
+    let zl = _mm256_mul_pd(rho_i, c);
+    let zr = _mm256_mul_pd(rho_j, c);
+    let du = _mm256_sub_pd(ul, ur);
+    let beta = _mm256_min_pd(
+        _mm256_mul_pd(
+            _mm256_set1_pd(3.0),
+            _mm256_max_pd(_mm256_div_pd(du, c), zero),
+        ),
+        _mm256_set1_pd(1.0),
+    );
+    let num = _mm256_add_pd(
+        _mm256_add_pd(_mm256_mul_pd(zl, p_j), _mm256_mul_pd(zr, p_i)),
+        _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(zl, zr), du), beta),
+    );
+    _mm256_div_pd(num, _mm256_add_pd(zl, zr))
+}
