@@ -118,33 +118,36 @@ fn gather_fours_into<T: Real, G: Gather<T>>(
         });
 }
 
-/// The force pass with the particles of kind `lanes` four at a time in SIMD lanes
-/// ([`Forces::gather4`], equal to the gather bit for bit), taken in ascending index within
-/// blocks of consecutive particles, and the others (and each block's last few) by the gather.
+/// The force pass with the fluid particles that [`Forces::lanes_serve`] four at a time in SIMD
+/// lanes ([`Forces::gather4`], equal to the gather bit for bit), taken kind by kind in
+/// ascending index within blocks of consecutive particles, and the others (and each block's last
+/// few of each kind) by the gather.
 fn forces_into<T: Real>(
     pass: &Forces<'_, T>,
     v: &View<'_, T>,
     kind32: &[i32],
-    lanes: Kind,
     out: &mut Vec<Accel<T>>,
 ) {
     const BLOCK: usize = 1024;
     out.resize(v.p.len(), Accel::default());
     let kind = &v.p.kind;
+    let serve = [Kind::Normal, Kind::Superfluid, Kind::Wall].map(|k| pass.lanes_serve(k));
     out.par_chunks_mut(BLOCK).enumerate().for_each(|(c, o)| {
         let a = c * BLOCK;
-        let (mut group, mut g) = ([0usize; 4], 0);
+        let mut group = [[0usize; 4]; 3];
+        let mut g = [0usize; 3];
         for l in 0..o.len() {
             let i = a + l;
             let k = kind[i];
-            if k == lanes {
-                group[g] = i;
-                g += 1;
-                if g == 4 {
-                    for (&i, r) in group.iter().zip(pass.gather4(v, kind32, k, group)) {
+            let ku = k as usize;
+            if serve[ku] {
+                group[ku][g[ku]] = i;
+                g[ku] += 1;
+                if g[ku] == 4 {
+                    for (&i, r) in group[ku].iter().zip(pass.gather4(v, kind32, k, group[ku])) {
                         o[i - a] = r;
                     }
-                    g = 0;
+                    g[ku] = 0;
                 }
             } else {
                 o[l] = if pass.gathers(k) {
@@ -154,8 +157,10 @@ fn forces_into<T: Real>(
                 };
             }
         }
-        for &i in &group[..g] {
-            o[i - a] = pass.gather(v, i);
+        for (group, &g) in group.iter().zip(&g) {
+            for &i in &group[..g] {
+                o[i - a] = pass.gather(v, i);
+            }
         }
     });
 }
@@ -392,8 +397,12 @@ impl<T: Real> CpuBackend<T> {
                 nb: &self.nb,
                 kernel,
             };
-            if lanes && pass.lanes_serve(Kind::Superfluid) {
-                forces_into(&pass, &v, &b.kind32, Kind::Superfluid, &mut b.accel);
+            if lanes
+                && [Kind::Normal, Kind::Superfluid]
+                    .iter()
+                    .any(|&k| pass.lanes_serve(k))
+            {
+                forces_into(&pass, &v, &b.kind32, &mut b.accel);
             } else {
                 gather_into(&pass, &v, &mut b.accel);
             }

@@ -410,17 +410,18 @@ impl<T: Real> Forces<'_, T> {
 }
 
 impl<T: Real> Forces<'_, T> {
-    /// Whether [`Forces::gather4`] serves particles of kind `kind` in this pass: those whose sum
-    /// has the pressure terms only (the superfluid's, in a scene without the transport velocity,
-    /// a temperature gradient or surface tension), where [`lanes::available`].
+    /// Whether [`Forces::gather4`] serves particles of kind `kind` in this pass, where
+    /// [`lanes::available`]: the fluid kinds, in a scene without the transport velocity, a
+    /// temperature gradient or surface tension, and with the normal fluid's viscosity over its
+    /// own pairs (`two_fluid.viscosity_pairs = "normal"`) or none.
     pub fn lanes_serve(&self, kind: Kind) -> bool {
-        let normal = kind == Kind::Normal;
-        let visc = normal && !matches!(self.viscosity, Viscosity::Off);
-        let rot = normal && self.rotational.is_some();
-        let fric = normal && self.friction.is_some();
         let extra =
             self.transport.is_some() || self.thermomechanical.is_some() || self.surface.is_some();
-        kind.is_fluid() && self.base && !visc && !rot && !fric && !extra && lanes::available::<T>()
+        let viscosity = match self.viscosity {
+            Viscosity::Off | Viscosity::Species { .. } => true,
+            Viscosity::AllPairs { .. } => kind != Kind::Normal,
+        };
+        kind.is_fluid() && self.base && !extra && viscosity && lanes::available::<T>()
     }
 
     /// The gathers of four particles `il` of kind `kind`, one that [`Forces::lanes_serve`], in
@@ -435,31 +436,32 @@ impl<T: Real> Forces<'_, T> {
     ) -> [Accel<T>; 4] {
         assert!(self.lanes_serve(kind));
         assert!(il.iter().all(|&i| v.p.kind[i] == kind));
-        #[cfg(target_arch = "x86_64")]
-        let (fx, fy) = {
-            let p = v.p;
-            let f = lanes::f64s::<T>;
-            let (inv_h, sigma) = v.kernel.constants();
-            let input = lanes::PressureInput {
-                kind: kind32,
-                vol: f(&p.vol),
-                rho: f(&p.rho),
-                p: f(&p.p),
-                vx: f(&p.vx),
-                vy: f(&p.vy),
-                gx: f(&p.gx),
-                gy: f(&p.gy),
-                inv_h: inv_h.f64(),
-                grad: (sigma * T::c(0.25) * inv_h * inv_h).f64(),
-                riemann: self.riemann,
-                dp: self.dp.f64(),
-                tiny: self.tiny.f64(),
-                speed: self.speed.map(|s| s.f64()),
-                interface: self.interface.f64(),
-            };
-            // SAFETY: AVX2 is present (lanes_serve, asserted above)
-            unsafe { lanes::pressure_force4(&lanes::geo(v), &input, kind as i32, il) }
+        let p = v.p;
+        let f = lanes::f64s::<T>;
+        let (inv_h, sigma) = v.kernel.constants();
+        let input = lanes::PressureInput {
+            kind: kind32,
+            vol: f(&p.vol),
+            rho: f(&p.rho),
+            p: f(&p.p),
+            vx: f(&p.vx),
+            vy: f(&p.vy),
+            gx: f(&p.gx),
+            gy: f(&p.gy),
+            inv_h: inv_h.f64(),
+            grad: (sigma * T::c(0.25) * inv_h * inv_h).f64(),
+            riemann: self.riemann,
+            dp: self.dp.f64(),
+            tiny: self.tiny.f64(),
+            speed: self.speed.map(|s| s.f64()),
+            interface: self.interface.f64(),
         };
+        if kind == Kind::Normal {
+            return self.normal4(v, &input, sigma, il);
+        }
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: AVX2 is present (lanes_serve, asserted above)
+        let (fx, fy) = unsafe { lanes::pressure_force4(&lanes::geo(v), &input, kind as i32, il) };
         #[cfg(not(target_arch = "x86_64"))]
         let (fx, fy): ([f64; 4], [f64; 4]) = unreachable!("no lanes on this target");
         std::array::from_fn(|l| {
@@ -469,6 +471,62 @@ impl<T: Real> Forces<'_, T> {
                 ..Sums::default()
             };
             self.finish::<false>(v, il[l], sums)
+        })
+    }
+
+    /// [`Forces::gather4`] of four normal particles.
+    fn normal4(
+        &self,
+        v: &View<'_, T>,
+        input: &lanes::PressureInput,
+        sigma: T,
+        il: [usize; 4],
+    ) -> [Accel<T>; 4] {
+        let p = v.p;
+        let species_viscosity = match self.viscosity {
+            Viscosity::Species { nu, share } => Some((nu.f64(), share.f64(), self.eps.f64())),
+            _ => None,
+        };
+        let ghost_n = self.ghost_n;
+        let shares = self.friction;
+        let terms = lanes::NormalTerms {
+            species_viscosity,
+            spin: self.rotational.map(|(_, spin)| spin.f64()),
+            share: shares.map(|s| move |j: usize| (s[j].share_x.f64(), s[j].share_y.f64())),
+            ghost_n: |j: usize| (ghost_n[j].0.f64(), ghost_n[j].1.f64()),
+        };
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: AVX2 is present (lanes_serve, asserted by the caller)
+        let s = unsafe {
+            lanes::normal_force4(
+                &lanes::geo(v),
+                input,
+                &terms,
+                lanes::f64s(&p.mass),
+                sigma.f64(),
+                il,
+            )
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let s: [[f64; 4]; 8] = unreachable!("no lanes on this target");
+        std::array::from_fn(|l| {
+            let t = |a: usize| T::c(s[a][l]);
+            let sums = Sums {
+                fx: t(0),
+                fy: t(1),
+                avx: t(2),
+                avy: t(3),
+                cx: t(4),
+                cy: t(5),
+                gx: t(6),
+                gy: t(7),
+                ..Sums::default()
+            };
+            if self.friction.is_some() {
+                self.finish::<true>(v, il[l], sums)
+            } else {
+                self.finish::<false>(v, il[l], sums)
+            }
         })
     }
 }

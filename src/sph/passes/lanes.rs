@@ -536,3 +536,173 @@ unsafe fn riemann4(
     );
     _mm256_div_pd(num, _mm256_add_pd(zl, zr))
 }
+
+/// The normal fluid's extra force terms of pass 5 (see `passes::forces`), by lanes.
+pub struct NormalTerms<S, G> {
+    /// Viscosity over the normal fluid's own pairs: (ν, share ρn/ρ, the Morris ε = 0.01 h²).
+    pub species_viscosity: Option<(f64, f64, f64)>,
+    /// The rotational force's spin ω0 (its coefficient is applied by the caller).
+    pub spin: Option<f64>,
+    /// Pass 2's reaction share (share_x, share_y) of particle j, when mutual friction is on.
+    pub share: Option<S>,
+    /// The walls' normal-only ghost velocity of particle j.
+    pub ghost_n: G,
+}
+
+/// Pass 5's sums of four normal particles `il` in lanes: the pressure sums of
+/// [`pressure_force4`], the Morris viscosity over the species' pairs, the rotational force's
+/// curl and the mutual friction's reaction, each in the scalar pass's order. Returns
+/// (fx, fy, avx, avy, cx, cy, gx, gy).
+///
+/// # Safety
+/// The CPU must have AVX2 ([`available`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub unsafe fn normal_force4<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f64)>(
+    g: &Geo,
+    d: &PressureInput,
+    t: &NormalTerms<S, G>,
+    mass: &[f64],
+    sigma: f64,
+    il: [usize; 4],
+) -> [[f64; 4]; 8] {
+    g.check(
+        &[
+            d.kind.len(),
+            d.vol.len(),
+            d.rho.len(),
+            d.p.len(),
+            d.vx.len(),
+            d.vy.len(),
+            d.gx.len(),
+            d.gy.len(),
+            mass.len(),
+        ],
+        &il,
+    );
+    let ki = 0;
+    let walk = Walk::new(g, il);
+    let zero = _mm256_setzero_pd();
+    let one = _mm256_set1_pd(1.0);
+    let three = _mm256_set1_pd(3.0);
+    let rho_i = set4(il.map(|i| d.rho[i]));
+    let p_i = set4(il.map(|i| d.p[i]));
+    let vol_i = set4(il.map(|i| d.vol[i]));
+    let vxi = set4(il.map(|i| d.vx[i]));
+    let vyi = set4(il.map(|i| d.vy[i]));
+    let vol_i2 = _mm256_mul_pd(vol_i, vol_i);
+    let speed_i = _mm256_set1_pd(d.speed[ki as usize]);
+    let (kiv, wall, sf) = (_mm_set1_epi32(ki), _mm_set1_epi32(2), _mm_set1_epi32(1));
+    let rho_hat_i = t
+        .species_viscosity
+        .map(|(_, share, _)| _mm256_mul_pd(rho_i, _mm256_set1_pd(share)));
+    let mut acc = [zero; 8];
+    for k in 0..walk.len() {
+        let s = walk.step(k);
+        let (dx, dy, r) = (s.dx, s.dy, s.r);
+        let q = _mm256_mul_pd(r, _mm256_set1_pd(d.inv_h));
+        let a = _mm256_max_pd(_mm256_sub_pd(_mm256_set1_pd(2.0), q), zero);
+        let b = _mm256_max_pd(_mm256_sub_pd(one, q), zero);
+        let num = _mm256_sub_pd(
+            _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(12.0), b), b),
+            _mm256_mul_pd(_mm256_mul_pd(three, a), a),
+        );
+        let f = _mm256_div_pd(
+            _mm256_mul_pd(_mm256_set1_pd(d.grad), num),
+            _mm256_max_pd(q, _mm256_set1_pd(1e-12)),
+        );
+        let kj = kinds4(d.kind, s.j);
+        let is_wall = widen(_mm_cmpeq_epi32(kj, wall));
+        let is_sf = widen(_mm_cmpeq_epi32(kj, sf));
+        let vol_j = load4(d.vol, s.j);
+        let rho_j = load4(d.rho, s.j);
+        let p_j = load4(d.p, s.j);
+        let vm = widen(s.valid);
+        let mut pt = _mm256_div_pd(
+            _mm256_add_pd(_mm256_mul_pd(rho_j, p_i), _mm256_mul_pd(rho_i, p_j)),
+            _mm256_add_pd(rho_i, rho_j),
+        );
+        if d.riemann {
+            let close = _mm256_and_pd(
+                _mm256_and_pd(
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(r, _mm256_set1_pd(d.dp)),
+                    _mm256_cmp_pd::<_CMP_GT_OQ>(r, _mm256_set1_pd(d.tiny)),
+                ),
+                vm,
+            );
+            if _mm256_movemask_pd(close) != 0 {
+                pt = _mm256_blendv_pd(
+                    pt,
+                    riemann4(d, &s, kj, (rho_i, p_i, vxi, vyi), (rho_j, p_j), speed_i),
+                    close,
+                );
+            }
+        }
+        if d.interface > 0.0 {
+            let like = _mm_or_si128(_mm_cmpeq_epi32(kj, kiv), _mm_cmpeq_epi32(kj, wall));
+            let unlike = widen(_mm_andnot_si128(like, _mm_set1_epi32(-1)));
+            pt = _mm256_add_pd(pt, _mm256_and_pd(unlike, _mm256_set1_pd(d.interface)));
+        }
+        let sv = _mm256_mul_pd(
+            _mm256_mul_pd(neg(_mm256_add_pd(vol_i2, _mm256_mul_pd(vol_j, vol_j))), pt),
+            f,
+        );
+        acc[0] = _mm256_add_pd(acc[0], _mm256_and_pd(vm, _mm256_mul_pd(sv, dx)));
+        acc[1] = _mm256_add_pd(acc[1], _mm256_and_pd(vm, _mm256_mul_pd(sv, dy)));
+        if let (Some((nu, share, eps)), Some(rho_hat_i)) = (t.species_viscosity, rho_hat_i) {
+            // (η sum, ρi, ρj, velocity of j) of the pair, by kind: a superfluid neighbour adds
+            // exact zeros
+            let m_j = load4(mass, s.j);
+            let vxj = _mm256_blendv_pd(load4(d.vx, s.j), load4(d.gx, s.j), is_wall);
+            let vyj = _mm256_blendv_pd(load4(d.vy, s.j), load4(d.gy, s.j), is_wall);
+            let gn = s.j.map(&t.ghost_n);
+            let (gnx, gny) = (set4(gn.map(|g| g.0)), set4(gn.map(|g| g.1)));
+            let nuv = _mm256_set1_pd(nu);
+            let rj = _mm256_mul_pd(rho_j, _mm256_set1_pd(share));
+            let es = _mm256_blendv_pd(
+                _mm256_blendv_pd(
+                    _mm256_mul_pd(nuv, _mm256_add_pd(rho_hat_i, rj)),
+                    _mm256_mul_pd(_mm256_add_pd(nuv, nuv), rho_j),
+                    is_wall,
+                ),
+                zero,
+                is_sf,
+            );
+            let ri = _mm256_blendv_pd(rho_hat_i, rho_j, is_wall);
+            let rjj = _mm256_blendv_pd(rj, rho_j, is_wall);
+            let ux = _mm256_blendv_pd(vxj, gnx, is_wall);
+            let uy = _mm256_blendv_pd(vyj, gny, is_wall);
+            let r2 = _mm256_mul_pd(r, r);
+            // m_j es / (ri rj) · f · r² / (r² + ε)
+            let sm = _mm256_div_pd(
+                _mm256_mul_pd(
+                    _mm256_mul_pd(
+                        _mm256_div_pd(_mm256_mul_pd(m_j, es), _mm256_mul_pd(ri, rjj)),
+                        f,
+                    ),
+                    r2,
+                ),
+                _mm256_add_pd(r2, _mm256_set1_pd(eps)),
+            );
+            let ax = _mm256_mul_pd(sm, _mm256_sub_pd(vxi, ux));
+            let ay = _mm256_mul_pd(sm, _mm256_sub_pd(vyi, uy));
+            acc[2] = _mm256_add_pd(acc[2], _mm256_and_pd(vm, ax));
+            acc[3] = _mm256_add_pd(acc[3], _mm256_and_pd(vm, ay));
+        }
+        if let Some(spin) = t.spin {
+            let sp = _mm256_set1_pd(spin);
+            let spin_sum = _mm256_add_pd(sp, _mm256_blendv_pd(sp, zero, is_sf));
+            let sc = _mm256_mul_pd(_mm256_mul_pd(vol_j, f), spin_sum);
+            acc[4] = _mm256_add_pd(acc[4], _mm256_and_pd(vm, _mm256_mul_pd(sc, dy)));
+            acc[5] = _mm256_add_pd(acc[5], _mm256_and_pd(vm, _mm256_mul_pd(neg(sc), dx)));
+        }
+        if let Some(share) = &t.share {
+            let w = _mm256_mul_pd(w4(r, d.inv_h, sigma), _mm256_and_pd(is_sf, one));
+            let sh = s.j.map(share);
+            let (shx, shy) = (set4(sh.map(|g| g.0)), set4(sh.map(|g| g.1)));
+            acc[6] = _mm256_add_pd(acc[6], _mm256_and_pd(vm, _mm256_mul_pd(shx, w)));
+            acc[7] = _mm256_add_pd(acc[7], _mm256_and_pd(vm, _mm256_mul_pd(shy, w)));
+        }
+    }
+    acc.map(|a| get4(a))
+}
