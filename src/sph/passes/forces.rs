@@ -411,17 +411,14 @@ impl<T: Real> Forces<'_, T> {
 
 impl<T: Real> Forces<'_, T> {
     /// Whether [`Forces::gather4`] serves particles of kind `kind` in this pass, where
-    /// [`lanes::available`]: the fluid kinds, in a scene without the transport velocity, a
-    /// temperature gradient or surface tension, and with the normal fluid's viscosity over its
-    /// own pairs (`two_fluid.viscosity_pairs = "normal"`) or none.
+    /// [`lanes::available`]: the fluid kinds, in a scene without a temperature gradient or
+    /// surface tension (and, for the superfluid, without the transport velocity).
     pub fn lanes_serve(&self, kind: Kind) -> bool {
-        let extra =
-            self.transport.is_some() || self.thermomechanical.is_some() || self.surface.is_some();
-        let viscosity = match self.viscosity {
-            Viscosity::Off | Viscosity::Species { .. } => true,
-            Viscosity::AllPairs { .. } => kind != Kind::Normal,
-        };
-        kind.is_fluid() && self.base && !extra && viscosity && lanes::available::<T>()
+        // the normal fluid's lanes also sum the transport velocity and the viscosity over all
+        // pairs (the single fluid's terms)
+        let transport = self.transport.is_some() && kind != Kind::Normal;
+        let extra = transport || self.thermomechanical.is_some() || self.surface.is_some();
+        kind.is_fluid() && self.base && !extra && lanes::available::<T>()
     }
 
     /// The gathers of four particles `il` of kind `kind`, one that [`Forces::lanes_serve`], in
@@ -487,10 +484,16 @@ impl<T: Real> Forces<'_, T> {
             Viscosity::Species { nu, share } => Some((nu.f64(), share.f64(), self.eps.f64())),
             _ => None,
         };
+        let all_pairs_viscosity = match self.viscosity {
+            Viscosity::AllPairs { eta_sum } => Some((eta_sum.f64(), self.eps.f64())),
+            _ => None,
+        };
         let ghost_n = self.ghost_n;
         let shares = self.friction;
         let terms = lanes::NormalTerms {
             species_viscosity,
+            all_pairs_viscosity,
+            transport: self.transport.map(|p_t| p_t.f64()),
             spin: self.rotational.map(|(_, spin)| spin.f64()),
             share: shares.map(|s| move |j: usize| (s[j].share_x.f64(), s[j].share_y.f64())),
             ghost_n: |j: usize| (ghost_n[j].0.f64(), ghost_n[j].1.f64()),
@@ -508,7 +511,7 @@ impl<T: Real> Forces<'_, T> {
             )
         };
         #[cfg(not(target_arch = "x86_64"))]
-        let s: [[f64; 4]; 8] = unreachable!("no lanes on this target");
+        let s: [[f64; 4]; 10] = unreachable!("no lanes on this target");
         std::array::from_fn(|l| {
             let t = |a: usize| T::c(s[a][l]);
             let sums = Sums {
@@ -520,6 +523,8 @@ impl<T: Real> Forces<'_, T> {
                 cy: t(5),
                 gx: t(6),
                 gy: t(7),
+                tbx: t(8),
+                tby: t(9),
                 ..Sums::default()
             };
             if self.friction.is_some() {

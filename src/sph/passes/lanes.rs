@@ -541,6 +541,10 @@ unsafe fn riemann4(
 pub struct NormalTerms<S, G> {
     /// Viscosity over the normal fluid's own pairs: (ν, share ρn/ρ, the Morris ε = 0.01 h²).
     pub species_viscosity: Option<(f64, f64, f64)>,
+    /// Viscosity over every pair (the single fluid): (2μ, ε).
+    pub all_pairs_viscosity: Option<(f64, f64)>,
+    /// The transport velocity's background pressure p_t.
+    pub transport: Option<f64>,
     /// The rotational force's spin ω0 (its coefficient is applied by the caller).
     pub spin: Option<f64>,
     /// Pass 2's reaction share (share_x, share_y) of particle j, when mutual friction is on.
@@ -551,8 +555,8 @@ pub struct NormalTerms<S, G> {
 
 /// Pass 5's sums of four normal particles `il` in lanes: the pressure sums of
 /// [`pressure_force4`], the Morris viscosity over the species' pairs, the rotational force's
-/// curl and the mutual friction's reaction, each in the scalar pass's order. Returns
-/// (fx, fy, avx, avy, cx, cy, gx, gy).
+/// curl, the mutual friction's reaction and the transport velocity's b, each in the scalar
+/// pass's order. Returns (fx, fy, avx, avy, cx, cy, gx, gy, tbx, tby).
 ///
 /// # Safety
 /// The CPU must have AVX2 ([`available`]).
@@ -565,7 +569,7 @@ pub unsafe fn normal_force4<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f6
     mass: &[f64],
     sigma: f64,
     il: [usize; 4],
-) -> [[f64; 4]; 8] {
+) -> [[f64; 4]; 10] {
     g.check(
         &[
             d.kind.len(),
@@ -596,7 +600,7 @@ pub unsafe fn normal_force4<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f6
     let rho_hat_i = t
         .species_viscosity
         .map(|(_, share, _)| _mm256_mul_pd(rho_i, _mm256_set1_pd(share)));
-    let mut acc = [zero; 8];
+    let mut acc = [zero; 10];
     for k in 0..walk.len() {
         let s = walk.step(k);
         let (dx, dy, r) = (s.dx, s.dy, s.r);
@@ -649,6 +653,39 @@ pub unsafe fn normal_force4<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f6
         );
         acc[0] = _mm256_add_pd(acc[0], _mm256_and_pd(vm, _mm256_mul_pd(sv, dx)));
         acc[1] = _mm256_add_pd(acc[1], _mm256_and_pd(vm, _mm256_mul_pd(sv, dy)));
+        if let Some(p_t) = t.transport {
+            // −(Vi² + Vj²) p_t f (dx, dy)
+            let st = _mm256_mul_pd(
+                _mm256_mul_pd(
+                    neg(_mm256_add_pd(vol_i2, _mm256_mul_pd(vol_j, vol_j))),
+                    _mm256_set1_pd(p_t),
+                ),
+                f,
+            );
+            acc[8] = _mm256_add_pd(acc[8], _mm256_and_pd(vm, _mm256_mul_pd(st, dx)));
+            acc[9] = _mm256_add_pd(acc[9], _mm256_and_pd(vm, _mm256_mul_pd(st, dy)));
+        }
+        if let Some((eta_sum, eps)) = t.all_pairs_viscosity {
+            let m_j = load4(mass, s.j);
+            let vxj = _mm256_blendv_pd(load4(d.vx, s.j), load4(d.gx, s.j), is_wall);
+            let vyj = _mm256_blendv_pd(load4(d.vy, s.j), load4(d.gy, s.j), is_wall);
+            let r2 = _mm256_mul_pd(r, r);
+            let es = _mm256_set1_pd(eta_sum);
+            let sm = _mm256_div_pd(
+                _mm256_mul_pd(
+                    _mm256_mul_pd(
+                        _mm256_div_pd(_mm256_mul_pd(m_j, es), _mm256_mul_pd(rho_i, rho_j)),
+                        f,
+                    ),
+                    r2,
+                ),
+                _mm256_add_pd(r2, _mm256_set1_pd(eps)),
+            );
+            let ax = _mm256_mul_pd(sm, _mm256_sub_pd(vxi, vxj));
+            let ay = _mm256_mul_pd(sm, _mm256_sub_pd(vyi, vyj));
+            acc[2] = _mm256_add_pd(acc[2], _mm256_and_pd(vm, ax));
+            acc[3] = _mm256_add_pd(acc[3], _mm256_and_pd(vm, ay));
+        }
         if let (Some((nu, share, eps)), Some(rho_hat_i)) = (t.species_viscosity, rho_hat_i) {
             // (η sum, ρi, ρj, velocity of j) of the pair, by kind: a superfluid neighbour adds
             // exact zeros
