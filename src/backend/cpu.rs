@@ -514,6 +514,42 @@ impl<T: Real> CpuBackend<T> {
         (vmax2, amax2, (first_bad != usize::MAX).then_some(first_bad))
     }
 
+    /// [`kick`] then [`CpuBackend::scan_raw`] over every fluid particle, in one pass: the same
+    /// velocities and the same maxima and first bad particle.
+    fn kick_scan(&mut self, half_dt: T) -> (f64, f64, Option<usize>) {
+        let d = self.params.domain;
+        let margin = 2.0 * self.params.h;
+        let c0 = self.params.c_max;
+        let p = &mut self.particles;
+        let (x, y, rho, pr, ax, ay, kind) = (&p.x, &p.y, &p.rho, &p.p, &p.ax, &p.ay, &p.kind);
+        let (vmax2, amax2, first_bad) = (p.vx.par_iter_mut(), p.vy.par_iter_mut())
+            .into_par_iter()
+            .enumerate()
+            .with_min_len(1024)
+            .map(|(i, (vx, vy))| {
+                if !kind[i].is_fluid() {
+                    return (0.0, 0.0, usize::MAX);
+                }
+                *vx += ax[i] * half_dt;
+                *vy += ay[i] * half_dt;
+                let (vx, vy) = (*vx, *vy);
+                let v2 = vx * vx + vy * vy;
+                let a2 = ax[i] * ax[i] + ay[i] * ay[i];
+                let vals = [x[i], y[i], vx, vy, rho[i], pr[i], ax[i], ay[i]];
+                let (xf, yf) = (x[i].f64(), y[i].f64());
+                let bad = vals.iter().any(|v| !v.is_finite())
+                    || (!d.periodic_x && (xf < d.x0 - margin || xf > d.x1 + margin))
+                    || (!d.periodic_y && (yf < d.y0 - margin || yf > d.y1 + margin))
+                    || v2.f64() > c0 * c0;
+                (v2.f64(), a2.f64(), if bad { i } else { usize::MAX })
+            })
+            .reduce(
+                || (0.0, 0.0, usize::MAX),
+                |a, b| (a.0.max(b.0), a.1.max(b.1), a.2.min(b.2)),
+            );
+        (vmax2, amax2, (first_bad != usize::MAX).then_some(first_bad))
+    }
+
     /// Stops the run on non-finite values, a fluid particle outside the domain, or a fluid speed
     /// above the sound speed (the weakly compressible model no longer holds); `bad` from
     /// [`CpuBackend::scan`].
@@ -848,13 +884,13 @@ impl<T: Real> Backend for CpuBackend<T> {
             *self.timers.stages.entry("neighbours").or_default() += t0.elapsed();
         }
         self.evaluate();
-        self.timers
-            .time("integrate", || kick(&mut self.particles, half));
+        // the closing half kick and the scan for the next step's bound and for blow-ups in one
+        // pass over the state (charged to "check")
         let t0 = std::time::Instant::now();
-        let (dt, bad) = self.scan();
+        let (vmax2, amax2, bad) = self.kick_scan(half);
         *self.timers.stages.entry("check").or_default() += t0.elapsed();
         self.check(bad)?;
-        self.dt = dt;
+        self.dt = self.params.time_step(vmax2.sqrt(), amax2.sqrt());
         Ok(())
     }
 

@@ -142,7 +142,7 @@ impl<T: Real> Density<T> {
             (w.map(T::c), dv)
         };
         #[cfg(not(target_arch = "x86_64"))]
-        let (w, dv) = unreachable!("no lanes on this target");
+        let (w, dv): ([T; 4], [(T, T); 4]) = unreachable!("no lanes on this target");
         std::array::from_fn(|l| {
             let i = i0 + l;
             if self.gathers(p.kind[i]) {
