@@ -189,16 +189,13 @@ impl<'a> Walk<'a> {
     unsafe fn step(&self, k: usize) -> Step {
         let g = self.g;
         let n = g.x.len();
+        // Every lane reads slot k of its row, in range since k < the longest count ≤ stride
+        // and cand.len() ≥ n·stride (Geo::check); a lane past its count reads a stale slot,
+        // whose terms `valid` masks to +0. The lists hold particle indices (< n) by
+        // construction; the clamp keeps every load below in bounds without a branch (a test per
+        // lane and step cost the lanes a third of their gain).
         let j: [usize; 4] = std::array::from_fn(|l| {
-            if k < self.counts[l] as usize {
-                // in range: i < n, k < count ≤ stride, cand.len() ≥ n·stride (Geo::check).
-                // The lists hold particle indices (< n) by construction; the clamp keeps every
-                // load below in bounds without a branch (a test per lane and step cost the
-                // lanes a third of their gain).
-                (*g.cand.get_unchecked(self.il[l] * g.stride + k) as usize).min(n - 1)
-            } else {
-                self.il[l]
-            }
+            (*g.cand.get_unchecked(self.il[l] * g.stride + k) as usize).min(n - 1)
         });
         debug_assert!(
             j.iter().all(|&j| j < n),
