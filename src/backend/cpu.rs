@@ -41,7 +41,8 @@ struct Buffers<T> {
 }
 
 /// Bytes the CPU backend holds per particle with about `candidates` neighbour candidates each:
-/// the state, the candidate lists, the pass buffers and the rotating wall's reference positions
+/// the state, the candidate lists, the pass buffers (the lanes' kinds included) and the rotating
+/// wall's reference positions
 /// (the surface-stress buffer of `hu_adams_csf` scenes, 3 T more, left out).
 pub fn bytes_per_particle<T: Real>(candidates: usize) -> usize {
     use std::mem::size_of;
@@ -54,6 +55,7 @@ pub fn bytes_per_particle<T: Real>(candidates: usize) -> usize {
         + size_of::<(T, T)>()
         + size_of::<Accel<T>>()
         + size_of::<(f64, f64)>()
+        + size_of::<i32>()
 }
 
 /// Maps a pass over every particle with rayon, into `out` (one entry per particle).
