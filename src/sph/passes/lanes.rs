@@ -382,6 +382,123 @@ pub struct PressureInput<'a> {
     pub interface: f64,
 }
 
+/// Four lane particles' own values, for pass 5.
+#[cfg(target_arch = "x86_64")]
+struct LaneParticles {
+    rho: __m256d,
+    p: __m256d,
+    vx: __m256d,
+    vy: __m256d,
+    /// Vᵢ²
+    vol2: __m256d,
+    /// The kind's sound speed, and the kind.
+    speed: __m256d,
+    kind: __m128i,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl LaneParticles {
+    #[target_feature(enable = "avx2")]
+    unsafe fn new(g: &Geo, d: &PressureInput, ki: i32, il: [usize; 4]) -> Self {
+        g.check(
+            &[
+                d.kind.len(),
+                d.vol.len(),
+                d.rho.len(),
+                d.p.len(),
+                d.vx.len(),
+                d.vy.len(),
+                d.gx.len(),
+                d.gy.len(),
+            ],
+            &il,
+        );
+        assert!((0..3).contains(&ki));
+        let vol = set4(il.map(|i| d.vol[i]));
+        LaneParticles {
+            rho: set4(il.map(|i| d.rho[i])),
+            p: set4(il.map(|i| d.p[i])),
+            vx: set4(il.map(|i| d.vx[i])),
+            vy: set4(il.map(|i| d.vy[i])),
+            vol2: _mm256_mul_pd(vol, vol),
+            speed: _mm256_set1_pd(d.speed[ki as usize]),
+            kind: _mm_set1_epi32(ki),
+        }
+    }
+}
+
+/// One step's pressure pair of pass 5, as the scalar pass: ∇W's factor f, the neighbours' kinds,
+/// volumes and densities, and −(Vᵢ² + Vⱼ²) p̃ f (p̃ Hu–Adams, the Riemann pressure for pairs closer
+/// than dp, plus the interface pressure between unlike fluid particles).
+#[cfg(target_arch = "x86_64")]
+struct PressurePair {
+    f: __m256d,
+    kj: __m128i,
+    vol_j: __m256d,
+    rho_j: __m256d,
+    sv: __m256d,
+}
+
+// Not `#[target_feature]`, so that it can be `#[inline(always)]`: it runs inlined into the AVX2
+// kernels below (as a call it cost the force lanes a quarter of their time).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn pressure_pair4(d: &PressureInput, i: &LaneParticles, s: &Step) -> PressurePair {
+    let zero = _mm256_setzero_pd();
+    let r = s.r;
+    // ∇W's factor, as CubicSpline::grad_factor
+    let q = _mm256_mul_pd(r, _mm256_set1_pd(d.inv_h));
+    let a = _mm256_max_pd(_mm256_sub_pd(_mm256_set1_pd(2.0), q), zero);
+    let b = _mm256_max_pd(_mm256_sub_pd(_mm256_set1_pd(1.0), q), zero);
+    let num = _mm256_sub_pd(
+        _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(12.0), b), b),
+        _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(3.0), a), a),
+    );
+    let f = _mm256_div_pd(
+        _mm256_mul_pd(_mm256_set1_pd(d.grad), num),
+        _mm256_max_pd(q, _mm256_set1_pd(1e-12)),
+    );
+    let kj = kinds4(d.kind, s.j);
+    let vol_j = load4(d.vol, s.j);
+    let rho_j = load4(d.rho, s.j);
+    let p_j = load4(d.p, s.j);
+    // p̃ = (ρj pi + ρi pj)/(ρi + ρj)
+    let mut pt = _mm256_div_pd(
+        _mm256_add_pd(_mm256_mul_pd(rho_j, i.p), _mm256_mul_pd(i.rho, p_j)),
+        _mm256_add_pd(i.rho, rho_j),
+    );
+    if d.riemann {
+        let close = _mm256_and_pd(
+            _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_LT_OQ>(r, _mm256_set1_pd(d.dp)),
+                _mm256_cmp_pd::<_CMP_GT_OQ>(r, _mm256_set1_pd(d.tiny)),
+            ),
+            widen(s.valid),
+        );
+        if _mm256_movemask_pd(close) != 0 {
+            let riemann = riemann4(d, s, kj, (i.rho, i.p, i.vx, i.vy), (rho_j, p_j), i.speed);
+            pt = _mm256_blendv_pd(pt, riemann, close);
+        }
+    }
+    let wall = _mm_set1_epi32(2);
+    if d.interface > 0.0 {
+        let like = _mm_or_si128(_mm_cmpeq_epi32(kj, i.kind), _mm_cmpeq_epi32(kj, wall));
+        let unlike = widen(_mm_andnot_si128(like, _mm_set1_epi32(-1)));
+        pt = _mm256_add_pd(pt, _mm256_and_pd(unlike, _mm256_set1_pd(d.interface)));
+    }
+    let sv = _mm256_mul_pd(
+        _mm256_mul_pd(neg(_mm256_add_pd(i.vol2, _mm256_mul_pd(vol_j, vol_j))), pt),
+        f,
+    );
+    PressurePair {
+        f,
+        kj,
+        vol_j,
+        rho_j,
+        sv,
+    }
+}
+
 /// Pass 5's pressure sums Σ −(Vᵢ² + Vⱼ²) p̃ ∇ᵢW (Hu–Adams with p̃, the Riemann pressure for
 /// pairs closer than dp, plus the interface pressure) of four particles `il` of kind `ki`, for
 /// particles whose sum has no other term (the superfluid's: see `Forces::lanes_serve`).
@@ -396,88 +513,44 @@ pub unsafe fn pressure_force4(
     ki: i32,
     il: [usize; 4],
 ) -> ([f64; 4], [f64; 4]) {
-    g.check(
-        &[
-            d.kind.len(),
-            d.vol.len(),
-            d.rho.len(),
-            d.p.len(),
-            d.vx.len(),
-            d.vy.len(),
-            d.gx.len(),
-            d.gy.len(),
-        ],
-        &il,
-    );
-    assert!((0..3).contains(&ki));
+    let lane = LaneParticles::new(g, d, ki, il);
     let walk = Walk::new(g, il);
-    let zero = _mm256_setzero_pd();
-    let one = _mm256_set1_pd(1.0);
-    let three = _mm256_set1_pd(3.0);
-    let rho_i = set4(il.map(|i| d.rho[i]));
-    let p_i = set4(il.map(|i| d.p[i]));
-    let vol_i = set4(il.map(|i| d.vol[i]));
-    let vxi = set4(il.map(|i| d.vx[i]));
-    let vyi = set4(il.map(|i| d.vy[i]));
-    let vol_i2 = _mm256_mul_pd(vol_i, vol_i);
-    let speed_i = _mm256_set1_pd(d.speed[ki as usize]);
-    let (kiv, wall) = (_mm_set1_epi32(ki), _mm_set1_epi32(2));
-    let (mut fx, mut fy) = (zero, zero);
+    let (mut fx, mut fy) = (_mm256_setzero_pd(), _mm256_setzero_pd());
     for k in 0..walk.len() {
         let s = walk.step(k);
-        let (dx, dy, r) = (s.dx, s.dy, s.r);
-        // ∇W's factor, as CubicSpline::grad_factor
-        let q = _mm256_mul_pd(r, _mm256_set1_pd(d.inv_h));
-        let a = _mm256_max_pd(_mm256_sub_pd(_mm256_set1_pd(2.0), q), zero);
-        let b = _mm256_max_pd(_mm256_sub_pd(one, q), zero);
-        let num = _mm256_sub_pd(
-            _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(12.0), b), b),
-            _mm256_mul_pd(_mm256_mul_pd(three, a), a),
-        );
-        let f = _mm256_div_pd(
-            _mm256_mul_pd(_mm256_set1_pd(d.grad), num),
-            _mm256_max_pd(q, _mm256_set1_pd(1e-12)),
-        );
-        let kj = kinds4(d.kind, s.j);
-        let vol_j = load4(d.vol, s.j);
-        let rho_j = load4(d.rho, s.j);
-        let p_j = load4(d.p, s.j);
-        // p̃ = (ρj pi + ρi pj)/(ρi + ρj)
-        let mut pt = _mm256_div_pd(
-            _mm256_add_pd(_mm256_mul_pd(rho_j, p_i), _mm256_mul_pd(rho_i, p_j)),
-            _mm256_add_pd(rho_i, rho_j),
-        );
-        if d.riemann {
-            let close = _mm256_and_pd(
-                _mm256_and_pd(
-                    _mm256_cmp_pd::<_CMP_LT_OQ>(r, _mm256_set1_pd(d.dp)),
-                    _mm256_cmp_pd::<_CMP_GT_OQ>(r, _mm256_set1_pd(d.tiny)),
-                ),
-                widen(s.valid),
-            );
-            if _mm256_movemask_pd(close) != 0 {
-                pt = _mm256_blendv_pd(
-                    pt,
-                    riemann4(d, &s, kj, (rho_i, p_i, vxi, vyi), (rho_j, p_j), speed_i),
-                    close,
-                );
-            }
-        }
-        if d.interface > 0.0 {
-            let like = _mm_or_si128(_mm_cmpeq_epi32(kj, kiv), _mm_cmpeq_epi32(kj, wall));
-            let unlike = widen(_mm_andnot_si128(like, _mm_set1_epi32(-1)));
-            pt = _mm256_add_pd(pt, _mm256_and_pd(unlike, _mm256_set1_pd(d.interface)));
-        }
-        // −(Vi² + Vj²) p̃ f (dx, dy)
-        let sv = _mm256_mul_pd(
-            _mm256_mul_pd(neg(_mm256_add_pd(vol_i2, _mm256_mul_pd(vol_j, vol_j))), pt),
-            f,
-        );
+        let sv = pressure_pair4(d, &lane, &s).sv;
         let vm = widen(s.valid);
-        fx = _mm256_add_pd(fx, _mm256_and_pd(vm, _mm256_mul_pd(sv, dx)));
-        fy = _mm256_add_pd(fy, _mm256_and_pd(vm, _mm256_mul_pd(sv, dy)));
+        fx = _mm256_add_pd(fx, _mm256_and_pd(vm, _mm256_mul_pd(sv, s.dx)));
+        fy = _mm256_add_pd(fy, _mm256_and_pd(vm, _mm256_mul_pd(sv, s.dy)));
     }
     (get4(fx), get4(fy))
+}
+
+/// The Morris factor mⱼ η / (ρᵢ ρⱼ) · f · r² / (r² + ε) of four pairs, as
+/// `viscosity_morris1997::morris_acceleration` (r² as r·r).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn morris4(
+    m_j: __m256d,
+    eta_sum: __m256d,
+    rho_i: __m256d,
+    rho_j: __m256d,
+    f: __m256d,
+    r: __m256d,
+    eps: f64,
+) -> __m256d {
+    let r2 = _mm256_mul_pd(r, r);
+    _mm256_div_pd(
+        _mm256_mul_pd(
+            _mm256_mul_pd(
+                _mm256_div_pd(_mm256_mul_pd(m_j, eta_sum), _mm256_mul_pd(rho_i, rho_j)),
+                f,
+            ),
+            r2,
+        ),
+        _mm256_add_pd(r2, _mm256_set1_pd(eps)),
+    )
 }
 
 /// The Riemann pressure of four pairs, as `riemann_zhang2017::riemann_pressure`.
@@ -567,33 +640,13 @@ pub unsafe fn normal_force4<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f6
     sigma: f64,
     il: [usize; 4],
 ) -> [[f64; 4]; 10] {
-    g.check(
-        &[
-            d.kind.len(),
-            d.vol.len(),
-            d.rho.len(),
-            d.p.len(),
-            d.vx.len(),
-            d.vy.len(),
-            d.gx.len(),
-            d.gy.len(),
-            mass.len(),
-        ],
-        &il,
-    );
-    let ki = 0;
+    assert!(mass.len() >= g.x.len());
+    let lane = LaneParticles::new(g, d, 0, il);
     let walk = Walk::new(g, il);
     let zero = _mm256_setzero_pd();
     let one = _mm256_set1_pd(1.0);
-    let three = _mm256_set1_pd(3.0);
-    let rho_i = set4(il.map(|i| d.rho[i]));
-    let p_i = set4(il.map(|i| d.p[i]));
-    let vol_i = set4(il.map(|i| d.vol[i]));
-    let vxi = set4(il.map(|i| d.vx[i]));
-    let vyi = set4(il.map(|i| d.vy[i]));
-    let vol_i2 = _mm256_mul_pd(vol_i, vol_i);
-    let speed_i = _mm256_set1_pd(d.speed[ki as usize]);
-    let (kiv, wall, sf) = (_mm_set1_epi32(ki), _mm_set1_epi32(2), _mm_set1_epi32(1));
+    let (rho_i, vxi, vyi) = (lane.rho, lane.vx, lane.vy);
+    let sf = _mm_set1_epi32(1);
     let rho_hat_i = t
         .species_viscosity
         .map(|(_, share, _)| _mm256_mul_pd(rho_i, _mm256_set1_pd(share)));
@@ -601,53 +654,17 @@ pub unsafe fn normal_force4<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f6
     for k in 0..walk.len() {
         let s = walk.step(k);
         let (dx, dy, r) = (s.dx, s.dy, s.r);
-        let q = _mm256_mul_pd(r, _mm256_set1_pd(d.inv_h));
-        let a = _mm256_max_pd(_mm256_sub_pd(_mm256_set1_pd(2.0), q), zero);
-        let b = _mm256_max_pd(_mm256_sub_pd(one, q), zero);
-        let num = _mm256_sub_pd(
-            _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(12.0), b), b),
-            _mm256_mul_pd(_mm256_mul_pd(three, a), a),
-        );
-        let f = _mm256_div_pd(
-            _mm256_mul_pd(_mm256_set1_pd(d.grad), num),
-            _mm256_max_pd(q, _mm256_set1_pd(1e-12)),
-        );
-        let kj = kinds4(d.kind, s.j);
-        let is_wall = widen(_mm_cmpeq_epi32(kj, wall));
-        let is_sf = widen(_mm_cmpeq_epi32(kj, sf));
-        let vol_j = load4(d.vol, s.j);
-        let rho_j = load4(d.rho, s.j);
-        let p_j = load4(d.p, s.j);
-        let vm = widen(s.valid);
-        let mut pt = _mm256_div_pd(
-            _mm256_add_pd(_mm256_mul_pd(rho_j, p_i), _mm256_mul_pd(rho_i, p_j)),
-            _mm256_add_pd(rho_i, rho_j),
-        );
-        if d.riemann {
-            let close = _mm256_and_pd(
-                _mm256_and_pd(
-                    _mm256_cmp_pd::<_CMP_LT_OQ>(r, _mm256_set1_pd(d.dp)),
-                    _mm256_cmp_pd::<_CMP_GT_OQ>(r, _mm256_set1_pd(d.tiny)),
-                ),
-                vm,
-            );
-            if _mm256_movemask_pd(close) != 0 {
-                pt = _mm256_blendv_pd(
-                    pt,
-                    riemann4(d, &s, kj, (rho_i, p_i, vxi, vyi), (rho_j, p_j), speed_i),
-                    close,
-                );
-            }
-        }
-        if d.interface > 0.0 {
-            let like = _mm_or_si128(_mm_cmpeq_epi32(kj, kiv), _mm_cmpeq_epi32(kj, wall));
-            let unlike = widen(_mm_andnot_si128(like, _mm_set1_epi32(-1)));
-            pt = _mm256_add_pd(pt, _mm256_and_pd(unlike, _mm256_set1_pd(d.interface)));
-        }
-        let sv = _mm256_mul_pd(
-            _mm256_mul_pd(neg(_mm256_add_pd(vol_i2, _mm256_mul_pd(vol_j, vol_j))), pt),
+        let PressurePair {
             f,
-        );
+            kj,
+            vol_j,
+            rho_j,
+            sv,
+        } = pressure_pair4(d, &lane, &s);
+        let vm = widen(s.valid);
+        let is_wall = widen(_mm_cmpeq_epi32(kj, _mm_set1_epi32(2)));
+        let is_sf = widen(_mm_cmpeq_epi32(kj, sf));
+        let vol_i2 = lane.vol2;
         acc[0] = _mm256_add_pd(acc[0], _mm256_and_pd(vm, _mm256_mul_pd(sv, dx)));
         acc[1] = _mm256_add_pd(acc[1], _mm256_and_pd(vm, _mm256_mul_pd(sv, dy)));
         if let Some(p_t) = t.transport {
@@ -666,18 +683,8 @@ pub unsafe fn normal_force4<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f6
             let m_j = load4(mass, s.j);
             let vxj = _mm256_blendv_pd(load4(d.vx, s.j), load4(d.gx, s.j), is_wall);
             let vyj = _mm256_blendv_pd(load4(d.vy, s.j), load4(d.gy, s.j), is_wall);
-            let r2 = _mm256_mul_pd(r, r);
             let es = _mm256_set1_pd(eta_sum);
-            let sm = _mm256_div_pd(
-                _mm256_mul_pd(
-                    _mm256_mul_pd(
-                        _mm256_div_pd(_mm256_mul_pd(m_j, es), _mm256_mul_pd(rho_i, rho_j)),
-                        f,
-                    ),
-                    r2,
-                ),
-                _mm256_add_pd(r2, _mm256_set1_pd(eps)),
-            );
+            let sm = morris4(m_j, es, rho_i, rho_j, f, r, eps);
             let ax = _mm256_mul_pd(sm, _mm256_sub_pd(vxi, vxj));
             let ay = _mm256_mul_pd(sm, _mm256_sub_pd(vyi, vyj));
             acc[2] = _mm256_add_pd(acc[2], _mm256_and_pd(vm, ax));
@@ -706,18 +713,7 @@ pub unsafe fn normal_force4<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f6
             let rjj = _mm256_blendv_pd(rj, rho_j, is_wall);
             let ux = _mm256_blendv_pd(vxj, gnx, is_wall);
             let uy = _mm256_blendv_pd(vyj, gny, is_wall);
-            let r2 = _mm256_mul_pd(r, r);
-            // m_j es / (ri rj) · f · r² / (r² + ε)
-            let sm = _mm256_div_pd(
-                _mm256_mul_pd(
-                    _mm256_mul_pd(
-                        _mm256_div_pd(_mm256_mul_pd(m_j, es), _mm256_mul_pd(ri, rjj)),
-                        f,
-                    ),
-                    r2,
-                ),
-                _mm256_add_pd(r2, _mm256_set1_pd(eps)),
-            );
+            let sm = morris4(m_j, es, ri, rjj, f, r, eps);
             let ax = _mm256_mul_pd(sm, _mm256_sub_pd(vxi, ux));
             let ay = _mm256_mul_pd(sm, _mm256_sub_pd(vyi, uy));
             acc[2] = _mm256_add_pd(acc[2], _mm256_and_pd(vm, ax));
