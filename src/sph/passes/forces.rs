@@ -359,41 +359,25 @@ impl<T: Real> Forces<'_, T> {
         let p = v.p;
         let zero = T::zero();
         let (m_i, ki) = (p.mass[i], p.kind[i]);
-        let Sums {
-            fx,
-            fy,
-            avx,
-            avy,
-            tbx,
-            tby,
-            cx,
-            cy,
-            tx,
-            ty,
-            sfx,
-            sfy,
-            gx,
-            gy,
-        } = s;
-        let (mut ax, mut ay) = (fx / m_i + avx, fy / m_i + avy);
+        let (mut ax, mut ay) = (s.fx / m_i + s.avx, s.fy / m_i + s.avy);
         if let Some((coef, _)) = self.rotational {
             // zero on superfluid particles (added all the same, as a sum of separate passes did)
-            ax += coef * cx;
-            ay += coef * cy;
+            ax += coef * s.cx;
+            ay += coef * s.cy;
         }
         if let Some((_, s_s, s_n)) = self.thermomechanical {
-            let s = if ki == Kind::Superfluid { s_s } else { s_n };
-            ax += s * tx;
-            ay += s * ty;
+            let sigma = if ki == Kind::Superfluid { s_s } else { s_n };
+            ax += sigma * s.tx;
+            ay += sigma * s.ty;
         }
         if self.surface.is_some() {
-            ax += sfx / m_i;
-            ay += sfy / m_i;
+            ax += s.sfx / m_i;
+            ay += s.sfy / m_i;
         }
         if let Some(fr) = self.friction {
             // the reaction (normal particles) and the particle's own friction (superfluid ones)
             let (rx, ry) = if FRIC {
-                (gx / m_i, gy / m_i)
+                (s.gx / m_i, s.gy / m_i)
             } else {
                 (zero, zero)
             };
@@ -401,7 +385,7 @@ impl<T: Real> Forces<'_, T> {
             ay += ry + fr[i].fay;
         }
         let (bx, by) = if self.transport.is_some() {
-            (tbx / m_i, tby / m_i)
+            (s.tbx / m_i, s.tby / m_i)
         } else {
             (zero, zero)
         };
