@@ -167,6 +167,52 @@ fn forces_into<T: Real>(
     });
 }
 
+/// The step's scan of one fluid particle: |v|², |a|², and its index when its state is
+/// unphysical (a non-finite value, outside the domain by more than 2h, faster than the sound
+/// speed), else `usize::MAX`; maxima and the lowest bad index over many by [`Probe::merge`].
+struct Probe {
+    domain: crate::sph::grid::Domain,
+    margin: f64,
+    c0: f64,
+}
+
+impl Probe {
+    fn of(params: &SolverParams) -> Self {
+        Probe {
+            domain: params.domain,
+            margin: 2.0 * params.h,
+            c0: params.c_max,
+        }
+    }
+
+    /// Particle i with velocity (vx, vy) (the state's, or the one just kicked).
+    #[inline]
+    fn particle<T: Real>(&self, p: &Particles<T>, i: usize, vx: T, vy: T) -> (f64, f64, usize) {
+        let (d, margin) = (self.domain, self.margin);
+        let v2 = (vx * vx + vy * vy).f64();
+        let a2 = (p.ax[i] * p.ax[i] + p.ay[i] * p.ay[i]).f64();
+        let vals = [p.x[i], p.y[i], vx, vy, p.rho[i], p.p[i], p.ax[i], p.ay[i]];
+        let (x, y) = (p.x[i].f64(), p.y[i].f64());
+        let bad = vals.iter().any(|v| !v.is_finite())
+            || (!d.periodic_x && (x < d.x0 - margin || x > d.x1 + margin))
+            || (!d.periodic_y && (y < d.y0 - margin || y > d.y1 + margin))
+            || v2 > self.c0 * self.c0;
+        (v2, a2, if bad { i } else { usize::MAX })
+    }
+
+    fn none() -> (f64, f64, usize) {
+        (0.0, 0.0, usize::MAX)
+    }
+
+    fn merge(a: (f64, f64, usize), b: (f64, f64, usize)) -> (f64, f64, usize) {
+        (a.0.max(b.0), a.1.max(b.1), a.2.min(b.2))
+    }
+
+    fn result((vmax2, amax2, bad): (f64, f64, usize)) -> (f64, f64, Option<usize>) {
+        (vmax2, amax2, (bad != usize::MAX).then_some(bad))
+    }
+}
+
 /// The rayon backend, generic over the precision.
 pub struct CpuBackend<T: Real> {
     pub(crate) params: SolverParams,
@@ -482,74 +528,38 @@ impl<T: Real> CpuBackend<T> {
     /// first of them whose state is unphysical.
     pub(crate) fn scan_raw(&self, owned: Option<&[bool]>) -> (f64, f64, Option<usize>) {
         let p = &self.particles;
-        let d = self.params.domain;
-        let margin = 2.0 * self.params.h;
-        let c0 = self.params.c_max;
-        let bad = |i: usize| {
-            let vals = [
-                p.x[i], p.y[i], p.vx[i], p.vy[i], p.rho[i], p.p[i], p.ax[i], p.ay[i],
-            ];
-            if vals.iter().any(|v| !v.is_finite()) {
-                return true;
-            }
-            let (x, y) = (p.x[i].f64(), p.y[i].f64());
-            if (!d.periodic_x && (x < d.x0 - margin || x > d.x1 + margin))
-                || (!d.periodic_y && (y < d.y0 - margin || y > d.y1 + margin))
-            {
-                return true;
-            }
-            (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]).f64() > c0 * c0
-        };
-        let (vmax2, amax2, first_bad) = (0..p.len())
+        let probe = Probe::of(&self.params);
+        let found = (0..p.len())
             .into_par_iter()
             .with_min_len(1024)
             .filter(|&i| p.kind[i].is_fluid() && owned.is_none_or(|o| o[i]))
-            .map(|i| {
-                let v2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i];
-                let a2 = p.ax[i] * p.ax[i] + p.ay[i] * p.ay[i];
-                (v2.f64(), a2.f64(), if bad(i) { i } else { usize::MAX })
-            })
-            .reduce(
-                || (0.0, 0.0, usize::MAX),
-                |a, b| (a.0.max(b.0), a.1.max(b.1), a.2.min(b.2)),
-            );
-        (vmax2, amax2, (first_bad != usize::MAX).then_some(first_bad))
+            .map(|i| probe.particle(p, i, p.vx[i], p.vy[i]))
+            .reduce(Probe::none, Probe::merge);
+        Probe::result(found)
     }
 
     /// [`kick`] then [`CpuBackend::scan_raw`] over every fluid particle, in one pass: the same
     /// velocities and the same maxima and first bad particle.
     fn kick_scan(&mut self, half_dt: T) -> (f64, f64, Option<usize>) {
-        let d = self.params.domain;
-        let margin = 2.0 * self.params.h;
-        let c0 = self.params.c_max;
+        let probe = Probe::of(&self.params);
         let p = &mut self.particles;
-        let (x, y, rho, pr, ax, ay, kind) = (&p.x, &p.y, &p.rho, &p.p, &p.ax, &p.ay, &p.kind);
-        let (vmax2, amax2, first_bad) = (p.vx.par_iter_mut(), p.vy.par_iter_mut())
+        let (mut vx, mut vy) = (std::mem::take(&mut p.vx), std::mem::take(&mut p.vy));
+        let q = &*p;
+        let found = (vx.par_iter_mut(), vy.par_iter_mut())
             .into_par_iter()
             .enumerate()
             .with_min_len(1024)
             .map(|(i, (vx, vy))| {
-                if !kind[i].is_fluid() {
-                    return (0.0, 0.0, usize::MAX);
+                if !q.kind[i].is_fluid() {
+                    return Probe::none();
                 }
-                *vx += ax[i] * half_dt;
-                *vy += ay[i] * half_dt;
-                let (vx, vy) = (*vx, *vy);
-                let v2 = vx * vx + vy * vy;
-                let a2 = ax[i] * ax[i] + ay[i] * ay[i];
-                let vals = [x[i], y[i], vx, vy, rho[i], pr[i], ax[i], ay[i]];
-                let (xf, yf) = (x[i].f64(), y[i].f64());
-                let bad = vals.iter().any(|v| !v.is_finite())
-                    || (!d.periodic_x && (xf < d.x0 - margin || xf > d.x1 + margin))
-                    || (!d.periodic_y && (yf < d.y0 - margin || yf > d.y1 + margin))
-                    || v2.f64() > c0 * c0;
-                (v2.f64(), a2.f64(), if bad { i } else { usize::MAX })
+                *vx += q.ax[i] * half_dt;
+                *vy += q.ay[i] * half_dt;
+                probe.particle(q, i, *vx, *vy)
             })
-            .reduce(
-                || (0.0, 0.0, usize::MAX),
-                |a, b| (a.0.max(b.0), a.1.max(b.1), a.2.min(b.2)),
-            );
-        (vmax2, amax2, (first_bad != usize::MAX).then_some(first_bad))
+            .reduce(Probe::none, Probe::merge);
+        (p.vx, p.vy) = (vx, vy);
+        Probe::result(found)
     }
 
     /// Stops the run on non-finite values, a fluid particle outside the domain, or a fluid speed
