@@ -15,6 +15,7 @@ use crate::sph::passes::walls::{WallOut, Walls};
 use crate::sph::passes::{lanes, rest_densities, Gather, View};
 use crate::sph::real::Real;
 use crate::sph::state::{Kind, Particles, Snapshot};
+use crate::sph::task_grain;
 use crate::sph::terms::mutual_friction_tsuzuki2021::friction_coefficient;
 use crate::sph::terms::surface_tension_hu_adams2006::Stress;
 use crate::sph::terms::tait::Tait;
@@ -81,7 +82,7 @@ fn gather_some_into<T: Real, G: Gather<T>>(pass: &G, v: &View<'_, T>, out: &mut 
     out.resize(v.p.len(), G::Out::default());
     let kind = &v.p.kind;
     out.par_iter_mut()
-        .with_min_len(1024)
+        .with_min_len(task_grain(kind.len()))
         .enumerate()
         .for_each(|(i, o)| {
             if pass.gathers(kind[i]) {
@@ -130,12 +131,12 @@ fn forces_into<T: Real>(
     kind32: &[i32],
     out: &mut Vec<Accel<T>>,
 ) {
-    const BLOCK: usize = 1024;
+    let block = task_grain(v.p.len()).next_multiple_of(4);
     out.resize(v.p.len(), Accel::default());
     let kind = &v.p.kind;
     let serve = [Kind::Normal, Kind::Superfluid, Kind::Wall].map(|k| pass.lanes_serve(k));
-    out.par_chunks_mut(BLOCK).enumerate().for_each(|(c, o)| {
-        let a = c * BLOCK;
+    out.par_chunks_mut(block).enumerate().for_each(|(c, o)| {
+        let a = c * block;
         let mut group = [[0usize; 4]; 3];
         let mut g = [0usize; 3];
         for l in 0..o.len() {
@@ -531,7 +532,7 @@ impl<T: Real> CpuBackend<T> {
         let probe = Probe::of(&self.params);
         let found = (0..p.len())
             .into_par_iter()
-            .with_min_len(1024)
+            .with_min_len(task_grain(p.len()))
             .filter(|&i| p.kind[i].is_fluid() && owned.is_none_or(|o| o[i]))
             .map(|i| probe.particle(p, i, p.vx[i], p.vy[i]))
             .reduce(Probe::none, Probe::merge);
@@ -548,7 +549,7 @@ impl<T: Real> CpuBackend<T> {
         let found = (vx.par_iter_mut(), vy.par_iter_mut())
             .into_par_iter()
             .enumerate()
-            .with_min_len(1024)
+            .with_min_len(task_grain(q.len()))
             .map(|(i, (vx, vy))| {
                 if !q.kind[i].is_fluid() {
                     return Probe::none();
@@ -609,7 +610,7 @@ impl<T: Real> CpuBackend<T> {
                 id.par_iter(),
             )
                 .into_par_iter()
-                .with_min_len(1024)
+                .with_min_len(task_grain(kind.len()))
                 .for_each(|(px, py, vx, vy, ax, ay, k, id)| {
                     if *k != Kind::Wall {
                         return;
@@ -670,7 +671,7 @@ pub(crate) fn kick_drift<T: Real>(p: &mut Particles<T>, dt: T, params: &SolverPa
         p.kind.par_iter(),
     )
         .into_par_iter()
-        .with_min_len(1024)
+        .with_min_len(task_grain(p.kind.len()))
         .for_each(|(x, y, vx, vy, ax, ay, bx, by, k)| {
             if k.is_fluid() {
                 *vx += *ax * half_dt;
@@ -707,7 +708,7 @@ fn apply_density<T: Real>(
         kind.par_iter(),
     )
         .into_par_iter()
-        .with_min_len(1024)
+        .with_min_len(task_grain(kind.len()))
         .for_each(|(rho, vol, vx, vy, pt, o, k)| {
             if collision {
                 *vx += o.dvx;
@@ -724,7 +725,7 @@ fn apply_density<T: Real>(
 /// Stores pass 2's pressures of fluid particles.
 fn apply_pressure<T: Real>(kind: &[Kind], out: &[PressureOut<T>], dst: &mut [T]) {
     dst.par_iter_mut()
-        .with_min_len(1024)
+        .with_min_len(task_grain(kind.len()))
         .zip(out.par_iter())
         .zip(kind.par_iter())
         .for_each(|((d, o), k)| {
@@ -737,7 +738,7 @@ fn apply_pressure<T: Real>(kind: &[Kind], out: &[PressureOut<T>], dst: &mut [T])
 /// `dst[i] = src[i]` for fluid particles.
 fn copy_fluid<T: Real>(kind: &[Kind], src: &[T], dst: &mut [T]) {
     dst.par_iter_mut()
-        .with_min_len(1024)
+        .with_min_len(task_grain(kind.len()))
         .zip(src.par_iter())
         .zip(kind.par_iter())
         .for_each(|((d, s), k)| {
@@ -761,7 +762,7 @@ fn apply_walls<T: Real>(p: &mut Particles<T>, out: &[WallOut<T>], ghost_n: &mut 
         p.kind.par_iter(),
     )
         .into_par_iter()
-        .with_min_len(1024)
+        .with_min_len(task_grain(p.kind.len()))
         .for_each(|(pw, rho, vol, gx, gy, gn, o, k)| {
             if *k == Kind::Wall {
                 (*pw, *rho, *vol, *gx, *gy) = (o.p, o.rho, o.vol, o.gx, o.gy);
@@ -781,7 +782,7 @@ fn apply_accel<T: Real>(p: &mut Particles<T>, out: &[Accel<T>], transport: bool)
         p.kind.par_iter(),
     )
         .into_par_iter()
-        .with_min_len(1024)
+        .with_min_len(task_grain(p.kind.len()))
         .for_each(|(ax, ay, bx, by, o, k)| {
             if transport {
                 (*bx, *by) = (o.bx, o.by);
