@@ -245,13 +245,24 @@ pub fn hashes_with_and_without_lanes(
         }
         (b.state_hash(), b.simd())
     };
-    let ((on, lanes), (off, none)) = (run(true), run(false));
+    // the lanes in both encodings (the AVX-512VL one where the CPU has it; the choice is per
+    // process, and a test beside this one may switch it: both give the same sums)
+    let lanes = he4sph::sph::passes::lanes::set_evex;
+    lanes(false);
+    let (avx2, _) = run(true);
+    lanes(true);
+    let (on, kind) = run(true);
+    let (off, none) = run(false);
     assert_eq!(none, "off");
+    assert_eq!(avx2, on, "the lanes' AVX2 and AVX-512VL encodings differ");
     #[cfg(target_arch = "x86_64")]
     if sc.run.precision == he4sph::config::Precision::F64
         && std::arch::is_x86_feature_detected!("avx2")
     {
-        assert_eq!(lanes, "avx2", "the lanes did not run on a CPU with AVX2");
+        assert!(
+            kind.starts_with("avx2"),
+            "the lanes did not run on a CPU with AVX2"
+        );
     }
-    (on, off, lanes == "avx2")
+    (on, off, kind.starts_with("avx2"))
 }

@@ -852,7 +852,11 @@ impl<T: Real> Backend for CpuBackend<T> {
 
     fn simd(&self) -> &'static str {
         if self.params.simd && lanes::available::<T>() {
-            "avx2"
+            if lanes::evex() {
+                "avx2+avx512vl"
+            } else {
+                "avx2"
+            }
         } else {
             "off"
         }

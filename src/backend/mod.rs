@@ -62,7 +62,8 @@ pub trait Backend: Send {
     fn state_hash(&self) -> String;
     /// Per-stage wall time.
     fn timers(&self) -> &StageTimers;
-    /// The SIMD lanes the passes run in (`"avx2"`), or `"off"` (manifest `simd`).
+    /// The SIMD lanes the passes run in (`"avx2"`, or `"avx2+avx512vl"` for the same lanes in the
+    /// AVX-512VL encoding), or `"off"` (manifest `simd`).
     fn simd(&self) -> &'static str {
         "off"
     }

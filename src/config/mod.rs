@@ -78,7 +78,8 @@ pub struct RunSection {
     /// Run the CPU passes' sums four particles at a time in SIMD lanes where the CPU has AVX2
     /// and the precision is f64 (the density and pressure passes, and the force pass of the
     /// superfluid); `false` runs them one particle at a time. The results are the same bit for
-    /// bit either way (the manifest's `simd` says which ran). Default `true`.
+    /// bit either way (the manifest's `simd` says which ran: `avx2`, `avx2+avx512vl` where the
+    /// CPU also has AVX-512F and VL, or `off`). Default `true`.
     pub simd: bool,
     /// `"cpu"`, `"gpu"` (wgpu compute in f32, on any adapter) or `"auto"` (the GPU backend on a
     /// hardware adapter, else the CPU; an explicit `run.precision = "f64"` keeps it on the CPU);

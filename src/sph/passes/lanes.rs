@@ -26,6 +26,39 @@ pub fn available<T: Real>() -> bool {
     false
 }
 
+/// The lanes' encodings: 0 not chosen yet, 1 AVX2, 2 AVX-512VL.
+static ENCODING: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
+
+/// Whether the lanes run in their AVX-512VL encoding: the same four-lane kernels, the same
+/// operations in the same order (so the same sums bit for bit), compiled with AVX-512F and VL
+/// enabled, which gives the compiler 32 vector registers instead of 16 (the force kernel
+/// spills less). Chosen once from the CPU, unless [`set_evex`] chose.
+pub fn evex() -> bool {
+    use std::sync::atomic::Ordering::Relaxed;
+    match ENCODING.load(Relaxed) {
+        0 => {
+            #[cfg(target_arch = "x86_64")]
+            let e = std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512vl");
+            #[cfg(not(target_arch = "x86_64"))]
+            let e = false;
+            ENCODING.store(if e { 2 } else { 1 }, Relaxed);
+            e
+        }
+        e => e == 2,
+    }
+}
+
+/// Chooses the AVX-512VL encoding (`true`, where the CPU has AVX-512F and VL) or the AVX2 one for
+/// every later lane call in this process (for A/B timing; the results are the same).
+pub fn set_evex(on: bool) {
+    #[cfg(target_arch = "x86_64")]
+    let on = on
+        && std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx512vl");
+    ENCODING.store(if on { 2 } else { 1 }, std::sync::atomic::Ordering::Relaxed);
+}
+
 /// The slice as f64s (the lanes run only in f64: [`available`]).
 pub fn f64s<T: Real>(s: &[T]) -> &[f64] {
     T::as_f64s(s).expect("the lanes run in f64")
@@ -168,6 +201,7 @@ struct Walk<'a> {
 #[cfg(target_arch = "x86_64")]
 impl<'a> Walk<'a> {
     #[target_feature(enable = "avx2")]
+    #[inline]
     unsafe fn new(g: &'a Geo<'a>, il: [usize; 4]) -> Self {
         let counts = il.map(|i| g.count[i]);
         Walk {
@@ -235,14 +269,39 @@ unsafe fn w4(r: __m256d, inv_h: f64, sigma: f64) -> __m256d {
 /// # Safety
 /// The CPU must have AVX2 ([`available`]).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
 pub unsafe fn density4(
     g: &Geo,
     inv_h: f64,
     sigma: f64,
     dc2: f64,
     i0: usize,
-    mut collide: impl FnMut(usize, usize, f64, f64, f64),
+    collide: impl FnMut(usize, usize, f64, f64, f64),
+) -> [f64; 4] {
+    density4_avx2(g, inv_h, sigma, dc2, i0, collide)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn density4_avx2<C: FnMut(usize, usize, f64, f64, f64)>(
+    g: &Geo,
+    inv_h: f64,
+    sigma: f64,
+    dc2: f64,
+    i0: usize,
+    collide: C,
+) -> [f64; 4] {
+    density4_body(g, inv_h, sigma, dc2, i0, collide)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn density4_body<C: FnMut(usize, usize, f64, f64, f64)>(
+    g: &Geo,
+    inv_h: f64,
+    sigma: f64,
+    dc2: f64,
+    i0: usize,
+    mut collide: C,
 ) -> [f64; 4] {
     let il = std::array::from_fn(|l| i0 + l);
     g.check(&[], &il);
@@ -298,8 +357,47 @@ pub struct InterpolantInput<'a> {
 /// # Safety
 /// The CPU must have AVX2 ([`available`]).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
 pub unsafe fn interpolant4(
+    g: &Geo,
+    d: &InterpolantInput,
+    i0: usize,
+    num0: [f64; 4],
+    den0: [f64; 4],
+) -> InterpolantSums {
+    if evex() {
+        interpolant4_evex(g, d, i0, num0, den0)
+    } else {
+        interpolant4_avx2(g, d, i0, num0, den0)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn interpolant4_avx2(
+    g: &Geo,
+    d: &InterpolantInput,
+    i0: usize,
+    num0: [f64; 4],
+    den0: [f64; 4],
+) -> InterpolantSums {
+    interpolant4_body(g, d, i0, num0, den0)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,avx512f,avx512vl")]
+unsafe fn interpolant4_evex(
+    g: &Geo,
+    d: &InterpolantInput,
+    i0: usize,
+    num0: [f64; 4],
+    den0: [f64; 4],
+) -> InterpolantSums {
+    interpolant4_body(g, d, i0, num0, den0)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn interpolant4_body(
     g: &Geo,
     d: &InterpolantInput,
     i0: usize,
@@ -399,6 +497,7 @@ struct LaneParticles {
 #[cfg(target_arch = "x86_64")]
 impl LaneParticles {
     #[target_feature(enable = "avx2")]
+    #[inline]
     unsafe fn new(g: &Geo, d: &PressureInput, ki: i32, il: [usize; 4]) -> Self {
         g.check(
             &[
@@ -506,8 +605,44 @@ unsafe fn pressure_pair4(d: &PressureInput, i: &LaneParticles, s: &Step) -> Pres
 /// # Safety
 /// The CPU must have AVX2 ([`available`]).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
 pub unsafe fn pressure_force4(
+    g: &Geo,
+    d: &PressureInput,
+    ki: i32,
+    il: [usize; 4],
+) -> ([f64; 4], [f64; 4]) {
+    if evex() {
+        pressure_force4_evex(g, d, ki, il)
+    } else {
+        pressure_force4_avx2(g, d, ki, il)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn pressure_force4_avx2(
+    g: &Geo,
+    d: &PressureInput,
+    ki: i32,
+    il: [usize; 4],
+) -> ([f64; 4], [f64; 4]) {
+    pressure_force4_body(g, d, ki, il)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,avx512f,avx512vl")]
+unsafe fn pressure_force4_evex(
+    g: &Geo,
+    d: &PressureInput,
+    ki: i32,
+    il: [usize; 4],
+) -> ([f64; 4], [f64; 4]) {
+    pressure_force4_body(g, d, ki, il)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn pressure_force4_body(
     g: &Geo,
     d: &PressureInput,
     ki: i32,
@@ -631,8 +766,50 @@ pub struct NormalTerms<S, G> {
 /// # Safety
 /// The CPU must have AVX2 ([`available`]).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
 pub unsafe fn normal_force4<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f64)>(
+    g: &Geo,
+    d: &PressureInput,
+    t: &NormalTerms<S, G>,
+    mass: &[f64],
+    sigma: f64,
+    il: [usize; 4],
+) -> [[f64; 4]; 10] {
+    if evex() {
+        normal_force4_evex(g, d, t, mass, sigma, il)
+    } else {
+        normal_force4_avx2(g, d, t, mass, sigma, il)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn normal_force4_avx2<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f64)>(
+    g: &Geo,
+    d: &PressureInput,
+    t: &NormalTerms<S, G>,
+    mass: &[f64],
+    sigma: f64,
+    il: [usize; 4],
+) -> [[f64; 4]; 10] {
+    normal_force4_body(g, d, t, mass, sigma, il)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,avx512f,avx512vl")]
+unsafe fn normal_force4_evex<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f64)>(
+    g: &Geo,
+    d: &PressureInput,
+    t: &NormalTerms<S, G>,
+    mass: &[f64],
+    sigma: f64,
+    il: [usize; 4],
+) -> [[f64; 4]; 10] {
+    normal_force4_body(g, d, t, mass, sigma, il)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn normal_force4_body<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f64)>(
     g: &Geo,
     d: &PressureInput,
     t: &NormalTerms<S, G>,
