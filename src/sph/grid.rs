@@ -371,12 +371,16 @@ impl<T: Real> Neighbours<T> {
         }
     }
 
-    /// Largest displacement since the last build, in the minimum image.
+    /// Largest displacement since the last build, in the minimum image. In shares of
+    /// [`task_grain`](crate::sph::task_grain), so that a small scene's reduction runs on every
+    /// thread too: run on one (shares of 4096 at 3 136 particles), it left the other idle long
+    /// enough to fall asleep, and the next passes paid for its wake-up (the cavity at 50 across:
+    /// 0.82 → 0.71 ms a step).
     fn max_displacement(&self, x: &[T], y: &[T]) -> T {
         let (px, py) = (self.periodic_x, self.periodic_y);
         (0..x.len())
             .into_par_iter()
-            .with_min_len(4096)
+            .with_min_len(crate::sph::task_grain(x.len()))
             .map(|i| {
                 let dx = min_image(x[i] - self.x_ref[i], self.lx, px);
                 let dy = min_image(y[i] - self.y_ref[i], self.ly, py);
