@@ -59,6 +59,30 @@ pub fn set_evex(on: bool) {
     ENCODING.store(if on { 2 } else { 1 }, std::sync::atomic::Ordering::Relaxed);
 }
 
+/// Defines the public kernel `$name`, which runs `$body` (an `#[inline(always)]` body) compiled
+/// for AVX2, or for AVX2 with AVX-512F and VL where [`evex`] says so: one body, two encodings.
+macro_rules! encodings {
+    ($(#[$m:meta])* pub unsafe fn $name:ident [$($gen:tt)*] ($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty => $body:ident) => {
+        $(#[$m])*
+        #[cfg(target_arch = "x86_64")]
+        pub unsafe fn $name<$($gen)*>($($arg: $ty),*) -> $ret {
+            #[target_feature(enable = "avx2")]
+            unsafe fn avx2<$($gen)*>($($arg: $ty),*) -> $ret {
+                $body($($arg),*)
+            }
+            #[target_feature(enable = "avx2,avx512f,avx512vl")]
+            unsafe fn avx512vl<$($gen)*>($($arg: $ty),*) -> $ret {
+                $body($($arg),*)
+            }
+            if evex() {
+                avx512vl($($arg),*)
+            } else {
+                avx2($($arg),*)
+            }
+        }
+    };
+}
+
 /// The slice as f64s (the lanes run only in f64: [`available`]).
 pub fn f64s<T: Real>(s: &[T]) -> &[f64] {
     T::as_f64s(s).expect("the lanes run in f64")
@@ -264,44 +288,21 @@ unsafe fn w4(r: __m256d, inv_h: f64, sigma: f64) -> __m256d {
 }
 
 /// Pass 1's Σ W of particles i0..i0 + 4, calling `collide(lane, j, dx, dy, r)` in each lane's
-/// order for its pairs with r·r < `dc2` (the pair collisions, summed by the caller).
+/// order for its pairs with r·r < `dc2` (the pair collisions, summed by the caller). AVX2 only:
+/// in the AVX-512VL encoding it ran at half the speed (the callback in its loop makes the
+/// compiler spill around it; BENCHMARKS.md).
 ///
 /// # Safety
 /// The CPU must have AVX2 ([`available`]).
 #[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
 pub unsafe fn density4(
     g: &Geo,
     inv_h: f64,
     sigma: f64,
     dc2: f64,
     i0: usize,
-    collide: impl FnMut(usize, usize, f64, f64, f64),
-) -> [f64; 4] {
-    density4_avx2(g, inv_h, sigma, dc2, i0, collide)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn density4_avx2<C: FnMut(usize, usize, f64, f64, f64)>(
-    g: &Geo,
-    inv_h: f64,
-    sigma: f64,
-    dc2: f64,
-    i0: usize,
-    collide: C,
-) -> [f64; 4] {
-    density4_body(g, inv_h, sigma, dc2, i0, collide)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-unsafe fn density4_body<C: FnMut(usize, usize, f64, f64, f64)>(
-    g: &Geo,
-    inv_h: f64,
-    sigma: f64,
-    dc2: f64,
-    i0: usize,
-    mut collide: C,
+    mut collide: impl FnMut(usize, usize, f64, f64, f64),
 ) -> [f64; 4] {
     let il = std::array::from_fn(|l| i0 + l);
     g.check(&[], &il);
@@ -352,47 +353,12 @@ pub struct InterpolantInput<'a> {
     pub friction: Option<bool>,
 }
 
-/// Pass 2's sums of particles i0..i0 + 4, `num0`/`den0` their self terms.
-///
-/// # Safety
-/// The CPU must have AVX2 ([`available`]).
-#[cfg(target_arch = "x86_64")]
-pub unsafe fn interpolant4(
-    g: &Geo,
-    d: &InterpolantInput,
-    i0: usize,
-    num0: [f64; 4],
-    den0: [f64; 4],
-) -> InterpolantSums {
-    if evex() {
-        interpolant4_evex(g, d, i0, num0, den0)
-    } else {
-        interpolant4_avx2(g, d, i0, num0, den0)
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn interpolant4_avx2(
-    g: &Geo,
-    d: &InterpolantInput,
-    i0: usize,
-    num0: [f64; 4],
-    den0: [f64; 4],
-) -> InterpolantSums {
-    interpolant4_body(g, d, i0, num0, den0)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,avx512f,avx512vl")]
-unsafe fn interpolant4_evex(
-    g: &Geo,
-    d: &InterpolantInput,
-    i0: usize,
-    num0: [f64; 4],
-    den0: [f64; 4],
-) -> InterpolantSums {
-    interpolant4_body(g, d, i0, num0, den0)
+encodings! {
+    /// Pass 2's sums of particles i0..i0 + 4, `num0`/`den0` their self terms.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2 ([`available`]).
+    pub unsafe fn interpolant4[](g: &Geo, d: &InterpolantInput, i0: usize, num0: [f64; 4], den0: [f64; 4]) -> InterpolantSums => interpolant4_body
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -598,46 +564,14 @@ unsafe fn pressure_pair4(d: &PressureInput, i: &LaneParticles, s: &Step) -> Pres
     }
 }
 
-/// Pass 5's pressure sums Σ −(Vᵢ² + Vⱼ²) p̃ ∇ᵢW (Hu–Adams with p̃, the Riemann pressure for
-/// pairs closer than dp, plus the interface pressure) of four particles `il` of kind `ki`, for
-/// particles whose sum has no other term (the superfluid's: see `Forces::lanes_serve`).
-///
-/// # Safety
-/// The CPU must have AVX2 ([`available`]).
-#[cfg(target_arch = "x86_64")]
-pub unsafe fn pressure_force4(
-    g: &Geo,
-    d: &PressureInput,
-    ki: i32,
-    il: [usize; 4],
-) -> ([f64; 4], [f64; 4]) {
-    if evex() {
-        pressure_force4_evex(g, d, ki, il)
-    } else {
-        pressure_force4_avx2(g, d, ki, il)
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn pressure_force4_avx2(
-    g: &Geo,
-    d: &PressureInput,
-    ki: i32,
-    il: [usize; 4],
-) -> ([f64; 4], [f64; 4]) {
-    pressure_force4_body(g, d, ki, il)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,avx512f,avx512vl")]
-unsafe fn pressure_force4_evex(
-    g: &Geo,
-    d: &PressureInput,
-    ki: i32,
-    il: [usize; 4],
-) -> ([f64; 4], [f64; 4]) {
-    pressure_force4_body(g, d, ki, il)
+encodings! {
+    /// Pass 5's pressure sums Σ −(Vᵢ² + Vⱼ²) p̃ ∇ᵢW (Hu–Adams with p̃, the Riemann pressure for
+    /// pairs closer than dp, plus the interface pressure) of four particles `il` of kind `ki`, for
+    /// particles whose sum has no other term (the superfluid's: see `Forces::lanes_serve`).
+    ///
+    /// # Safety
+    /// The CPU must have AVX2 ([`available`]).
+    pub unsafe fn pressure_force4[](g: &Geo, d: &PressureInput, ki: i32, il: [usize; 4]) -> ([f64; 4], [f64; 4]) => pressure_force4_body
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -758,53 +692,15 @@ pub struct NormalTerms<S, G> {
     pub ghost_n: G,
 }
 
-/// Pass 5's sums of four normal particles `il` in lanes: the pressure sums of
-/// [`pressure_force4`], the Morris viscosity over the species' pairs, the rotational force's
-/// curl, the mutual friction's reaction and the transport velocity's b, each in the scalar
-/// pass's order. Returns (fx, fy, avx, avy, cx, cy, gx, gy, tbx, tby).
-///
-/// # Safety
-/// The CPU must have AVX2 ([`available`]).
-#[cfg(target_arch = "x86_64")]
-pub unsafe fn normal_force4<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f64)>(
-    g: &Geo,
-    d: &PressureInput,
-    t: &NormalTerms<S, G>,
-    mass: &[f64],
-    sigma: f64,
-    il: [usize; 4],
-) -> [[f64; 4]; 10] {
-    if evex() {
-        normal_force4_evex(g, d, t, mass, sigma, il)
-    } else {
-        normal_force4_avx2(g, d, t, mass, sigma, il)
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn normal_force4_avx2<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f64)>(
-    g: &Geo,
-    d: &PressureInput,
-    t: &NormalTerms<S, G>,
-    mass: &[f64],
-    sigma: f64,
-    il: [usize; 4],
-) -> [[f64; 4]; 10] {
-    normal_force4_body(g, d, t, mass, sigma, il)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,avx512f,avx512vl")]
-unsafe fn normal_force4_evex<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f64)>(
-    g: &Geo,
-    d: &PressureInput,
-    t: &NormalTerms<S, G>,
-    mass: &[f64],
-    sigma: f64,
-    il: [usize; 4],
-) -> [[f64; 4]; 10] {
-    normal_force4_body(g, d, t, mass, sigma, il)
+encodings! {
+    /// Pass 5's sums of four normal particles `il` in lanes: the pressure sums of
+    /// [`pressure_force4`], the Morris viscosity over the species' pairs, the rotational force's
+    /// curl, the mutual friction's reaction and the transport velocity's b, each in the scalar
+    /// pass's order. Returns (fx, fy, avx, avy, cx, cy, gx, gy, tbx, tby).
+    ///
+    /// # Safety
+    /// The CPU must have AVX2 ([`available`]).
+    pub unsafe fn normal_force4[S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f64)](g: &Geo, d: &PressureInput, t: &NormalTerms<S, G>, mass: &[f64], sigma: f64, il: [usize; 4]) -> [[f64; 4]; 10] => normal_force4_body
 }
 
 #[cfg(target_arch = "x86_64")]
