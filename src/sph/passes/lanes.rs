@@ -50,7 +50,7 @@ pub fn evex() -> bool {
 }
 
 /// Chooses the AVX-512VL encoding (`true`, where the CPU has AVX-512F and VL) or the AVX2 one for
-/// every later lane call in this process (for A/B timing; the results are the same).
+/// every later lane call in this process (the lanes tests run both; the results are the same).
 pub fn set_evex(on: bool) {
     #[cfg(target_arch = "x86_64")]
     let on = on
