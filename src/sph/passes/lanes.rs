@@ -34,16 +34,10 @@ static ENCODING: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(
 /// enabled, which gives the compiler 32 vector registers instead of 16 (the force kernel
 /// spills less). Chosen once from the CPU, unless [`set_evex`] chose.
 pub fn evex() -> bool {
-    use std::sync::atomic::Ordering::Relaxed;
-    match ENCODING.load(Relaxed) {
+    match ENCODING.load(std::sync::atomic::Ordering::Relaxed) {
         0 => {
-            #[cfg(target_arch = "x86_64")]
-            let e = std::arch::is_x86_feature_detected!("avx512f")
-                && std::arch::is_x86_feature_detected!("avx512vl");
-            #[cfg(not(target_arch = "x86_64"))]
-            let e = false;
-            ENCODING.store(if e { 2 } else { 1 }, Relaxed);
-            e
+            set_evex(true);
+            evex()
         }
         e => e == 2,
     }
@@ -56,6 +50,11 @@ pub fn set_evex(on: bool) {
     let on = on
         && std::arch::is_x86_feature_detected!("avx512f")
         && std::arch::is_x86_feature_detected!("avx512vl");
+    #[cfg(not(target_arch = "x86_64"))]
+    let on = {
+        let _ = on;
+        false
+    };
     ENCODING.store(if on { 2 } else { 1 }, std::sync::atomic::Ordering::Relaxed);
 }
 
