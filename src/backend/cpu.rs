@@ -32,6 +32,9 @@ struct Buffers<T> {
     /// Ghost velocity of wall particles from the normal fluid only, for the normal fluid's
     /// viscosity (`two_fluid.ghost_velocity = "normal"`).
     ghost_n: Vec<(T, T)>,
+    /// The velocity each particle shows its neighbours (`Forces::shown`), x and y.
+    ux: Vec<T>,
+    uy: Vec<T>,
     stress: Vec<Stress<T>>,
     accel: Vec<Accel<T>>,
     /// The kinds as i32, for the SIMD lanes.
@@ -54,6 +57,7 @@ pub fn bytes_per_particle<T: Real>(candidates: usize) -> usize {
         + size_of::<PressureOut<T>>()
         + size_of::<WallOut<T>>()
         + size_of::<(T, T)>()
+        + 2 * size_of::<T>()
         + size_of::<Accel<T>>()
         + size_of::<(f64, f64)>()
         + size_of::<i32>()
@@ -418,7 +422,7 @@ impl<T: Real> CpuBackend<T> {
                 kernel,
             };
             gather_some_into(&pass, &v, &mut b.walls);
-            apply_walls(&mut self.particles, &b.walls, &mut b.ghost_n);
+            apply_walls(&mut self.particles, &b.walls, &mut b.ghost_n, (&mut b.ux, &mut b.uy));
         });
         let surface = tf.is_some_and(|t| t.surface_tension > 0.0);
         if surface {
@@ -435,12 +439,13 @@ impl<T: Real> CpuBackend<T> {
             });
         }
         t.time("forces", || {
-            let pass = Forces::new(
+            let mut pass = Forces::new(
                 params,
                 friction.is_some().then_some(&b.pressure[..]),
                 &b.ghost_n,
                 surface.then_some(&b.stress[..]),
             );
+            pass.shown = Some((&b.ux[..], &b.uy[..]));
             let v = View {
                 p: &self.particles,
                 nb: &self.nb,
@@ -748,9 +753,18 @@ fn copy_fluid<T: Real>(kind: &[Kind], src: &[T], dst: &mut [T]) {
         });
 }
 
-/// Stores pass 3's ghost state of the wall particles.
-fn apply_walls<T: Real>(p: &mut Particles<T>, out: &[WallOut<T>], ghost_n: &mut Vec<(T, T)>) {
-    ghost_n.resize(out.len(), (T::zero(), T::zero()));
+/// Stores pass 3's ghost state of the wall particles, and the velocity every particle shows its
+/// neighbours in pass 5 (`Forces::shown`: the ghost velocity of a wall, a fluid particle's own).
+fn apply_walls<T: Real>(
+    p: &mut Particles<T>,
+    out: &[WallOut<T>],
+    ghost_n: &mut Vec<(T, T)>,
+    (ux, uy): (&mut Vec<T>, &mut Vec<T>),
+) {
+    let n = out.len();
+    ghost_n.resize(n, (T::zero(), T::zero()));
+    ux.resize(n, T::zero());
+    uy.resize(n, T::zero());
     (
         p.p.par_iter_mut(),
         p.rho.par_iter_mut(),
@@ -758,15 +772,22 @@ fn apply_walls<T: Real>(p: &mut Particles<T>, out: &[WallOut<T>], ghost_n: &mut 
         p.gx.par_iter_mut(),
         p.gy.par_iter_mut(),
         ghost_n.par_iter_mut(),
+        ux.par_iter_mut(),
+        uy.par_iter_mut(),
         out.par_iter(),
         p.kind.par_iter(),
+        p.vx.par_iter(),
+        p.vy.par_iter(),
     )
         .into_par_iter()
         .with_min_len(task_grain(p.kind.len()))
-        .for_each(|(pw, rho, vol, gx, gy, gn, o, k)| {
+        .for_each(|(pw, rho, vol, gx, gy, gn, ux, uy, o, k, vx, vy)| {
             if *k == Kind::Wall {
                 (*pw, *rho, *vol, *gx, *gy) = (o.p, o.rho, o.vol, o.gx, o.gy);
                 *gn = (o.gnx, o.gny);
+                (*ux, *uy) = (o.gx, o.gy);
+            } else {
+                (*ux, *uy) = (*vx, *vy);
             }
         });
 }

@@ -66,6 +66,10 @@ pub struct Forces<'a, T> {
     pub surface: Option<&'a [Stress<T>]>,
     /// Pass 2's friction and reaction shares, when mutual friction is on.
     pub friction: Option<&'a [PressureOut<T>]>,
+    /// The velocity each particle shows its neighbours in the Riemann pressure and the single
+    /// fluid's viscosity (a wall's ghost velocity, a fluid particle's own), x and y: the lanes
+    /// read it in one load where the gather selects by kind. The lanes serve only with it.
+    pub shown: Option<(&'a [T], &'a [T])>,
 }
 
 impl<'a, T: Real> Forces<'a, T> {
@@ -111,6 +115,7 @@ impl<'a, T: Real> Forces<'a, T> {
             }),
             surface,
             friction,
+            shown: None,
         }
     }
 }
@@ -402,7 +407,7 @@ impl<T: Real> Forces<'_, T> {
         // pairs (the single fluid's terms)
         let transport = self.transport.is_some() && kind != Kind::Normal;
         let extra = transport || self.thermomechanical.is_some() || self.surface.is_some();
-        kind.is_fluid() && self.base && !extra && lanes::available::<T>()
+        kind.is_fluid() && self.base && !extra && self.shown.is_some() && lanes::available::<T>()
     }
 
     /// The gathers of four particles `il` of kind `kind`, one that [`Forces::lanes_serve`], in
@@ -420,6 +425,7 @@ impl<T: Real> Forces<'_, T> {
         let p = v.p;
         let f = lanes::f64s::<T>;
         let (inv_h, sigma) = v.kernel.constants();
+        let (ux, uy) = self.shown.expect("lanes_serve");
         let input = lanes::PressureInput {
             kind: kind32,
             vol: f(&p.vol),
@@ -427,8 +433,8 @@ impl<T: Real> Forces<'_, T> {
             p: f(&p.p),
             vx: f(&p.vx),
             vy: f(&p.vy),
-            gx: f(&p.gx),
-            gy: f(&p.gy),
+            ux: f(ux),
+            uy: f(uy),
             inv_h: inv_h.f64(),
             grad: (sigma * T::c(0.25) * inv_h * inv_h).f64(),
             riemann: self.riemann,

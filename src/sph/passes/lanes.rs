@@ -423,6 +423,18 @@ unsafe fn interpolant4_body(
     }
 }
 
+// The terms of pass 5 as bits, for the kernels specialised to a scene's set of terms: a term
+// whose bit is clear is left out of the loop at compile time (the caller's set has no such
+// term); `ANY` keeps every term and tests each at run time.
+const RIEMANN: u8 = 1;
+const INTERFACE: u8 = 2;
+const SPECIES: u8 = 4;
+const ALL_PAIRS: u8 = 8;
+const TRANSPORT: u8 = 16;
+const SPIN: u8 = 32;
+const SHARE: u8 = 64;
+const ANY: u8 = 127;
+
 /// What pass 5's pressure sums read besides the geometry (the f64 state, kinds as i32).
 pub struct PressureInput<'a> {
     pub kind: &'a [i32],
@@ -431,9 +443,10 @@ pub struct PressureInput<'a> {
     pub p: &'a [f64],
     pub vx: &'a [f64],
     pub vy: &'a [f64],
-    /// The walls' ghost velocities.
-    pub gx: &'a [f64],
-    pub gy: &'a [f64],
+    /// The velocity each particle shows its neighbours: a wall's ghost velocity, a fluid
+    /// particle's own (`Forces::shown`).
+    pub ux: &'a [f64],
+    pub uy: &'a [f64],
     pub inv_h: f64,
     /// ((σ·0.25)·(1/h))·(1/h), ∇W's constant in the scalar order.
     pub grad: f64,
@@ -443,6 +456,13 @@ pub struct PressureInput<'a> {
     pub speed: [f64; 3],
     /// k·p0 of unlike fluid pairs; 0 = none.
     pub interface: f64,
+}
+
+impl PressureInput<'_> {
+    /// The pressure terms present, as bits.
+    fn mask(&self) -> u8 {
+        (if self.riemann { RIEMANN } else { 0 }) | (if self.interface > 0.0 { INTERFACE } else { 0 })
+    }
 }
 
 /// Four lane particles' own values, for pass 5.
@@ -472,8 +492,8 @@ impl LaneParticles {
                 d.p.len(),
                 d.vx.len(),
                 d.vy.len(),
-                d.gx.len(),
-                d.gy.len(),
+                d.ux.len(),
+                d.uy.len(),
             ],
             &il,
         );
@@ -507,7 +527,11 @@ struct PressurePair {
 // kernels below (as a call it cost the force lanes a quarter of their time).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-unsafe fn pressure_pair4(d: &PressureInput, i: &LaneParticles, s: &Step) -> PressurePair {
+unsafe fn pressure_pair4<const M: u8>(
+    d: &PressureInput,
+    i: &LaneParticles,
+    s: &Step,
+) -> PressurePair {
     let zero = _mm256_setzero_pd();
     let r = s.r;
     // ∇W's factor, as CubicSpline::grad_factor
@@ -531,7 +555,7 @@ unsafe fn pressure_pair4(d: &PressureInput, i: &LaneParticles, s: &Step) -> Pres
         _mm256_add_pd(_mm256_mul_pd(rho_j, i.p), _mm256_mul_pd(i.rho, p_j)),
         _mm256_add_pd(i.rho, rho_j),
     );
-    if d.riemann {
+    if M & RIEMANN != 0 && d.riemann {
         let close = _mm256_and_pd(
             _mm256_and_pd(
                 _mm256_cmp_pd::<_CMP_LT_OQ>(r, _mm256_set1_pd(d.dp)),
@@ -545,7 +569,7 @@ unsafe fn pressure_pair4(d: &PressureInput, i: &LaneParticles, s: &Step) -> Pres
         }
     }
     let wall = _mm_set1_epi32(2);
-    if d.interface > 0.0 {
+    if M & INTERFACE != 0 && d.interface > 0.0 {
         let like = _mm_or_si128(_mm_cmpeq_epi32(kj, i.kind), _mm_cmpeq_epi32(kj, wall));
         let unlike = widen(_mm_andnot_si128(like, _mm_set1_epi32(-1)));
         pt = _mm256_add_pd(pt, _mm256_and_pd(unlike, _mm256_set1_pd(d.interface)));
@@ -581,12 +605,27 @@ unsafe fn pressure_force4_body(
     ki: i32,
     il: [usize; 4],
 ) -> ([f64; 4], [f64; 4]) {
+    const TWO_FLUID: u8 = RIEMANN | INTERFACE;
+    match d.mask() {
+        TWO_FLUID => pressure_force4_terms::<TWO_FLUID>(g, d, ki, il),
+        _ => pressure_force4_terms::<ANY>(g, d, ki, il),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn pressure_force4_terms<const M: u8>(
+    g: &Geo,
+    d: &PressureInput,
+    ki: i32,
+    il: [usize; 4],
+) -> ([f64; 4], [f64; 4]) {
     let lane = LaneParticles::new(g, d, ki, il);
     let walk = Walk::new(g, il);
     let (mut fx, mut fy) = (_mm256_setzero_pd(), _mm256_setzero_pd());
     for k in 0..walk.len() {
         let s = walk.step(k);
-        let sv = pressure_pair4(d, &lane, &s).sv;
+        let sv = pressure_pair4::<M>(d, &lane, &s).sv;
         let vm = widen(s.valid);
         fx = _mm256_add_pd(fx, _mm256_and_pd(vm, _mm256_mul_pd(sv, s.dx)));
         fy = _mm256_add_pd(fy, _mm256_and_pd(vm, _mm256_mul_pd(sv, s.dy)));
@@ -634,9 +673,7 @@ unsafe fn riemann4(
     speed_i: __m256d,
 ) -> __m256d {
     let zero = _mm256_setzero_pd();
-    let is_wall = widen(_mm_cmpeq_epi32(kj, _mm_set1_epi32(2)));
-    let vxj = _mm256_blendv_pd(load4(d.vx, s.j), load4(d.gx, s.j), is_wall);
-    let vyj = _mm256_blendv_pd(load4(d.vy, s.j), load4(d.gy, s.j), is_wall);
+    let (vxj, vyj) = (load4(d.ux, s.j), load4(d.uy, s.j));
     let k64 = _mm256_cvtepi32_epi64(kj);
     let speed_j = _mm256_blendv_pd(
         _mm256_blendv_pd(
@@ -691,6 +728,18 @@ pub struct NormalTerms<S, G> {
     pub ghost_n: G,
 }
 
+impl<S, G> NormalTerms<S, G> {
+    /// The normal fluid's terms present, as bits.
+    fn mask(&self) -> u8 {
+        let bit = |on: bool, b: u8| if on { b } else { 0 };
+        bit(self.species_viscosity.is_some(), SPECIES)
+            | bit(self.all_pairs_viscosity.is_some(), ALL_PAIRS)
+            | bit(self.transport.is_some(), TRANSPORT)
+            | bit(self.spin.is_some(), SPIN)
+            | bit(self.share.is_some(), SHARE)
+    }
+}
+
 encodings! {
     /// Pass 5's sums of four normal particles `il` in lanes: the pressure sums of
     /// [`pressure_force4`], the Morris viscosity over the species' pairs, the rotational force's
@@ -702,9 +751,35 @@ encodings! {
     pub unsafe fn normal_force4[S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f64)](g: &Geo, d: &PressureInput, t: &NormalTerms<S, G>, mass: &[f64], sigma: f64, il: [usize; 4]) -> [[f64; 4]; 10] => normal_force4_body
 }
 
+/// [`normal_force4`]'s body: the kernel specialised to the term sets that the scenes use (the
+/// single-fluid cavity's, the two-fluid cylinder's), so that the compiler keeps only their
+/// values live across the loop; any other set runs the kernel that tests every term.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn normal_force4_body<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f64)>(
+    g: &Geo,
+    d: &PressureInput,
+    t: &NormalTerms<S, G>,
+    mass: &[f64],
+    sigma: f64,
+    il: [usize; 4],
+) -> [[f64; 4]; 10] {
+    const CAVITY: u8 = RIEMANN | ALL_PAIRS | TRANSPORT;
+    const TWO_FLUID: u8 = RIEMANN | INTERFACE | SPECIES | SPIN | SHARE;
+    match d.mask() | t.mask() {
+        CAVITY => normal_force4_terms::<S, G, CAVITY>(g, d, t, mass, sigma, il),
+        TWO_FLUID => normal_force4_terms::<S, G, TWO_FLUID>(g, d, t, mass, sigma, il),
+        _ => normal_force4_terms::<S, G, ANY>(g, d, t, mass, sigma, il),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn normal_force4_terms<
+    S: Fn(usize) -> (f64, f64),
+    G: Fn(usize) -> (f64, f64),
+    const M: u8,
+>(
     g: &Geo,
     d: &PressureInput,
     t: &NormalTerms<S, G>,
@@ -721,6 +796,7 @@ unsafe fn normal_force4_body<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f
     let sf = _mm_set1_epi32(1);
     let rho_hat_i = t
         .species_viscosity
+        .filter(|_| M & SPECIES != 0)
         .map(|(_, share, _)| _mm256_mul_pd(rho_i, _mm256_set1_pd(share)));
     let mut acc = [zero; 10];
     for k in 0..walk.len() {
@@ -732,14 +808,14 @@ unsafe fn normal_force4_body<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f
             vol_j,
             rho_j,
             sv,
-        } = pressure_pair4(d, &lane, &s);
+        } = pressure_pair4::<M>(d, &lane, &s);
         let vm = widen(s.valid);
         let is_wall = widen(_mm_cmpeq_epi32(kj, _mm_set1_epi32(2)));
         let is_sf = widen(_mm_cmpeq_epi32(kj, sf));
         let vol_i2 = lane.vol2;
         acc[0] = _mm256_add_pd(acc[0], _mm256_and_pd(vm, _mm256_mul_pd(sv, dx)));
         acc[1] = _mm256_add_pd(acc[1], _mm256_and_pd(vm, _mm256_mul_pd(sv, dy)));
-        if let Some(p_t) = t.transport {
+        if let Some(p_t) = t.transport.filter(|_| M & TRANSPORT != 0) {
             // −(Vi² + Vj²) p_t f (dx, dy)
             let st = _mm256_mul_pd(
                 _mm256_mul_pd(
@@ -751,10 +827,9 @@ unsafe fn normal_force4_body<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f
             acc[8] = _mm256_add_pd(acc[8], _mm256_and_pd(vm, _mm256_mul_pd(st, dx)));
             acc[9] = _mm256_add_pd(acc[9], _mm256_and_pd(vm, _mm256_mul_pd(st, dy)));
         }
-        if let Some((eta_sum, eps)) = t.all_pairs_viscosity {
+        if let Some((eta_sum, eps)) = t.all_pairs_viscosity.filter(|_| M & ALL_PAIRS != 0) {
             let m_j = load4(mass, s.j);
-            let vxj = _mm256_blendv_pd(load4(d.vx, s.j), load4(d.gx, s.j), is_wall);
-            let vyj = _mm256_blendv_pd(load4(d.vy, s.j), load4(d.gy, s.j), is_wall);
+            let (vxj, vyj) = (load4(d.ux, s.j), load4(d.uy, s.j));
             let es = _mm256_set1_pd(eta_sum);
             let sm = morris4(m_j, es, rho_i, rho_j, f, r, eps);
             let ax = _mm256_mul_pd(sm, _mm256_sub_pd(vxi, vxj));
@@ -762,12 +837,15 @@ unsafe fn normal_force4_body<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f
             acc[2] = _mm256_add_pd(acc[2], _mm256_and_pd(vm, ax));
             acc[3] = _mm256_add_pd(acc[3], _mm256_and_pd(vm, ay));
         }
-        if let (Some((nu, share, eps)), Some(rho_hat_i)) = (t.species_viscosity, rho_hat_i) {
+        if let (Some((nu, share, eps)), Some(rho_hat_i)) = (
+            t.species_viscosity.filter(|_| M & SPECIES != 0),
+            rho_hat_i,
+        ) {
             // (η sum, ρi, ρj, velocity of j) of the pair, by kind: a superfluid neighbour adds
             // exact zeros
             let m_j = load4(mass, s.j);
-            let vxj = _mm256_blendv_pd(load4(d.vx, s.j), load4(d.gx, s.j), is_wall);
-            let vyj = _mm256_blendv_pd(load4(d.vy, s.j), load4(d.gy, s.j), is_wall);
+            // a wall's velocity here is its normal-only ghost velocity (below)
+            let (vxj, vyj) = (load4(d.vx, s.j), load4(d.vy, s.j));
             let gn = s.j.map(&t.ghost_n);
             let (gnx, gny) = (set4(gn.map(|g| g.0)), set4(gn.map(|g| g.1)));
             let nuv = _mm256_set1_pd(nu);
@@ -791,14 +869,14 @@ unsafe fn normal_force4_body<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f
             acc[2] = _mm256_add_pd(acc[2], _mm256_and_pd(vm, ax));
             acc[3] = _mm256_add_pd(acc[3], _mm256_and_pd(vm, ay));
         }
-        if let Some(spin) = t.spin {
+        if let Some(spin) = t.spin.filter(|_| M & SPIN != 0) {
             let sp = _mm256_set1_pd(spin);
             let spin_sum = _mm256_add_pd(sp, _mm256_blendv_pd(sp, zero, is_sf));
             let sc = _mm256_mul_pd(_mm256_mul_pd(vol_j, f), spin_sum);
             acc[4] = _mm256_add_pd(acc[4], _mm256_and_pd(vm, _mm256_mul_pd(sc, dy)));
             acc[5] = _mm256_add_pd(acc[5], _mm256_and_pd(vm, _mm256_mul_pd(neg(sc), dx)));
         }
-        if let Some(share) = &t.share {
+        if let Some(share) = t.share.as_ref().filter(|_| M & SHARE != 0) {
             let w = _mm256_mul_pd(w4(r, d.inv_h, sigma), _mm256_and_pd(is_sf, one));
             let sh = s.j.map(share);
             let (shx, shy) = (set4(sh.map(|g| g.0)), set4(sh.map(|g| g.1)));
