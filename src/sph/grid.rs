@@ -87,30 +87,10 @@ impl Grid {
     }
 }
 
-/// Writes every particle j ≠ i within `support2` of i into `out`, cell by cell in ascending key,
-/// and returns how many there are. Only the first `out.len() − 1` are kept: the last slot takes
-/// the writes of the visits beyond them, so a count ≥ `out.len()` means `out` was too short.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn collect_candidates<T: Real, const PX: bool, const PY: bool>(
-    grid: &Grid,
-    keys: &[u32],
-    cell_start: &[u32],
-    sorted: &[u32],
-    x: &[T],
-    y: &[T],
-    i: usize,
-    support2: T,
-    out: &mut [u32],
-) -> usize {
-    let (px, py) = (PX, PY);
-    let lx = T::c(grid.domain.width());
-    let ly = T::c(grid.domain.height());
-    let (cx, cy) = demorton(keys[i]);
-    let (xi, yi) = (x[i], y[i]);
-    let last = out.len() - 1;
-    // the cells in ascending key: particles are numbered in key order at each re-sort, so the
-    // candidates then come out (nearly) ascending and the sort that follows is (nearly) free
+/// The keys of the cells around (and including) the cell `key`, in ascending key: the cells a
+/// particle of `key` finds its candidates in, within reach when the cells are at least the reach.
+fn cells_around(grid: &Grid, key: u32, px: bool, py: bool) -> ([usize; 9], usize) {
+    let (cx, cy) = demorton(key);
     let mut cells = [0usize; 9];
     let mut nc = 0;
     for oy in -1i64..=1 {
@@ -133,21 +113,178 @@ fn collect_candidates<T: Real, const PX: bool, const PY: bool>(
             nc += 1;
         }
     }
-    let cells = &mut cells[..nc];
-    cells.sort_unstable();
-    let mut k = 0usize;
-    for &key in cells.iter() {
-        // Every visited j is written and kept only when it is a candidate: no branch on the
-        // distance, which is true for about a third of the visits and unpredictable.
-        for &j in &sorted[cell_start[key] as usize..cell_start[key + 1] as usize] {
-            let dx = min_image(xi - x[j as usize], lx, px);
-            let dy = min_image(yi - y[j as usize], ly, py);
+    cells[..nc].sort_unstable();
+    (cells, nc)
+}
+
+/// One cell's visits: the particles of the cells around it, cell by cell in ascending key (the
+/// order in which particles are numbered at each re-sort, so that the candidates come out nearly
+/// ascending), with their positions side by side. Every particle of the cell scans this one
+/// buffer, so the cells' ranges are looked up once a cell and not once a particle.
+#[derive(Default)]
+struct Visits<T> {
+    j: Vec<u32>,
+    x: Vec<T>,
+    y: Vec<T>,
+    /// A particle's candidates before they go to its row (its stride + 9 slots).
+    out: Vec<u32>,
+}
+
+impl<T: Real> Visits<T> {
+    fn fill(&mut self, cells: &[usize], cell_start: &[u32], sorted: &[u32], x: &[T], y: &[T]) {
+        self.j.clear();
+        self.x.clear();
+        self.y.clear();
+        for &key in cells {
+            for &j in &sorted[cell_start[key] as usize..cell_start[key + 1] as usize] {
+                self.j.push(j);
+                self.x.push(x[j as usize]);
+                self.y.push(y[j as usize]);
+            }
+        }
+        // to a multiple of eight with visits out of every reach (r² = ∞), so that the wide
+        // scan has no partial step: its masked loads cost several times a whole step's here
+        while self.j.len() % 8 != 0 {
+            self.j.push(u32::MAX);
+            self.x.push(T::c(f64::INFINITY));
+            self.y.push(T::c(f64::INFINITY));
+        }
+    }
+
+    /// Writes every visited j ≠ i within `reach2` of (xi, yi) into `out`, in the visits' order,
+    /// and returns how many there are. Only the first `out.len() − 9` are exact: the last slots
+    /// take the writes beyond them, so a count above that means `out` was too short. `wide` scans
+    /// eight visits at a time in AVX-512 (f64, no periodic axis; [`wide_scan`]), with the same
+    /// tests, so the same list.
+    #[inline(always)]
+    fn scan<const PX: bool, const PY: bool>(
+        &mut self,
+        (xi, yi): (T, T),
+        (lx, ly): (T, T),
+        reach2: T,
+        i: usize,
+        wide: bool,
+    ) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if wide && !PX && !PY {
+            if let (Some(xs), Some(ys)) = (T::as_f64s(&self.x), T::as_f64s(&self.y)) {
+                let c = (xi.f64(), yi.f64());
+                // SAFETY: `wide` only where the CPU has AVX-512F and VL (`wide_scan`)
+                return unsafe {
+                    scan_wide((&self.j, xs, ys), c, reach2.f64(), i as u32, &mut self.out)
+                };
+            }
+        }
+        let _ = wide;
+        let out = &mut self.out;
+        let last = out.len() - 1;
+        let mut k = 0usize;
+        for ((&j, &xj), &yj) in self.j.iter().zip(&self.x).zip(&self.y) {
+            // Every visited j is written and kept only when it is a candidate: no branch on
+            // the distance, which is true for about a third of the visits and unpredictable.
+            let dx = min_image(xi - xj, lx, PX);
+            let dy = min_image(yi - yj, ly, PY);
             let r2 = dx * dx + dy * dy;
             out[k.min(last)] = j;
-            k += ((r2 < support2) & (j as usize != i)) as usize;
+            k += ((r2 < reach2) & (j as usize != i)) as usize;
+        }
+        k
+    }
+}
+
+/// [`Visits::scan`] eight visits at a time: the same separations and the same test (r² < reach²,
+/// j ≠ i), the candidates kept in the visits' order (a compress of the indices).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,popcnt")]
+unsafe fn scan_wide(
+    (js, xs, ys): (&[u32], &[f64], &[f64]),
+    (xi, yi): (f64, f64),
+    reach2: f64,
+    i: u32,
+    out: &mut [u32],
+) -> usize {
+    use std::arch::x86_64::*;
+    let n = js.len();
+    assert!(xs.len() == n && ys.len() == n && out.len() >= 9);
+    let last = out.len() - 1;
+    let (vxi, vyi) = (_mm512_set1_pd(xi), _mm512_set1_pd(yi));
+    let vr2 = _mm512_set1_pd(reach2);
+    let vi = _mm256_set1_epi32(i as i32);
+    assert!(n % 8 == 0, "visits padded to eights (Visits::fill)");
+    let mut k = 0;
+    for s in (0..n).step_by(8) {
+        let x = _mm512_loadu_pd(xs.as_ptr().add(s));
+        let y = _mm512_loadu_pd(ys.as_ptr().add(s));
+        let j = _mm256_loadu_si256(js.as_ptr().add(s) as *const __m256i);
+        let dx = _mm512_sub_pd(vxi, x);
+        let dy = _mm512_sub_pd(vyi, y);
+        let r2 = _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy));
+        let m = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, vr2) & !_mm256_cmpeq_epi32_mask(j, vi);
+        let kept = _mm256_maskz_compress_epi32(m, j);
+        if k + 8 <= last {
+            // eight slots written, the first popcount(m) kept
+            _mm256_storeu_si256(out.as_mut_ptr().add(k) as *mut __m256i, kept);
+            k += m.count_ones() as usize;
+        } else {
+            let mut v = [0u32; 8];
+            _mm256_storeu_si256(v.as_mut_ptr() as *mut __m256i, kept);
+            for &j in &v[..m.count_ones() as usize] {
+                out[k.min(last)] = j;
+                k += 1;
+            }
         }
     }
     k
+}
+
+/// Whether the build can scan its cells eight particles at a time: AVX-512F and VL.
+pub fn wide_scan() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// The rows of the candidate lists, written cell by cell: each particle is in one cell, so each
+/// row is written by one task.
+struct Rows {
+    cand: *mut u32,
+    count: *mut u32,
+    stride: usize,
+    n: usize,
+}
+
+// SAFETY: the tasks write disjoint rows (`Rows::put`)
+unsafe impl Sync for Rows {}
+
+impl Rows {
+    /// Row i ← `list` (at most the stride), count i ← its length.
+    ///
+    /// # Safety
+    /// No other task may write row i at the same time.
+    unsafe fn put(&self, i: usize, list: &[u32]) {
+        assert!(i < self.n && list.len() <= self.stride);
+        std::ptr::copy_nonoverlapping(list.as_ptr(), self.cand.add(i * self.stride), list.len());
+        *self.count.add(i) = list.len() as u32;
+    }
+}
+
+/// Sorts a list that is ascending but for a few entries (the candidates come out of the cells in
+/// the order of the last re-sort, but for the particles that changed cells since): an insertion
+/// sort, whose cost grows with the entries out of place and not with the list.
+fn sort_nearly_ascending(a: &mut [u32]) {
+    for i in 1..a.len() {
+        let v = a[i];
+        let mut j = i;
+        while j > 0 && a[j - 1] > v {
+            a[j] = a[j - 1];
+            j -= 1;
+        }
+        a[j] = v;
+    }
 }
 
 /// The minimum-image separation along a periodic axis of length `l` (unchanged when not periodic).
@@ -213,6 +350,9 @@ pub struct Neighbours<T> {
     y_ref: Vec<T>,
     /// Particle indices sorted by cell key.
     pub sorted: Vec<u32>,
+    /// Scan the cells one candidate at a time even where the CPU has AVX-512 (the two scans
+    /// give the same lists; the tests compare them).
+    pub scalar_scan: bool,
 }
 
 impl<T: Real> Neighbours<T> {
@@ -328,40 +468,52 @@ impl<T: Real> Neighbours<T> {
             self.stride = 24;
         }
         self.cand_count.resize(n, 0);
+        let wide = !self.scalar_scan && wide_scan();
+        let (keys, cell_start, sorted) = (&self.keys, &self.cell_start, &self.sorted);
+        let (px, py) = (self.periodic_x, self.periodic_y);
+        let images = (self.lx, self.ly);
+        // the cells that hold particles, in ascending key
+        let occupied: Vec<u32> = (0..grid.nkeys as u32)
+            .filter(|&c| cell_start[c as usize + 1] > cell_start[c as usize])
+            .collect();
+        debug_assert!(keys.len() == n);
         loop {
             let stride = self.stride;
             self.cand.resize(n * stride, 0);
-            let (keys, cell_start, sorted) = (&self.keys, &self.cell_start, &self.sorted);
-            let max = self
-                .cand
-                .par_chunks_mut(stride)
-                .zip(self.cand_count.par_iter_mut())
-                .enumerate()
-                .map_init(
-                    || vec![0u32; stride + 1],
-                    |buf, (i, (out, count))| {
+            let rows = Rows {
+                cand: self.cand.as_mut_ptr(),
+                count: self.cand_count.as_mut_ptr(),
+                stride,
+                n,
+            };
+            let grain = (crate::sph::task_grain(n) / 8).max(4);
+            let max = occupied
+                .par_iter()
+                .with_min_len(grain)
+                .map_init(Visits::default, |v, &key| {
+                    let (cells, nc) = cells_around(grid, key, px, py);
+                    v.fill(&cells[..nc], cell_start, sorted, x, y);
+                    v.out.resize(stride + 9, 0);
+                    let mut max = 0;
+                    let range = cell_start[key as usize] as usize..cell_start[key as usize + 1] as usize;
+                    for &i in &sorted[range] {
+                        let i = i as usize;
+                        let c = (x[i], y[i]);
                         // the periodic flags as constants: no test of them per visit
-                        let k = match (self.periodic_x, self.periodic_y) {
-                            (false, false) => collect_candidates::<T, false, false>(
-                                grid, keys, cell_start, sorted, x, y, i, reach2, buf,
-                            ),
-                            (true, false) => collect_candidates::<T, true, false>(
-                                grid, keys, cell_start, sorted, x, y, i, reach2, buf,
-                            ),
-                            (false, true) => collect_candidates::<T, false, true>(
-                                grid, keys, cell_start, sorted, x, y, i, reach2, buf,
-                            ),
-                            (true, true) => collect_candidates::<T, true, true>(
-                                grid, keys, cell_start, sorted, x, y, i, reach2, buf,
-                            ),
+                        let k = match (px, py) {
+                            (false, false) => v.scan::<false, false>(c, images, reach2, i, wide),
+                            (true, false) => v.scan::<true, false>(c, images, reach2, i, wide),
+                            (false, true) => v.scan::<false, true>(c, images, reach2, i, wide),
+                            (true, true) => v.scan::<true, true>(c, images, reach2, i, wide),
                         };
                         let kept = k.min(stride);
-                        out[..kept].copy_from_slice(&buf[..kept]);
-                        out[..kept].sort_unstable();
-                        *count = kept as u32;
-                        k
-                    },
-                )
+                        sort_nearly_ascending(&mut v.out[..kept]);
+                        // SAFETY: particle i is in this cell alone, so no other task writes row i
+                        unsafe { rows.put(i, &v.out[..kept]) };
+                        max = max.max(k);
+                    }
+                    max
+                })
                 .max()
                 .unwrap_or(0);
             if max <= stride {
@@ -465,6 +617,51 @@ mod tests {
     /// brute-force neighbours, in ascending j, after each of 200 drift steps of random
     /// velocities, periodic images included; most steps are refreshes, so the reuse is what is
     /// tested.
+    /// The build's two scans of a cell (eight at a time where the CPU has AVX-512, one at a
+    /// time) give the same lists, including the candidates in the skin, in the same order; with
+    /// particles that left their cells since the numbering, as between re-sorts.
+    #[test]
+    fn wide_and_scalar_scans_give_the_same_lists() {
+        let domain = unit_box();
+        let h = 0.02;
+        let skin = 0.3 * h;
+        let kernel = CubicSpline::<f64>::new(h);
+        let grid = Grid::new(domain, 2.0 * h + skin);
+        let mut rng = crate::sph::rng::SplitMix64::new(4242);
+        let mut rnd = || rng.next_f64();
+        let n = 3000;
+        let (x, y): (Vec<f64>, Vec<f64>) = (0..n).map(|_| (rnd(), rnd())).unzip();
+        let mut nb = Neighbours::default();
+        // number the particles in cell order, then move them (some change cells)
+        nb.bin(&grid, &x, &y);
+        let order = nb.sorted.clone();
+        let moved = |a: &[f64], s: f64| -> Vec<f64> {
+            let mut k = 0.0;
+            order
+                .iter()
+                .map(|&i| {
+                    k += 1.0;
+                    (a[i as usize] + s * (k * 0.618_034f64).fract() * h).clamp(0.0, 0.999_999)
+                })
+                .collect()
+        };
+        let (x, y) = (moved(&x, 0.4), moved(&y, -0.3));
+        let mut lists = vec![];
+        for scalar in [true, false] {
+            nb.scalar_scan = scalar;
+            nb.bin(&grid, &x, &y);
+            nb.build_with_skin(&grid, &kernel, &x, &y, skin);
+            let (c, k, stride) = nb.raw();
+            let rows: Vec<Vec<u32>> = (0..n)
+                .map(|i| c[i * stride..i * stride + k[i] as usize].to_vec())
+                .collect();
+            assert!(rows.iter().all(|r| r.windows(2).all(|w| w[0] < w[1])));
+            lists.push(rows);
+        }
+        assert_eq!(lists[0], lists[1]);
+        assert!(lists[0].iter().map(Vec::len).sum::<usize>() > 15 * n);
+    }
+
     #[test]
     fn skin_lists_match_brute_force_over_many_drifts() {
         let domain = unit_box();
@@ -525,3 +722,4 @@ mod tests {
         }
     }
 }
+
