@@ -39,6 +39,10 @@ struct Buffers<T> {
     accel: Vec<Accel<T>>,
     /// The kinds as i32, for the SIMD lanes.
     kind32: Vec<i32>,
+    /// Pass 1's kernel values for pass 2 ([`lanes::WCache`]), and whether this step's pass 1
+    /// wrote them (a small scene's only: [`lanes::fits_w_cache`]).
+    w_cache: Vec<f64>,
+    w_cached: bool,
     /// Vortex stage: particle id → internal index, and the members' samples.
     id_index: Vec<u32>,
     samples: Vec<Sample>,
@@ -97,32 +101,44 @@ fn gather_some_into<T: Real, G: Gather<T>>(pass: &G, v: &View<'_, T>, out: &mut 
 
 /// As [`gather_into`], with the particles in groups of four consecutive ones, each group by
 /// `four` (the pass's SIMD lanes, equal to its gathers bit for bit) and the last few by the
-/// gather.
+/// gather. With `side` = (buffer, its length per group), `four` also gets its group's part of the
+/// buffer to write (pass 1's [`lanes::WCache`]).
 fn gather_fours_into<T: Real, G: Gather<T>>(
     pass: &G,
     v: &View<'_, T>,
     out: &mut Vec<G::Out>,
-    four: impl Fn(usize) -> [G::Out; 4] + Sync,
+    side: Option<(&mut [f64], usize)>,
+    four: impl Fn(usize, Option<&mut [f64]>) -> [G::Out; 4] + Sync,
 ) {
     out.resize(v.p.len(), G::Out::default());
     let kind = &v.p.kind;
-    out.par_chunks_mut(4)
-        .with_min_len(64)
-        .enumerate()
-        .for_each(|(c, o)| {
-            let i0 = 4 * c;
-            if o.len() == 4 {
-                o.copy_from_slice(&four(i0));
-            } else {
-                for (l, o) in o.iter_mut().enumerate() {
-                    *o = if pass.gathers(kind[i0 + l]) {
-                        pass.gather(v, i0 + l)
-                    } else {
-                        G::Out::default()
-                    };
-                }
+    let group = |c: usize, o: &mut [G::Out], w: Option<&mut [f64]>| {
+        let i0 = 4 * c;
+        if o.len() == 4 {
+            o.copy_from_slice(&four(i0, w));
+        } else {
+            for (l, o) in o.iter_mut().enumerate() {
+                *o = if pass.gathers(kind[i0 + l]) {
+                    pass.gather(v, i0 + l)
+                } else {
+                    G::Out::default()
+                };
             }
-        });
+        }
+    };
+    match side {
+        Some((buf, per)) => out
+            .par_chunks_mut(4)
+            .zip(buf.par_chunks_mut(per))
+            .with_min_len(64)
+            .enumerate()
+            .for_each(|(c, (o, w))| group(c, o, Some(w))),
+        None => out
+            .par_chunks_mut(4)
+            .with_min_len(64)
+            .enumerate()
+            .for_each(|(c, o)| group(c, o, None)),
+    }
 }
 
 /// The force pass with the fluid particles that [`Forces::lanes_serve`] four at a time in SIMD
@@ -360,8 +376,18 @@ impl<T: Real> CpuBackend<T> {
                 kernel,
             };
             if lanes {
-                gather_fours_into(&pass, &v, &mut b.density, |i0| pass.gather4(&v, i0));
+                let stride = self.nb.stride;
+                b.w_cached = lanes::fits_w_cache(v.p.len(), stride);
+                let side = b.w_cached.then(|| {
+                    b.w_cache
+                        .resize(v.p.len().next_multiple_of(4) * stride, 0.0);
+                    (&mut b.w_cache[..], 4 * stride)
+                });
+                gather_fours_into(&pass, &v, &mut b.density, side, |i0, w| {
+                    pass.gather4(&v, i0, w)
+                });
             } else {
+                b.w_cached = false;
                 gather_into(&pass, &v, &mut b.density);
             }
             apply_density(
@@ -399,8 +425,13 @@ impl<T: Real> CpuBackend<T> {
                 };
                 if lanes {
                     let kind32 = &b.kind32;
-                    let four = |i0| pass.gather4(&v, kind32, i0);
-                    gather_fours_into(&pass, &v, &mut b.pressure, four);
+                    let stride = self.nb.stride;
+                    let cache = b.w_cached.then_some(&b.w_cache[..]);
+                    let four = |i0: usize, _: Option<&mut [f64]>| {
+                        let w = cache.map(|c| &c[i0 * stride..(i0 + 4) * stride]);
+                        pass.gather4(&v, kind32, i0, w)
+                    };
+                    gather_fours_into(&pass, &v, &mut b.pressure, None, four);
                 } else {
                     gather_into(&pass, &v, &mut b.pressure);
                 }
@@ -422,7 +453,12 @@ impl<T: Real> CpuBackend<T> {
                 kernel,
             };
             gather_some_into(&pass, &v, &mut b.walls);
-            apply_walls(&mut self.particles, &b.walls, &mut b.ghost_n, (&mut b.ux, &mut b.uy));
+            apply_walls(
+                &mut self.particles,
+                &b.walls,
+                &mut b.ghost_n,
+                (&mut b.ux, &mut b.uy),
+            );
         });
         let surface = tf.is_some_and(|t| t.surface_tension > 0.0);
         if surface {

@@ -144,7 +144,7 @@ impl<T: Real> Visits<T> {
         }
         // to a multiple of eight with visits out of every reach (r² = ∞), so that the wide
         // scan has no partial step: its masked loads cost several times a whole step's here
-        while self.j.len() % 8 != 0 {
+        while !self.j.len().is_multiple_of(8) {
             self.j.push(u32::MAX);
             self.x.push(T::c(f64::INFINITY));
             self.y.push(T::c(f64::INFINITY));
@@ -210,7 +210,10 @@ unsafe fn scan_wide(
     let (vxi, vyi) = (_mm512_set1_pd(xi), _mm512_set1_pd(yi));
     let vr2 = _mm512_set1_pd(reach2);
     let vi = _mm256_set1_epi32(i as i32);
-    assert!(n % 8 == 0, "visits padded to eights (Visits::fill)");
+    assert!(
+        n.is_multiple_of(8),
+        "visits padded to eights (Visits::fill)"
+    );
     let mut k = 0;
     for s in (0..n).step_by(8) {
         let x = _mm512_loadu_pd(xs.as_ptr().add(s));
@@ -495,7 +498,8 @@ impl<T: Real> Neighbours<T> {
                     v.fill(&cells[..nc], cell_start, sorted, x, y);
                     v.out.resize(stride + 9, 0);
                     let mut max = 0;
-                    let range = cell_start[key as usize] as usize..cell_start[key as usize + 1] as usize;
+                    let range =
+                        cell_start[key as usize] as usize..cell_start[key as usize + 1] as usize;
                     for &i in &sorted[range] {
                         let i = i as usize;
                         let c = (x[i], y[i]);
@@ -722,4 +726,3 @@ mod tests {
         }
     }
 }
-

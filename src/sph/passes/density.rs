@@ -114,7 +114,15 @@ impl<T: Real> Density<T> {
 impl<T: Real> Density<T> {
     /// The gathers of particles i0..i0 + 4 in SIMD lanes, equal to [`Gather::gather`] of each
     /// bit for bit. Only where [`lanes::available`] (f64 with AVX2).
-    pub fn gather4(&self, v: &View<'_, T>, i0: usize) -> [DensityOut<T>; 4] {
+    /// The gathers of particles i0..i0 + 4 in SIMD lanes, equal to [`Gather::gather`] of each
+    /// bit for bit; with `cache`, the group's kernel values go there for pass 2
+    /// ([`lanes::WCache`]). Only where [`lanes::available`].
+    pub fn gather4(
+        &self,
+        v: &View<'_, T>,
+        i0: usize,
+        cache: Option<&mut lanes::WCache>,
+    ) -> [DensityOut<T>; 4] {
         let p = v.p;
         let zero = (T::zero(), T::zero());
         #[cfg(target_arch = "x86_64")]
@@ -132,6 +140,7 @@ impl<T: Real> Density<T> {
                     sigma.f64(),
                     dc2,
                     i0,
+                    cache,
                     |l, j, dx, dy, r| {
                         let (a, b) = self.collide(p, i0 + l, j, T::c(dx), T::c(dy), T::c(r));
                         dv[l].0 += a;

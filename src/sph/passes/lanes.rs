@@ -126,6 +126,22 @@ impl Geo<'_> {
     }
 }
 
+/// Pass 1's kernel values W of every candidate slot, for pass 2 to read instead of recomputing
+/// them (the same values: pass 2 sums W(r) of the same r): group i0/4 of four consecutive
+/// particles holds `4·stride` values, slot k of lane l at `4k + l`. Kept only where the whole
+/// array stays in the cores' caches ([`W_CACHE_BYTES`]): past that, writing and reading it
+/// back costs more than the geometry it saves.
+pub type WCache = [f64];
+
+/// Cache budget of the [`WCache`]: it pays while it stays in the cores' caches with the state.
+/// The cavity at 50 across (3 136 particles, stride 51) needs 1.3 MB.
+pub const W_CACHE_BYTES: usize = 2 << 20;
+
+/// Whether `n` particles with candidate lists of `stride` slots keep a [`WCache`].
+pub fn fits_w_cache(n: usize, stride: usize) -> bool {
+    n.next_multiple_of(4) * stride * 8 <= W_CACHE_BYTES
+}
+
 /// Four values at indices `j` (each < the array's length, checked by the caller), by scalar
 /// loads: on this kind of machine they cost less than the gather instruction.
 #[cfg(target_arch = "x86_64")]
@@ -210,6 +226,13 @@ struct Step {
     r: __m256d,
 }
 
+/// Step k's candidates and valid lanes (a [`Step`] without the geometry).
+#[cfg(target_arch = "x86_64")]
+struct Slots {
+    j: [usize; 4],
+    valid: __m128i,
+}
+
 /// The four lanes' candidate walks.
 #[cfg(target_arch = "x86_64")]
 struct Walk<'a> {
@@ -239,6 +262,20 @@ impl<'a> Walk<'a> {
 
     fn len(&self) -> usize {
         self.counts.iter().copied().max().unwrap_or(0) as usize
+    }
+
+    /// Step k's candidates and which lanes are still in their lists, without the separations
+    /// (for a pass that reads its kernel values from pass 1's [`WCache`]).
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn slots(&self, k: usize) -> ([usize; 4], __m128i) {
+        let g = self.g;
+        let n = g.x.len();
+        // as in `step`
+        let j: [usize; 4] = std::array::from_fn(|l| {
+            (*g.cand.get_unchecked(self.il[l] * g.stride + k) as usize).min(n - 1)
+        });
+        (j, _mm_cmpgt_epi32(self.cnt, _mm_set1_epi32(k as i32)))
     }
 
     #[target_feature(enable = "avx2")]
@@ -287,7 +324,8 @@ unsafe fn w4(r: __m256d, inv_h: f64, sigma: f64) -> __m256d {
 }
 
 /// Pass 1's Σ W of particles i0..i0 + 4, calling `collide(lane, j, dx, dy, r)` in each lane's
-/// order for its pairs with r·r < `dc2` (the pair collisions, summed by the caller). AVX2 only:
+/// order for its pairs with r·r < `dc2` (the pair collisions, summed by the caller); with
+/// `cache`, the group's [`WCache`] rows, each step's four W are written there too. AVX2 only:
 /// in the AVX-512VL encoding it ran at half the speed (the callback in its loop makes the
 /// compiler spill around it; BENCHMARKS.md).
 ///
@@ -295,23 +333,33 @@ unsafe fn w4(r: __m256d, inv_h: f64, sigma: f64) -> __m256d {
 /// The CPU must have AVX2 ([`available`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
 pub unsafe fn density4(
     g: &Geo,
     inv_h: f64,
     sigma: f64,
     dc2: f64,
     i0: usize,
+    mut cache: Option<&mut [f64]>,
     mut collide: impl FnMut(usize, usize, f64, f64, f64),
 ) -> [f64; 4] {
     let il = std::array::from_fn(|l| i0 + l);
     g.check(&[], &il);
     let walk = Walk::new(g, il);
+    if let Some(c) = &cache {
+        assert!(c.len() >= 4 * walk.len());
+    }
     let dcv = _mm256_set1_pd(dc2);
     let mut acc = _mm256_setzero_pd();
     for k in 0..walk.len() {
         let s = walk.step(k);
         let vm = widen(s.valid);
-        acc = _mm256_add_pd(acc, _mm256_and_pd(vm, w4(s.r, inv_h, sigma)));
+        let w = w4(s.r, inv_h, sigma);
+        if let Some(c) = cache.as_deref_mut() {
+            // in bounds: asserted above
+            _mm256_storeu_pd(c.as_mut_ptr().add(4 * k), w);
+        }
+        acc = _mm256_add_pd(acc, _mm256_and_pd(vm, w));
         let rr = _mm256_mul_pd(s.r, s.r);
         let hit = _mm256_movemask_pd(_mm256_and_pd(vm, _mm256_cmp_pd::<_CMP_LT_OQ>(rr, dcv)));
         if hit != 0 {
@@ -357,7 +405,7 @@ encodings! {
     ///
     /// # Safety
     /// The CPU must have AVX2 ([`available`]).
-    pub unsafe fn interpolant4[](g: &Geo, d: &InterpolantInput, i0: usize, num0: [f64; 4], den0: [f64; 4]) -> InterpolantSums => interpolant4_body
+    pub unsafe fn interpolant4[](g: &Geo, d: &InterpolantInput, i0: usize, num0: [f64; 4], den0: [f64; 4], cache: Option<&WCache>) -> InterpolantSums => interpolant4_body
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -368,6 +416,7 @@ unsafe fn interpolant4_body(
     i0: usize,
     num0: [f64; 4],
     den0: [f64; 4],
+    cache: Option<&WCache>,
 ) -> InterpolantSums {
     let il = std::array::from_fn(|l| i0 + l);
     g.check(
@@ -388,9 +437,22 @@ unsafe fn interpolant4_body(
     let mut num = set4(num0);
     let mut den = set4(den0);
     let (mut sx, mut sy, mut sw) = (zero, zero, zero);
+    if let Some(c) = cache {
+        assert!(c.len() >= 4 * walk.len());
+    }
     for k in 0..walk.len() {
-        let s = walk.step(k);
-        let w = w4(s.r, d.inv_h, d.sigma);
+        let (sj, valid, w) = match cache {
+            // in bounds: asserted above
+            Some(c) => {
+                let (j, valid) = walk.slots(k);
+                (j, valid, _mm256_loadu_pd(c.as_ptr().add(4 * k)))
+            }
+            None => {
+                let s = walk.step(k);
+                (s.j, s.valid, w4(s.r, d.inv_h, d.sigma))
+            }
+        };
+        let s = Slots { j: sj, valid };
         let kj = kinds4(d.kind, s.j);
         if d.interpolate {
             let m = widen(_mm_andnot_si128(_mm_cmpeq_epi32(kj, wall), s.valid));
@@ -461,7 +523,8 @@ pub struct PressureInput<'a> {
 impl PressureInput<'_> {
     /// The pressure terms present, as bits.
     fn mask(&self) -> u8 {
-        (if self.riemann { RIEMANN } else { 0 }) | (if self.interface > 0.0 { INTERFACE } else { 0 })
+        (if self.riemann { RIEMANN } else { 0 })
+            | (if self.interface > 0.0 { INTERFACE } else { 0 })
     }
 }
 
@@ -837,10 +900,9 @@ unsafe fn normal_force4_terms<
             acc[2] = _mm256_add_pd(acc[2], _mm256_and_pd(vm, ax));
             acc[3] = _mm256_add_pd(acc[3], _mm256_and_pd(vm, ay));
         }
-        if let (Some((nu, share, eps)), Some(rho_hat_i)) = (
-            t.species_viscosity.filter(|_| M & SPECIES != 0),
-            rho_hat_i,
-        ) {
+        if let (Some((nu, share, eps)), Some(rho_hat_i)) =
+            (t.species_viscosity.filter(|_| M & SPECIES != 0), rho_hat_i)
+        {
             // (η sum, ρi, ρj, velocity of j) of the pair, by kind: a superfluid neighbour adds
             // exact zeros
             let m_j = load4(mass, s.j);

@@ -111,8 +111,15 @@ impl<T: Real> Pressure<'_, T> {
 
 impl<T: Real> Pressure<'_, T> {
     /// The gathers of particles i0..i0 + 4 in SIMD lanes, equal to [`Gather::gather`] of each
-    /// bit for bit; `kind32` holds the kinds as i32. Only where [`lanes::available`].
-    pub fn gather4(&self, v: &View<'_, T>, kind32: &[i32], i0: usize) -> [PressureOut<T>; 4] {
+    /// bit for bit; `kind32` holds the kinds as i32; `cache`, when pass 1 kept it, the group's
+    /// kernel values ([`lanes::WCache`]). Only where [`lanes::available`].
+    pub fn gather4(
+        &self,
+        v: &View<'_, T>,
+        kind32: &[i32],
+        i0: usize,
+        cache: Option<&lanes::WCache>,
+    ) -> [PressureOut<T>; 4] {
         let p = v.p;
         let selfterm: [(T, T); 4] = std::array::from_fn(|l| {
             pressure_interpolant_term(self.p_tait[i0 + l], p.vol[i0 + l], self.w0)
@@ -134,7 +141,7 @@ impl<T: Real> Pressure<'_, T> {
             };
             let (num0, den0) = (selfterm.map(|t| t.0.f64()), selfterm.map(|t| t.1.f64()));
             // SAFETY: AVX2 is present (asserted above)
-            unsafe { lanes::interpolant4(&lanes::geo(v), &input, i0, num0, den0) }
+            unsafe { lanes::interpolant4(&lanes::geo(v), &input, i0, num0, den0, cache) }
         };
         #[cfg(not(target_arch = "x86_64"))]
         let s: lanes::InterpolantSums = unreachable!("no lanes on this target");
