@@ -340,6 +340,27 @@ pub unsafe fn density4(
     sigma: f64,
     dc2: f64,
     i0: usize,
+    cache: Option<&mut [f64]>,
+    collide: impl FnMut(usize, usize, f64, f64, f64),
+) -> [f64; 4] {
+    // without collisions (dc2 ≤ 0: no pair is closer), a loop with no call in it
+    if dc2 > 0.0 {
+        density4_sums::<true>(g, inv_h, sigma, dc2, i0, cache, collide)
+    } else {
+        density4_sums::<false>(g, inv_h, sigma, dc2, i0, cache, collide)
+    }
+}
+
+/// [`density4`]'s loop, with the collision test only when `COLLIDE`.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn density4_sums<const COLLIDE: bool>(
+    g: &Geo,
+    inv_h: f64,
+    sigma: f64,
+    dc2: f64,
+    i0: usize,
     mut cache: Option<&mut [f64]>,
     mut collide: impl FnMut(usize, usize, f64, f64, f64),
 ) -> [f64; 4] {
@@ -360,6 +381,9 @@ pub unsafe fn density4(
             _mm256_storeu_pd(c.as_mut_ptr().add(4 * k), w);
         }
         acc = _mm256_add_pd(acc, _mm256_and_pd(vm, w));
+        if !COLLIDE {
+            continue;
+        }
         let rr = _mm256_mul_pd(s.r, s.r);
         let hit = _mm256_movemask_pd(_mm256_and_pd(vm, _mm256_cmp_pd::<_CMP_LT_OQ>(rr, dcv)));
         if hit != 0 {
