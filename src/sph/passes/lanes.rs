@@ -608,6 +608,8 @@ struct PressurePair {
     vol_j: __m256d,
     rho_j: __m256d,
     sv: __m256d,
+    /// The neighbours' shown velocities, where the kernel's terms load them anyway.
+    u: Option<(__m256d, __m256d)>,
 }
 
 // Not `#[target_feature]`, so that it can be `#[inline(always)]`: it runs inlined into the AVX2
@@ -634,6 +636,8 @@ unsafe fn pressure_pair4<const M: u8>(
         _mm256_max_pd(q, _mm256_set1_pd(1e-12)),
     );
     let kj = kinds4(d.kind, s.j);
+    // the single fluid's viscosity reads the shown velocities too: loaded once for both
+    let u = (M & ALL_PAIRS != 0).then(|| (load4(d.ux, s.j), load4(d.uy, s.j)));
     let vol_j = load4(d.vol, s.j);
     let rho_j = load4(d.rho, s.j);
     let p_j = load4(d.p, s.j);
@@ -651,7 +655,7 @@ unsafe fn pressure_pair4<const M: u8>(
             widen(s.valid),
         );
         if _mm256_movemask_pd(close) != 0 {
-            let riemann = riemann4(d, s, kj, (i.rho, i.p, i.vx, i.vy), (rho_j, p_j), i.speed);
+            let riemann = riemann4(d, s, kj, (i.rho, i.p, i.vx, i.vy), (rho_j, p_j), i.speed, u);
             pt = _mm256_blendv_pd(pt, riemann, close);
         }
     }
@@ -671,6 +675,7 @@ unsafe fn pressure_pair4<const M: u8>(
         vol_j,
         rho_j,
         sv,
+        u,
     }
 }
 
@@ -758,9 +763,10 @@ unsafe fn riemann4(
     (rho_i, p_i, vxi, vyi): (__m256d, __m256d, __m256d, __m256d),
     (rho_j, p_j): (__m256d, __m256d),
     speed_i: __m256d,
+    u: Option<(__m256d, __m256d)>,
 ) -> __m256d {
     let zero = _mm256_setzero_pd();
-    let (vxj, vyj) = (load4(d.ux, s.j), load4(d.uy, s.j));
+    let (vxj, vyj) = u.unwrap_or_else(|| (load4(d.ux, s.j), load4(d.uy, s.j)));
     let k64 = _mm256_cvtepi32_epi64(kj);
     let speed_j = _mm256_blendv_pd(
         _mm256_blendv_pd(
@@ -895,6 +901,7 @@ unsafe fn normal_force4_terms<
             vol_j,
             rho_j,
             sv,
+            u,
         } = pressure_pair4::<M>(d, &lane, &s);
         let vm = widen(s.valid);
         let is_wall = widen(_mm_cmpeq_epi32(kj, _mm_set1_epi32(2)));
@@ -916,7 +923,7 @@ unsafe fn normal_force4_terms<
         }
         if let Some((eta_sum, eps)) = t.all_pairs_viscosity.filter(|_| M & ALL_PAIRS != 0) {
             let m_j = load4(mass, s.j);
-            let (vxj, vyj) = (load4(d.ux, s.j), load4(d.uy, s.j));
+            let (vxj, vyj) = u.unwrap_or_else(|| (load4(d.ux, s.j), load4(d.uy, s.j)));
             let es = _mm256_set1_pd(eta_sum);
             let sm = morris4(m_j, es, rho_i, rho_j, f, r, eps);
             let ax = _mm256_mul_pd(sm, _mm256_sub_pd(vxi, vxj));
