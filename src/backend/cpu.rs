@@ -14,6 +14,7 @@ use crate::sph::passes::pressure::{Pressure, PressureOut};
 use crate::sph::passes::walls::{WallOut, Walls};
 use crate::sph::passes::{lanes, rest_densities, Gather, View};
 use crate::sph::real::Real;
+use crate::sph::share;
 use crate::sph::state::{Kind, Particles, Snapshot};
 use crate::sph::task_grain;
 use crate::sph::terms::mutual_friction_tsuzuki2021::friction_coefficient;
@@ -85,18 +86,20 @@ fn gather_into<T: Real, G: Gather<T>>(pass: &G, v: &View<'_, T>, out: &mut Vec<G
 
 /// As [`gather_into`] for a pass that few particles take part in (the walls): only their entries
 /// are written, and the others keep whatever they held, so the caller must read the entries of
-/// taking particles only (`apply_walls` does).
+/// taking particles only (`apply_walls` does). In shares of [`task_grain`] handed out by
+/// [`share`], like the other big passes.
 fn gather_some_into<T: Real, G: Gather<T>>(pass: &G, v: &View<'_, T>, out: &mut Vec<G::Out>) {
     out.resize(v.p.len(), G::Out::default());
     let kind = &v.p.kind;
-    out.par_iter_mut()
-        .with_min_len(task_grain(kind.len()))
-        .enumerate()
-        .for_each(|(i, o)| {
+    let grain = task_grain(kind.len());
+    share::for_each_chunk(out, grain, |c, o| {
+        for (l, o) in o.iter_mut().enumerate() {
+            let i = c * grain + l;
             if pass.gathers(kind[i]) {
                 *o = pass.gather(v, i);
             }
-        });
+        }
+    });
 }
 
 /// As [`gather_into`], with the particles in groups of four consecutive ones, each group by
@@ -126,18 +129,19 @@ fn gather_fours_into<T: Real, G: Gather<T>>(
             }
         }
     };
+    // chunks of whole groups, shared out by `share` (groups per chunk)
+    let gc = (task_grain(kind.len()) / 4).max(16);
     match side {
-        Some((buf, per)) => out
-            .par_chunks_mut(4)
-            .zip(buf.par_chunks_mut(per))
-            .with_min_len(64)
-            .enumerate()
-            .for_each(|(c, (o, w))| group(c, o, Some(w))),
-        None => out
-            .par_chunks_mut(4)
-            .with_min_len(64)
-            .enumerate()
-            .for_each(|(c, o)| group(c, o, None)),
+        Some((buf, per)) => share::for_each_chunk2(out, 4 * gc, buf, gc * per, |c, o, w| {
+            for (g, o) in o.chunks_mut(4).enumerate() {
+                group(c * gc + g, o, Some(&mut w[g * per..(g + 1) * per]));
+            }
+        }),
+        None => share::for_each_chunk(out, 4 * gc, |c, o| {
+            for (g, o) in o.chunks_mut(4).enumerate() {
+                group(c * gc + g, o, None);
+            }
+        }),
     }
 }
 
@@ -155,7 +159,7 @@ fn forces_into<T: Real>(
     out.resize(v.p.len(), Accel::default());
     let kind = &v.p.kind;
     let serve = [Kind::Normal, Kind::Superfluid, Kind::Wall].map(|k| pass.lanes_serve(k));
-    out.par_chunks_mut(block).enumerate().for_each(|(c, o)| {
+    share::for_each_chunk(out, block, |c, o| {
         let a = c * block;
         let mut group = [[0usize; 4]; 3];
         let mut g = [0usize; 3];
