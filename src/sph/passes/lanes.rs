@@ -689,6 +689,8 @@ encodings! {
     pub unsafe fn pressure_force4[](g: &Geo, d: &PressureInput, ki: i32, il: [usize; 4]) -> ([f64; 4], [f64; 4]) => pressure_force4_body
 }
 
+/// [`pressure_force4`]'s body: specialised to the cylinder's pressure terms (Riemann and interface
+/// pressure), else the kernel that tests each.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn pressure_force4_body(
@@ -704,6 +706,7 @@ unsafe fn pressure_force4_body(
     }
 }
 
+/// [`pressure_force4`]'s loop for the pressure terms `M` may hold (as [`normal_force4_terms`]).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn pressure_force4_terms<const M: u8>(
@@ -866,6 +869,8 @@ unsafe fn normal_force4_body<S: Fn(usize) -> (f64, f64), G: Fn(usize) -> (f64, f
     }
 }
 
+/// [`normal_force4`]'s loop for the terms `M` may hold (a bit set; each present term is still
+/// tested at run time, so `ANY` serves every scene).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn normal_force4_terms<
