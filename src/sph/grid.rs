@@ -6,6 +6,7 @@ use rayon::prelude::*;
 
 use super::kernel::CubicSpline;
 use super::real::Real;
+use super::share::Parts;
 
 /// The rectangle the particles live in, with optional periodicity per axis.
 #[derive(Clone, Copy, Debug)]
@@ -251,30 +252,6 @@ pub fn wide_scan() -> bool {
     false
 }
 
-/// The rows of the candidate lists, written cell by cell: each particle is in one cell, so each
-/// row is written by one task.
-struct Rows {
-    cand: *mut u32,
-    count: *mut u32,
-    stride: usize,
-    n: usize,
-}
-
-// SAFETY: the tasks write disjoint rows (`Rows::put`)
-unsafe impl Sync for Rows {}
-
-impl Rows {
-    /// Row i ← `list` (at most the stride), count i ← its length.
-    ///
-    /// # Safety
-    /// No other task may write row i at the same time.
-    unsafe fn put(&self, i: usize, list: &[u32]) {
-        assert!(i < self.n && list.len() <= self.stride);
-        std::ptr::copy_nonoverlapping(list.as_ptr(), self.cand.add(i * self.stride), list.len());
-        *self.count.add(i) = list.len() as u32;
-    }
-}
-
 /// Sorts a list that is ascending but for a few entries (the candidates come out of the cells in
 /// the order of the last re-sort, but for the particles that changed cells since): an insertion
 /// sort, whose cost grows with the entries out of place and not with the list.
@@ -472,23 +449,19 @@ impl<T: Real> Neighbours<T> {
         }
         self.cand_count.resize(n, 0);
         let wide = !self.scalar_scan && wide_scan();
-        let (keys, cell_start, sorted) = (&self.keys, &self.cell_start, &self.sorted);
+        let (cell_start, sorted) = (&self.cell_start, &self.sorted);
         let (px, py) = (self.periodic_x, self.periodic_y);
         let images = (self.lx, self.ly);
         // the cells that hold particles, in ascending key
         let occupied: Vec<u32> = (0..grid.nkeys as u32)
             .filter(|&c| cell_start[c as usize + 1] > cell_start[c as usize])
             .collect();
-        debug_assert!(keys.len() == n);
         loop {
             let stride = self.stride;
             self.cand.resize(n * stride, 0);
-            let rows = Rows {
-                cand: self.cand.as_mut_ptr(),
-                count: self.cand_count.as_mut_ptr(),
-                stride,
-                n,
-            };
+            // the rows, written cell by cell: each particle is in one cell, so each row is written
+            // by one task
+            let (rows, counts) = (Parts::new(&mut self.cand), Parts::new(&mut self.cand_count));
             let grain = (crate::sph::task_grain(n) / 8).max(4);
             let max = occupied
                 .par_iter()
@@ -513,7 +486,11 @@ impl<T: Real> Neighbours<T> {
                         let kept = k.min(stride);
                         sort_nearly_ascending(&mut v.out[..kept]);
                         // SAFETY: particle i is in this cell alone, so no other task writes row i
-                        unsafe { rows.put(i, &v.out[..kept]) };
+                        unsafe {
+                            rows.range(i * stride..i * stride + kept)
+                                .copy_from_slice(&v.out[..kept]);
+                            counts.range(i..i + 1)[0] = kept as u32;
+                        }
                         max = max.max(k);
                     }
                     max
@@ -616,11 +593,6 @@ mod tests {
         want
     }
 
-    /// The Verlet-skin lists the backend uses in production (skin 0.3h, refreshed from the
-    /// candidates while no particle has moved half the skin, rebuilt otherwise) hold exactly the
-    /// brute-force neighbours, in ascending j, after each of 200 drift steps of random
-    /// velocities, periodic images included; most steps are refreshes, so the reuse is what is
-    /// tested.
     /// The build's two scans of a cell (eight at a time where the CPU has AVX-512, one at a
     /// time) give the same lists, including the candidates in the skin, in the same order; with
     /// particles that left their cells since the numbering, as between re-sorts.
@@ -666,6 +638,11 @@ mod tests {
         assert!(lists[0].iter().map(Vec::len).sum::<usize>() > 15 * n);
     }
 
+    /// The Verlet-skin lists the backend uses in production (skin 0.3h, refreshed from the
+    /// candidates while no particle has moved half the skin, rebuilt otherwise) hold exactly the
+    /// brute-force neighbours, in ascending j, after each of 200 drift steps of random
+    /// velocities, periodic images included; most steps are refreshes, so the reuse is what is
+    /// tested.
     #[test]
     fn skin_lists_match_brute_force_over_many_drifts() {
         let domain = unit_box();

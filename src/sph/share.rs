@@ -7,22 +7,35 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// A slice's base pointer, shared between the threads that write disjoint chunks of it.
-struct Shared<T>(*mut T, usize);
+/// A slice that several threads write in disjoint parts: the chunks of [`for_each_chunk2`], or
+/// rows that the caller knows no two tasks share (the neighbour lists' rows, one per particle,
+/// written by the task of the particle's cell).
+pub struct Parts<'a, T> {
+    ptr: *mut T,
+    len: usize,
+    _slice: std::marker::PhantomData<&'a mut [T]>,
+}
 
-// SAFETY: each chunk index is taken by exactly one thread (`fetch_add`), and chunks are disjoint
-unsafe impl<T: Send> Sync for Shared<T> {}
+// SAFETY: `Parts` hands out only the ranges its users ask for, and they ask for disjoint ones
+unsafe impl<T: Send> Sync for Parts<'_, T> {}
 
-impl<T> Shared<T> {
-    /// Chunk c of length `len` (the last one shorter).
+impl<'a, T> Parts<'a, T> {
+    pub fn new(s: &'a mut [T]) -> Self {
+        Parts {
+            ptr: s.as_mut_ptr(),
+            len: s.len(),
+            _slice: std::marker::PhantomData,
+        }
+    }
+
+    /// The entries in `r`, clamped to the slice.
     ///
     /// # Safety
-    /// No other reference to that chunk may exist while it is used.
+    /// No other reference to any of these entries may exist while the result is used.
     #[allow(clippy::mut_from_ref)]
-    unsafe fn chunk(&self, c: usize, len: usize) -> &mut [T] {
-        let a = (c * len).min(self.1);
-        let b = ((c + 1) * len).min(self.1);
-        std::slice::from_raw_parts_mut(self.0.add(a), b - a)
+    pub unsafe fn range(&self, r: std::ops::Range<usize>) -> &mut [T] {
+        let (a, b) = (r.start.min(self.len), r.end.min(self.len));
+        std::slice::from_raw_parts_mut(self.ptr.add(a), b.max(a) - a)
     }
 }
 
@@ -40,10 +53,7 @@ pub fn for_each_chunk2<A: Send, B: Send>(
     let chunks = a.len().div_ceil(ca);
     assert!(b.len().div_ceil(cb) >= chunks || (b.is_empty() && cb == 1));
     let threads = rayon::current_num_threads().min(chunks);
-    let (pa, pb) = (
-        Shared(a.as_mut_ptr(), a.len()),
-        Shared(b.as_mut_ptr(), b.len()),
-    );
+    let (pa, pb) = (Parts::new(a), Parts::new(b));
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let work = || loop {
@@ -52,7 +62,13 @@ pub fn for_each_chunk2<A: Send, B: Send>(
             break;
         }
         // SAFETY: chunk c is taken by this thread alone (the counter hands each index out once)
-        unsafe { f(c, pa.chunk(c, ca), pb.chunk(c, cb)) };
+        unsafe {
+            f(
+                c,
+                pa.range(c * ca..(c + 1) * ca),
+                pb.range(c * cb..(c + 1) * cb),
+            )
+        };
         done.fetch_add(1, Ordering::Release);
     };
     if threads <= 1 {

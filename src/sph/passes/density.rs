@@ -113,10 +113,8 @@ impl<T: Real> Density<T> {
 
 impl<T: Real> Density<T> {
     /// The gathers of particles i0..i0 + 4 in SIMD lanes, equal to [`Gather::gather`] of each
-    /// bit for bit. Only where [`lanes::available`] (f64 with AVX2).
-    /// The gathers of particles i0..i0 + 4 in SIMD lanes, equal to [`Gather::gather`] of each
     /// bit for bit; with `cache`, the group's kernel values go there for pass 2
-    /// ([`lanes::WCache`]). Only where [`lanes::available`].
+    /// ([`lanes::WCache`]). Only where [`lanes::available`] (f64 with AVX2).
     pub fn gather4(
         &self,
         v: &View<'_, T>,

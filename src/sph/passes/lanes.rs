@@ -268,19 +268,7 @@ impl<'a> Walk<'a> {
     /// (for a pass that reads its kernel values from pass 1's [`WCache`]).
     #[target_feature(enable = "avx2")]
     #[inline]
-    unsafe fn slots(&self, k: usize) -> ([usize; 4], __m128i) {
-        let g = self.g;
-        let n = g.x.len();
-        // as in `step`
-        let j: [usize; 4] = std::array::from_fn(|l| {
-            (*g.cand.get_unchecked(self.il[l] * g.stride + k) as usize).min(n - 1)
-        });
-        (j, _mm_cmpgt_epi32(self.cnt, _mm_set1_epi32(k as i32)))
-    }
-
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    unsafe fn step(&self, k: usize) -> Step {
+    unsafe fn slots(&self, k: usize) -> Slots {
         let g = self.g;
         let n = g.x.len();
         // Every lane reads slot k of its row, in range since k < the longest count ≤ stride
@@ -295,13 +283,24 @@ impl<'a> Walk<'a> {
             j.iter().all(|&j| j < n),
             "a candidate index beyond the state"
         );
+        Slots {
+            j,
+            valid: _mm_cmpgt_epi32(self.cnt, _mm_set1_epi32(k as i32)),
+        }
+    }
+
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn step(&self, k: usize) -> Step {
+        let g = self.g;
+        let Slots { j, valid } = self.slots(k);
         let (lx, ly, px, py) = g.images;
         let dx = min_image4(_mm256_sub_pd(self.xi, load4(g.x, j)), lx, px);
         let dy = min_image4(_mm256_sub_pd(self.yi, load4(g.y, j)), ly, py);
         let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
         Step {
             j,
-            valid: _mm_cmpgt_epi32(self.cnt, _mm_set1_epi32(k as i32)),
+            valid,
             dx,
             dy,
             r: _mm256_sqrt_pd(r2),
@@ -465,18 +464,21 @@ unsafe fn interpolant4_body(
         assert!(c.len() >= 4 * walk.len());
     }
     for k in 0..walk.len() {
-        let (sj, valid, w) = match cache {
+        let (s, w) = match cache {
             // in bounds: asserted above
-            Some(c) => {
-                let (j, valid) = walk.slots(k);
-                (j, valid, _mm256_loadu_pd(c.as_ptr().add(4 * k)))
-            }
+            Some(c) => (walk.slots(k), _mm256_loadu_pd(c.as_ptr().add(4 * k))),
             None => {
                 let s = walk.step(k);
-                (s.j, s.valid, w4(s.r, d.inv_h, d.sigma))
+                let w = w4(s.r, d.inv_h, d.sigma);
+                (
+                    Slots {
+                        j: s.j,
+                        valid: s.valid,
+                    },
+                    w,
+                )
             }
         };
-        let s = Slots { j: sj, valid };
         let kj = kinds4(d.kind, s.j);
         if d.interpolate {
             let m = widen(_mm_andnot_si128(_mm_cmpeq_epi32(kj, wall), s.valid));
@@ -620,6 +622,7 @@ unsafe fn pressure_pair4<const M: u8>(
     d: &PressureInput,
     i: &LaneParticles,
     s: &Step,
+    all_pairs: bool,
 ) -> PressurePair {
     let zero = _mm256_setzero_pd();
     let r = s.r;
@@ -636,8 +639,8 @@ unsafe fn pressure_pair4<const M: u8>(
         _mm256_max_pd(q, _mm256_set1_pd(1e-12)),
     );
     let kj = kinds4(d.kind, s.j);
-    // the single fluid's viscosity reads the shown velocities too: loaded once for both
-    let u = (M & ALL_PAIRS != 0).then(|| (load4(d.ux, s.j), load4(d.uy, s.j)));
+    // the single fluid's viscosity (`all_pairs`) reads the shown velocities too: loaded once
+    let u = (M & ALL_PAIRS != 0 && all_pairs).then(|| (load4(d.ux, s.j), load4(d.uy, s.j)));
     let vol_j = load4(d.vol, s.j);
     let rho_j = load4(d.rho, s.j);
     let p_j = load4(d.p, s.j);
@@ -720,7 +723,7 @@ unsafe fn pressure_force4_terms<const M: u8>(
     let (mut fx, mut fy) = (_mm256_setzero_pd(), _mm256_setzero_pd());
     for k in 0..walk.len() {
         let s = walk.step(k);
-        let sv = pressure_pair4::<M>(d, &lane, &s).sv;
+        let sv = pressure_pair4::<M>(d, &lane, &s, false).sv;
         let vm = widen(s.valid);
         fx = _mm256_add_pd(fx, _mm256_and_pd(vm, _mm256_mul_pd(sv, s.dx)));
         fy = _mm256_add_pd(fy, _mm256_and_pd(vm, _mm256_mul_pd(sv, s.dy)));
@@ -907,7 +910,7 @@ unsafe fn normal_force4_terms<
             rho_j,
             sv,
             u,
-        } = pressure_pair4::<M>(d, &lane, &s);
+        } = pressure_pair4::<M>(d, &lane, &s, t.all_pairs_viscosity.is_some());
         let vm = widen(s.valid);
         let is_wall = widen(_mm_cmpeq_epi32(kj, _mm_set1_epi32(2)));
         let is_sf = widen(_mm_cmpeq_epi32(kj, sf));
