@@ -256,9 +256,7 @@ pub fn hashes_with_and_without_lanes(
     assert_eq!(none, "off");
     assert_eq!(avx2, on, "the lanes' AVX2 and AVX-512VL encodings differ");
     #[cfg(target_arch = "x86_64")]
-    if sc.run.precision == he4sph::config::Precision::F64
-        && std::arch::is_x86_feature_detected!("avx2")
-    {
+    if std::arch::is_x86_feature_detected!("avx2") {
         assert!(
             kind.starts_with("avx2"),
             "the lanes did not run on a CPU with AVX2"

@@ -101,9 +101,10 @@ fn deterministic_across_thread_counts() {
     assert_ne!(h1, b.state_hash(), "the seed must matter");
 }
 
-/// The passes' SIMD lanes (`run.simd`, AVX2 in f64) give the scalar passes' state bit for bit:
-/// Taylor–Green (periodic images) with collisions, and the cavity (walls, viscosity, transport
-/// velocity). Where the CPU has no AVX2 both runs are scalar and the test says so.
+/// The passes' SIMD lanes (`run.simd`: AVX2, four f64 or eight f32 lanes) give the scalar
+/// passes' state bit for bit in both precisions: Taylor–Green (periodic images) with collisions,
+/// and the cavity (walls, viscosity, transport velocity). Where the CPU has no AVX2 both runs are
+/// scalar and the test says so.
 #[test]
 fn simd_lanes_equal_the_scalar_passes_bit_for_bit() {
     for (text, sets) in [
@@ -112,6 +113,18 @@ fn simd_lanes_equal_the_scalar_passes_bit_for_bit() {
             &["taylor_green.resolution=24", "sph.collision=true"][..],
         ),
         (CAVITY, &["cavity.resolution=24"][..]),
+        (
+            TG,
+            &[
+                "taylor_green.resolution=24",
+                "sph.collision=true",
+                "run.precision=\"f32\"",
+            ][..],
+        ),
+        (
+            CAVITY,
+            &["cavity.resolution=24", "run.precision=\"f32\""][..],
+        ),
     ] {
         let (on, off, lanes) = hashes_with_and_without_lanes(&scene(text, sets), 60);
         assert_eq!(on, off, "lanes and scalar passes differ on {sets:?}");

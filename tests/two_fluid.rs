@@ -314,6 +314,7 @@ fn thermomechanical_counterflow() {
 fn simd_lanes_equal_the_scalar_passes_on_the_cylinder() {
     for sets in [
         &["two_fluid.interface_tension=0.05"][..],
+        &["two_fluid.interface_tension=0.05", "run.precision=\"f32\""][..],
         &[
             "two_fluid.interface_model=\"hu_adams_csf\"",
             "two_fluid.interface_tension=0.03",

@@ -42,7 +42,7 @@ struct Buffers<T> {
     kind32: Vec<i32>,
     /// Pass 1's kernel values for pass 2 ([`lanes::WCache`]), and whether this step's pass 1
     /// wrote them (a small scene's only: [`lanes::fits_w_cache`]).
-    w_cache: Vec<f64>,
+    w_cache: Vec<T>,
     w_cached: bool,
     /// Vortex stage: particle id → internal index, and the members' samples.
     id_index: Vec<u32>,
@@ -102,23 +102,25 @@ fn gather_some_into<T: Real, G: Gather<T>>(pass: &G, v: &View<'_, T>, out: &mut 
     });
 }
 
-/// As [`gather_into`], with the particles in groups of four consecutive ones, each group by
-/// `four` (the pass's SIMD lanes, equal to its gathers bit for bit) and the last few by the
-/// gather. With `side` = (buffer, its length per group), `four` also gets its group's part of the
-/// buffer to write (pass 1's [`lanes::WCache`]).
-fn gather_fours_into<T: Real, G: Gather<T>>(
+/// As [`gather_into`], with the particles in groups of N = [`lanes::width`] consecutive ones,
+/// each group by `lanes` (the pass's SIMD lanes, equal to its gathers bit for bit, writing the
+/// group's N outputs) and the last few by the gather. With `side` = (buffer, its length per
+/// group), `lanes` also gets its group's part of the buffer to write (pass 1's
+/// [`lanes::WCache`]).
+fn gather_lanes_into<T: Real, G: Gather<T>>(
     pass: &G,
     v: &View<'_, T>,
     out: &mut Vec<G::Out>,
-    side: Option<(&mut [f64], usize)>,
-    four: impl Fn(usize, Option<&mut [f64]>) -> [G::Out; 4] + Sync,
+    side: Option<(&mut [T], usize)>,
+    lanes: impl Fn(usize, Option<&mut [T]>, &mut [G::Out]) + Sync,
 ) {
     out.resize(v.p.len(), G::Out::default());
     let kind = &v.p.kind;
-    let group = |c: usize, o: &mut [G::Out], w: Option<&mut [f64]>| {
-        let i0 = 4 * c;
-        if o.len() == 4 {
-            o.copy_from_slice(&four(i0, w));
+    let n = lanes::width::<T>();
+    let group = |c: usize, o: &mut [G::Out], w: Option<&mut [T]>| {
+        let i0 = n * c;
+        if o.len() == n {
+            lanes(i0, w, o);
         } else {
             for (l, o) in o.iter_mut().enumerate() {
                 *o = if pass.gathers(kind[i0 + l]) {
@@ -130,39 +132,41 @@ fn gather_fours_into<T: Real, G: Gather<T>>(
         }
     };
     // chunks of whole groups, shared out by `share` (groups per chunk)
-    let gc = (task_grain(kind.len()) / 4).max(16);
+    let gc = (task_grain(kind.len()) / n).max(16);
     match side {
-        Some((buf, per)) => share::for_each_chunk2(out, 4 * gc, buf, gc * per, |c, o, w| {
-            for (g, o) in o.chunks_mut(4).enumerate() {
+        Some((buf, per)) => share::for_each_chunk2(out, n * gc, buf, gc * per, |c, o, w| {
+            for (g, o) in o.chunks_mut(n).enumerate() {
                 group(c * gc + g, o, Some(&mut w[g * per..(g + 1) * per]));
             }
         }),
-        None => share::for_each_chunk(out, 4 * gc, |c, o| {
-            for (g, o) in o.chunks_mut(4).enumerate() {
+        None => share::for_each_chunk(out, n * gc, |c, o| {
+            for (g, o) in o.chunks_mut(n).enumerate() {
                 group(c * gc + g, o, None);
             }
         }),
     }
 }
 
-/// The force pass with the fluid particles that [`Forces::lanes_serve`] four at a time in SIMD
-/// lanes ([`Forces::gather4`], equal to the gather bit for bit), taken kind by kind in
-/// ascending index within blocks of consecutive particles, and the others (and each block's last
-/// few of each kind) by the gather.
+/// The force pass with the fluid particles that [`Forces::lanes_serve`] N = [`lanes::width`] at
+/// a time in SIMD lanes ([`Forces::gather_lanes`], equal to the gather bit for bit), taken kind
+/// by kind in ascending index within blocks of consecutive particles, and the others (and each
+/// block's last few of each kind) by the gather.
 fn forces_into<T: Real>(
     pass: &Forces<'_, T>,
     v: &View<'_, T>,
     kind32: &[i32],
     out: &mut Vec<Accel<T>>,
 ) {
-    let block = task_grain(v.p.len()).next_multiple_of(4);
+    let n = lanes::width::<T>();
+    let block = task_grain(v.p.len()).next_multiple_of(n);
     out.resize(v.p.len(), Accel::default());
     let kind = &v.p.kind;
     let serve = [Kind::Normal, Kind::Superfluid, Kind::Wall].map(|k| pass.lanes_serve(k));
     share::for_each_chunk(out, block, |c, o| {
         let a = c * block;
-        let mut group = [[0usize; 4]; 3];
+        let mut group = [[0usize; 8]; 3];
         let mut g = [0usize; 3];
+        let mut res = [Accel::default(); 8];
         for l in 0..o.len() {
             let i = a + l;
             let k = kind[i];
@@ -170,9 +174,10 @@ fn forces_into<T: Real>(
             if serve[ku] {
                 group[ku][g[ku]] = i;
                 g[ku] += 1;
-                if g[ku] == 4 {
-                    for (&i, r) in group[ku].iter().zip(pass.gather4(v, kind32, k, group[ku])) {
-                        o[i - a] = r;
+                if g[ku] == n {
+                    pass.gather_lanes(v, kind32, k, &group[ku][..n], &mut res[..n]);
+                    for (&i, r) in group[ku][..n].iter().zip(&res) {
+                        o[i - a] = *r;
                     }
                     g[ku] = 0;
                 }
@@ -381,14 +386,15 @@ impl<T: Real> CpuBackend<T> {
             };
             if lanes {
                 let stride = self.nb.stride;
-                b.w_cached = lanes::fits_w_cache(v.p.len(), stride);
+                let n = lanes::width::<T>();
+                b.w_cached = lanes::fits_w_cache::<T>(v.p.len(), stride);
                 let side = b.w_cached.then(|| {
                     b.w_cache
-                        .resize(v.p.len().next_multiple_of(4) * stride, 0.0);
-                    (&mut b.w_cache[..], 4 * stride)
+                        .resize(v.p.len().next_multiple_of(n) * stride, T::zero());
+                    (&mut b.w_cache[..], n * stride)
                 });
-                gather_fours_into(&pass, &v, &mut b.density, side, |i0, w| {
-                    pass.gather4(&v, i0, w)
+                gather_lanes_into(&pass, &v, &mut b.density, side, |i0, w, o| {
+                    pass.gather_lanes(&v, i0, w, o)
                 });
             } else {
                 b.w_cached = false;
@@ -431,11 +437,12 @@ impl<T: Real> CpuBackend<T> {
                     let kind32 = &b.kind32;
                     let stride = self.nb.stride;
                     let cache = b.w_cached.then_some(&b.w_cache[..]);
-                    let four = |i0: usize, _: Option<&mut [f64]>| {
-                        let w = cache.map(|c| &c[i0 * stride..(i0 + 4) * stride]);
-                        pass.gather4(&v, kind32, i0, w)
+                    let n = lanes::width::<T>();
+                    let group = |i0: usize, _: Option<&mut [T]>, o: &mut [PressureOut<T>]| {
+                        let w = cache.map(|c| &c[i0 * stride..(i0 + n) * stride]);
+                        pass.gather_lanes(&v, kind32, i0, w, o)
                     };
-                    gather_fours_into(&pass, &v, &mut b.pressure, None, four);
+                    gather_lanes_into(&pass, &v, &mut b.pressure, None, group);
                 } else {
                     gather_into(&pass, &v, &mut b.pressure);
                 }

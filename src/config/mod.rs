@@ -75,9 +75,9 @@ pub struct RunSection {
     pub precision: Precision,
     /// Worker threads; 0 = one per core. Default 0.
     pub threads: u64,
-    /// Run the CPU passes' sums four particles at a time in SIMD lanes where the CPU has AVX2
-    /// and the precision is f64 (the density and pressure passes, and the force pass of the
-    /// superfluid); `false` runs them one particle at a time. The results are the same bit for
+    /// Run the CPU passes' sums several particles at a time in SIMD lanes where the CPU has
+    /// AVX2 (four in f64, eight in f32: the density and pressure passes, and the force pass of
+    /// the fluid kinds); `false` runs them one particle at a time. The results are the same bit for
     /// bit either way (the manifest's `simd` says which ran: `avx2`, `avx2+avx512vl` where the
     /// CPU also has AVX-512F and VL, or `off`). Default `true`.
     pub simd: bool,

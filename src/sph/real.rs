@@ -22,8 +22,11 @@ pub trait Real:
     fn put_le(self, out: &mut Vec<u8>);
     /// Reads a value from `BYTES` little-endian bytes.
     fn get_le(b: &[u8]) -> Self;
-    /// The slice as f64s, when this is f64 (for the passes' SIMD lanes).
+    /// The slice as f64s, when this is f64 (for the list build's wide scan).
     fn as_f64s(s: &[Self]) -> Option<&[f64]>;
+    /// The passes' SIMD lanes of this precision (`passes::lanes`).
+    #[cfg(target_arch = "x86_64")]
+    type Lane: crate::sph::passes::lanes::Lane<E = Self>;
 }
 
 impl Real for f64 {
@@ -48,6 +51,8 @@ impl Real for f64 {
         a.copy_from_slice(&b[..8]);
         f64::from_le_bytes(a)
     }
+    #[cfg(target_arch = "x86_64")]
+    type Lane = crate::sph::passes::lanes::vector::F64x4;
     fn as_f64s(s: &[Self]) -> Option<&[f64]> {
         Some(s)
     }
@@ -75,6 +80,8 @@ impl Real for f32 {
         a.copy_from_slice(&b[..4]);
         f32::from_le_bytes(a)
     }
+    #[cfg(target_arch = "x86_64")]
+    type Lane = crate::sph::passes::lanes::vector::F32x8;
     fn as_f64s(_: &[Self]) -> Option<&[f64]> {
         None
     }

@@ -112,51 +112,46 @@ impl<T: Real> Density<T> {
 }
 
 impl<T: Real> Density<T> {
-    /// The gathers of particles i0..i0 + 4 in SIMD lanes, equal to [`Gather::gather`] of each
-    /// bit for bit; with `cache`, the group's kernel values go there for pass 2
-    /// ([`lanes::WCache`]). Only where [`lanes::available`] (f64 with AVX2).
-    pub fn gather4(
+    /// The gathers of particles i0..i0 + N in SIMD lanes (N = [`lanes::width`], the length of
+    /// `out`), equal to [`Gather::gather`] of each bit for bit; with `cache`, the group's kernel
+    /// values go there for pass 2 ([`lanes::WCache`]). Only where [`lanes::available`].
+    pub fn gather_lanes(
         &self,
         v: &View<'_, T>,
         i0: usize,
-        cache: Option<&mut lanes::WCache>,
-    ) -> [DensityOut<T>; 4] {
+        cache: Option<&mut lanes::WCache<T>>,
+        out: &mut [DensityOut<T>],
+    ) {
         let p = v.p;
-        let zero = (T::zero(), T::zero());
+        let n = lanes::width::<T>();
+        assert_eq!(out.len(), n);
+        let mut w = [T::zero(); 8];
+        let mut dv = [(T::zero(), T::zero()); 8];
         #[cfg(target_arch = "x86_64")]
-        let (w, dv) = {
+        {
             assert!(lanes::available::<T>());
             let geo = lanes::geo(v);
             let (inv_h, sigma) = v.kernel.constants();
-            let dc2 = self.collision.map_or(-1.0, |(d, _)| d.f64());
-            let mut dv = [zero; 4];
+            let dc2 = self.collision.map_or(-T::one(), |(d, _)| d);
             // SAFETY: AVX2 is present (asserted above)
-            let w = unsafe {
-                lanes::density4(
-                    &geo,
-                    inv_h.f64(),
-                    sigma.f64(),
-                    dc2,
-                    i0,
-                    cache,
-                    |l, j, dx, dy, r| {
-                        let (a, b) = self.collide(p, i0 + l, j, T::c(dx), T::c(dy), T::c(r));
-                        dv[l].0 += a;
-                        dv[l].1 += b;
-                    },
-                )
+            let s = unsafe {
+                lanes::density4::<T::Lane>(&geo, inv_h, sigma, dc2, i0, cache, |l, j, dx, dy, r| {
+                    let (a, b) = self.collide(p, i0 + l, j, dx, dy, r);
+                    dv[l].0 += a;
+                    dv[l].1 += b;
+                })
             };
-            (w.map(T::c), dv)
-        };
+            w[..n].copy_from_slice(s.as_ref());
+        }
         #[cfg(not(target_arch = "x86_64"))]
-        let (w, dv): ([T; 4], [(T, T); 4]) = unreachable!("no lanes on this target");
-        std::array::from_fn(|l| {
+        unreachable!("no lanes on this target");
+        for (l, o) in out.iter_mut().enumerate() {
             let i = i0 + l;
-            if self.gathers(p.kind[i]) {
+            *o = if self.gathers(p.kind[i]) {
                 self.close(p, i, w[l], dv[l])
             } else {
                 DensityOut::default()
-            }
-        })
+            };
+        }
     }
 }

@@ -410,72 +410,81 @@ impl<T: Real> Forces<'_, T> {
         kind.is_fluid() && self.base && !extra && self.shown.is_some() && lanes::available::<T>()
     }
 
-    /// The gathers of four particles `il` of kind `kind`, one that [`Forces::lanes_serve`], in
-    /// SIMD lanes: equal to [`Gather::gather`] of each bit for bit. `kind32` holds the kinds as
-    /// i32.
-    pub fn gather4(
+    /// The gathers of the particles `il` (N = [`lanes::width`] of them, as many as `out` holds)
+    /// of kind `kind`, one that [`Forces::lanes_serve`], in SIMD lanes: equal to
+    /// [`Gather::gather`] of each bit for bit. `kind32` holds the kinds as i32.
+    pub fn gather_lanes(
         &self,
         v: &View<'_, T>,
         kind32: &[i32],
         kind: Kind,
-        il: [usize; 4],
-    ) -> [Accel<T>; 4] {
+        il: &[usize],
+        out: &mut [Accel<T>],
+    ) {
         assert!(self.lanes_serve(kind));
+        assert!(il.len() == lanes::width::<T>() && out.len() == il.len());
         assert!(il.iter().all(|&i| v.p.kind[i] == kind));
-        let p = v.p;
-        let f = lanes::f64s::<T>;
-        let (inv_h, sigma) = v.kernel.constants();
-        let (ux, uy) = self.shown.expect("lanes_serve");
-        let input = lanes::PressureInput {
-            kind: kind32,
-            vol: f(&p.vol),
-            rho: f(&p.rho),
-            p: f(&p.p),
-            vx: f(&p.vx),
-            vy: f(&p.vy),
-            ux: f(ux),
-            uy: f(uy),
-            inv_h: inv_h.f64(),
-            grad: (sigma * T::c(0.25) * inv_h * inv_h).f64(),
-            riemann: self.riemann,
-            dp: self.dp.f64(),
-            tiny: self.tiny.f64(),
-            speed: self.speed.map(|s| s.f64()),
-            interface: self.interface.f64(),
-        };
-        if kind == Kind::Normal {
-            return self.normal4(v, &input, sigma, il);
-        }
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: AVX2 is present (lanes_serve, asserted above)
-        let (fx, fy) = unsafe { lanes::pressure_force4(&lanes::geo(v), &input, kind as i32, il) };
-        #[cfg(not(target_arch = "x86_64"))]
-        let (fx, fy): ([f64; 4], [f64; 4]) = unreachable!("no lanes on this target");
-        std::array::from_fn(|l| {
-            let sums = Sums {
-                fx: T::c(fx[l]),
-                fy: T::c(fy[l]),
-                ..Sums::default()
+        {
+            let p = v.p;
+            let (inv_h, sigma) = v.kernel.constants();
+            let (ux, uy) = self.shown.expect("lanes_serve");
+            let input = lanes::PressureInput {
+                kind: kind32,
+                vol: &p.vol,
+                rho: &p.rho,
+                p: &p.p,
+                vx: &p.vx,
+                vy: &p.vy,
+                ux,
+                uy,
+                inv_h,
+                grad: sigma * T::c(0.25) * inv_h * inv_h,
+                riemann: self.riemann,
+                dp: self.dp,
+                tiny: self.tiny,
+                speed: self.speed,
+                interface: self.interface,
             };
-            self.finish::<false>(v, il[l], sums)
-        })
+            use lanes::Lane;
+            let il = T::Lane::arr(|l| il[l]);
+            if kind == Kind::Normal {
+                return self.normal_lanes(v, &input, sigma, il, out);
+            }
+            // SAFETY: AVX2 is present (lanes_serve, asserted above)
+            let (fx, fy) = unsafe {
+                lanes::pressure_force4::<T::Lane>(&lanes::geo(v), &input, kind as i32, il)
+            };
+            for (l, o) in out.iter_mut().enumerate() {
+                let sums = Sums {
+                    fx: fx.as_ref()[l],
+                    fy: fy.as_ref()[l],
+                    ..Sums::default()
+                };
+                *o = self.finish::<false>(v, il.as_ref()[l], sums);
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        unreachable!("no lanes on this target: {kind32:?} {out:?}");
     }
 
-    /// [`Forces::gather4`] of four normal particles.
-    fn normal4(
+    /// [`Forces::gather_lanes`] of the lanes' normal particles.
+    #[cfg(target_arch = "x86_64")]
+    fn normal_lanes(
         &self,
         v: &View<'_, T>,
-        input: &lanes::PressureInput,
+        input: &lanes::PressureInput<T>,
         sigma: T,
-        il: [usize; 4],
-    ) -> [Accel<T>; 4] {
+        il: <T::Lane as lanes::Lane>::A<usize>,
+        out: &mut [Accel<T>],
+    ) {
         let p = v.p;
         let species_viscosity = match self.viscosity {
-            Viscosity::Species { nu, share } => Some((nu.f64(), share.f64(), self.eps.f64())),
+            Viscosity::Species { nu, share } => Some((nu, share, self.eps)),
             _ => None,
         };
         let all_pairs_viscosity = match self.viscosity {
-            Viscosity::AllPairs { eta_sum } => Some((eta_sum.f64(), self.eps.f64())),
+            Viscosity::AllPairs { eta_sum } => Some((eta_sum, self.eps)),
             _ => None,
         };
         let ghost_n = self.ghost_n;
@@ -483,27 +492,17 @@ impl<T: Real> Forces<'_, T> {
         let terms = lanes::NormalTerms {
             species_viscosity,
             all_pairs_viscosity,
-            transport: self.transport.map(|p_t| p_t.f64()),
-            spin: self.rotational.map(|(_, spin)| spin.f64()),
-            share: shares.map(|s| move |j: usize| (s[j].share_x.f64(), s[j].share_y.f64())),
-            ghost_n: |j: usize| (ghost_n[j].0.f64(), ghost_n[j].1.f64()),
+            transport: self.transport,
+            spin: self.rotational.map(|(_, spin)| spin),
+            share: shares.map(|s| move |j: usize| (s[j].share_x, s[j].share_y)),
+            ghost_n: |j: usize| ghost_n[j],
         };
-        #[cfg(target_arch = "x86_64")]
         // SAFETY: AVX2 is present (lanes_serve, asserted by the caller)
         let s = unsafe {
-            lanes::normal_force4(
-                &lanes::geo(v),
-                input,
-                &terms,
-                lanes::f64s(&p.mass),
-                sigma.f64(),
-                il,
-            )
+            lanes::normal_force4::<T::Lane, _, _>(&lanes::geo(v), input, &terms, &p.mass, sigma, il)
         };
-        #[cfg(not(target_arch = "x86_64"))]
-        let s: [[f64; 4]; 10] = unreachable!("no lanes on this target");
-        std::array::from_fn(|l| {
-            let t = |a: usize| T::c(s[a][l]);
+        for (l, o) in out.iter_mut().enumerate() {
+            let t = |a: usize| s[a].as_ref()[l];
             let sums = Sums {
                 fx: t(0),
                 fy: t(1),
@@ -517,11 +516,12 @@ impl<T: Real> Forces<'_, T> {
                 tby: t(9),
                 ..Sums::default()
             };
-            if self.friction.is_some() {
-                self.finish::<true>(v, il[l], sums)
+            let i = il.as_ref()[l];
+            *o = if self.friction.is_some() {
+                self.finish::<true>(v, i, sums)
             } else {
-                self.finish::<false>(v, il[l], sums)
-            }
-        })
+                self.finish::<false>(v, i, sums)
+            };
+        }
     }
 }

@@ -110,50 +110,63 @@ impl<T: Real> Pressure<'_, T> {
 }
 
 impl<T: Real> Pressure<'_, T> {
-    /// The gathers of particles i0..i0 + 4 in SIMD lanes, equal to [`Gather::gather`] of each
-    /// bit for bit; `kind32` holds the kinds as i32; `cache`, when pass 1 kept it, the group's
-    /// kernel values ([`lanes::WCache`]). Only where [`lanes::available`].
-    pub fn gather4(
+    /// The gathers of particles i0..i0 + N in SIMD lanes (N = [`lanes::width`], the length of
+    /// `out`), equal to [`Gather::gather`] of each bit for bit; `kind32` holds the kinds as i32;
+    /// `cache`, when pass 1 kept it, the group's kernel values ([`lanes::WCache`]). Only where
+    /// [`lanes::available`].
+    pub fn gather_lanes(
         &self,
         v: &View<'_, T>,
         kind32: &[i32],
         i0: usize,
-        cache: Option<&lanes::WCache>,
-    ) -> [PressureOut<T>; 4] {
+        cache: Option<&lanes::WCache<T>>,
+        out: &mut [PressureOut<T>],
+    ) {
         let p = v.p;
-        let selfterm: [(T, T); 4] = std::array::from_fn(|l| {
-            pressure_interpolant_term(self.p_tait[i0 + l], p.vol[i0 + l], self.w0)
-        });
+        let n = lanes::width::<T>();
+        assert_eq!(out.len(), n);
+        let zero = [T::zero(); 8];
+        let (mut num, mut den, mut sx, mut sy, mut sw) = (zero, zero, zero, zero, zero);
         #[cfg(target_arch = "x86_64")]
-        let s = {
+        {
+            use lanes::Lane;
             assert!(lanes::available::<T>());
             let (inv_h, sigma) = v.kernel.constants();
             let input = lanes::InterpolantInput {
                 kind: kind32,
-                p_tait: lanes::f64s(self.p_tait),
-                vol: lanes::f64s(&p.vol),
-                vx: lanes::f64s(&p.vx),
-                vy: lanes::f64s(&p.vy),
-                inv_h: inv_h.f64(),
-                sigma: sigma.f64(),
+                p_tait: self.p_tait,
+                vol: &p.vol,
+                vx: &p.vx,
+                vy: &p.vy,
+                inv_h,
+                sigma,
                 interpolate: self.interpolate,
                 friction: self.friction.map(|(_, walls)| walls),
             };
-            let (num0, den0) = (selfterm.map(|t| t.0.f64()), selfterm.map(|t| t.1.f64()));
+            let selfterm =
+                |l: usize| pressure_interpolant_term(self.p_tait[i0 + l], p.vol[i0 + l], self.w0);
+            let num0 = T::Lane::arr(|l| selfterm(l).0);
+            let den0 = T::Lane::arr(|l| selfterm(l).1);
             // SAFETY: AVX2 is present (asserted above)
-            unsafe { lanes::interpolant4(&lanes::geo(v), &input, i0, num0, den0, cache) }
-        };
+            let s = unsafe {
+                lanes::interpolant4::<T::Lane>(&lanes::geo(v), &input, i0, num0, den0, cache)
+            };
+            num[..n].copy_from_slice(s.num.as_ref());
+            den[..n].copy_from_slice(s.den.as_ref());
+            sx[..n].copy_from_slice(s.sx.as_ref());
+            sy[..n].copy_from_slice(s.sy.as_ref());
+            sw[..n].copy_from_slice(s.sw.as_ref());
+        }
         #[cfg(not(target_arch = "x86_64"))]
-        let s: lanes::InterpolantSums = unreachable!("no lanes on this target");
-        std::array::from_fn(|l| {
+        unreachable!("no lanes on this target");
+        for (l, o) in out.iter_mut().enumerate() {
             let i = i0 + l;
-            if !self.gathers(p.kind[i]) {
-                return PressureOut::default();
-            }
-            let t = |a: [f64; 4]| T::c(a[l]);
-            let sums = (t(s.sx), t(s.sy), t(s.sw));
-            let friction = p.kind[i] == Kind::Superfluid;
-            self.close(v, i, friction, t(s.num), t(s.den), sums)
-        })
+            *o = if self.gathers(p.kind[i]) {
+                let friction = p.kind[i] == Kind::Superfluid;
+                self.close(v, i, friction, num[l], den[l], (sx[l], sy[l], sw[l]))
+            } else {
+                PressureOut::default()
+            };
+        }
     }
 }
