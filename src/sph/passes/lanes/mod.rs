@@ -888,3 +888,79 @@ unsafe fn normal_force4_terms<
     }
     acc.map(|a| a.get())
 }
+
+/// Pass 3's sums of the lane wall particles (see `passes::walls`): over their fluid neighbours
+/// Σ W, Σ vⱼ W, Σ pⱼ W and Σ ρⱼ (rᵢ − rⱼ) W, and with `normal` over their normal neighbours Σ W
+/// and Σ vⱼ W, each in the scalar pass's order.
+#[cfg(target_arch = "x86_64")]
+pub struct WallLaneSums<L: Lane> {
+    /// (w, vx, vy, p, rx, ry) of `walls_adami2012::WallSums`.
+    pub fluid: [L::A<L::E>; 6],
+    /// (w, vx, vy) over the normal neighbours.
+    pub normal: [L::A<L::E>; 3],
+}
+
+/// What pass 3 reads besides the geometry.
+pub struct WallInput<'a, E> {
+    pub kind: &'a [i32],
+    pub vx: &'a [E],
+    pub vy: &'a [E],
+    pub p: &'a [E],
+    pub rho: &'a [E],
+    pub inv_h: E,
+    pub sigma: E,
+    /// Whether the normal fluid's own sums are wanted.
+    pub normal: bool,
+}
+
+encodings! {
+    /// Pass 3's sums of the wall particles `il` in lanes.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2 ([`available`]).
+    pub unsafe fn walls4<L> [L: Lane](g: &Geo<L::E>, d: &WallInput<L::E>, il: L::A<usize>) -> WallLaneSums<L> => walls4_body
+}
+
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn walls4_body<L: Lane>(
+    g: &Geo<L::E>,
+    d: &WallInput<L::E>,
+    il: L::A<usize>,
+) -> WallLaneSums<L> {
+    g.check(
+        &[d.kind.len(), d.vx.len(), d.vy.len(), d.p.len(), d.rho.len()],
+        il.as_ref(),
+    );
+    let walk = Walk::<L>::new(g, il);
+    let zero = cst::<L>(0.0);
+    let (wall, normal) = (L::k_splat(2), L::k_splat(0));
+    let mut a = [zero; 6];
+    let mut n = [zero; 3];
+    for k in 0..walk.len() {
+        let s = walk.step(k);
+        let kj = L::k_load(d.kind, &s.j);
+        // W of the fluid neighbours in the lists, +0 elsewhere (a term of +0 or −0 leaves a sum
+        // as it is)
+        let fluid = L::widen(L::k_andnot(L::k_eq(kj, wall), s.valid));
+        let w = w(s.r, d.inv_h, d.sigma).and(fluid);
+        let (vxj, vyj) = (L::load(d.vx, &s.j), L::load(d.vy, &s.j));
+        let rho_j = L::load(d.rho, &s.j);
+        a[0] = a[0] + w;
+        a[1] = a[1] + vxj * w;
+        a[2] = a[2] + vyj * w;
+        a[3] = a[3] + L::load(d.p, &s.j) * w;
+        a[4] = a[4] + rho_j * s.dx * w;
+        a[5] = a[5] + rho_j * s.dy * w;
+        if d.normal {
+            let wn = w.and(L::widen(L::k_eq(kj, normal)));
+            n[0] = n[0] + wn;
+            n[1] = n[1] + vxj * wn;
+            n[2] = n[2] + vyj * wn;
+        }
+    }
+    WallLaneSums {
+        fluid: a.map(|v| v.get()),
+        normal: n.map(|v| v.get()),
+    }
+}
