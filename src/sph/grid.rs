@@ -155,7 +155,7 @@ impl<T: Real> Visits<T> {
     /// Writes every visited j ≠ i within `reach2` of (xi, yi) into `out`, in the visits' order,
     /// and returns how many there are. Only the first `out.len() − 9` are exact: the last slots
     /// take the writes beyond them, so a count above that means `out` was too short. `wide` scans
-    /// eight visits at a time in AVX-512 (f64, no periodic axis; [`wide_scan`]), with the same
+    /// eight visits at a time in AVX-512 (f64 or f32, no periodic axis; [`wide_scan`]), with the same
     /// tests, so the same list.
     #[inline(always)]
     fn scan<const PX: bool, const PY: bool>(
@@ -173,6 +173,20 @@ impl<T: Real> Visits<T> {
                 // SAFETY: `wide` only where the CPU has AVX-512F and VL (`wide_scan`)
                 return unsafe {
                     scan_wide((&self.j, xs, ys), c, reach2.f64(), i as u32, &mut self.out)
+                };
+            }
+            if let (Some(xs), Some(ys)) = (T::as_f32s(&self.x), T::as_f32s(&self.y)) {
+                // exact: T is f32
+                let c = (xi.f64() as f32, yi.f64() as f32);
+                // SAFETY: as above
+                return unsafe {
+                    scan_wide(
+                        (&self.j, xs, ys),
+                        c,
+                        reach2.f64() as f32,
+                        i as u32,
+                        &mut self.out,
+                    )
                 };
             }
         }
@@ -193,14 +207,47 @@ impl<T: Real> Visits<T> {
     }
 }
 
-/// [`Visits::scan`] eight visits at a time: the same separations and the same test (r² < reach²,
-/// j ≠ i), the candidates kept in the visits' order (a compress of the indices).
+/// Eight coordinates of visits at a time, for [`scan_wide`]: the mask of r² < reach², each r²
+/// as the scalar scan computes it.
+#[cfg(target_arch = "x86_64")]
+trait Wide: Copy {
+    /// Visits s..s + 8 of `xs`, `ys` (in bounds, checked by the caller) against (xi, yi).
+    unsafe fn near8(xs: &[Self], ys: &[Self], s: usize, c: (Self, Self), reach2: Self) -> u8;
+}
+
+// `#[inline(always)]` without `#[target_feature]`: inlined into `scan_wide`, which has AVX-512
+#[cfg(target_arch = "x86_64")]
+impl Wide for f64 {
+    #[inline(always)]
+    unsafe fn near8(xs: &[f64], ys: &[f64], s: usize, (xi, yi): (f64, f64), reach2: f64) -> u8 {
+        use std::arch::x86_64::*;
+        let dx = _mm512_sub_pd(_mm512_set1_pd(xi), _mm512_loadu_pd(xs.as_ptr().add(s)));
+        let dy = _mm512_sub_pd(_mm512_set1_pd(yi), _mm512_loadu_pd(ys.as_ptr().add(s)));
+        let r2 = _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy));
+        _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, _mm512_set1_pd(reach2))
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Wide for f32 {
+    #[inline(always)]
+    unsafe fn near8(xs: &[f32], ys: &[f32], s: usize, (xi, yi): (f32, f32), reach2: f32) -> u8 {
+        use std::arch::x86_64::*;
+        let dx = _mm256_sub_ps(_mm256_set1_ps(xi), _mm256_loadu_ps(xs.as_ptr().add(s)));
+        let dy = _mm256_sub_ps(_mm256_set1_ps(yi), _mm256_loadu_ps(ys.as_ptr().add(s)));
+        let r2 = _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy));
+        _mm256_cmp_ps_mask::<_CMP_LT_OQ>(r2, _mm256_set1_ps(reach2))
+    }
+}
+
+/// [`Visits::scan`] eight visits at a time (f64 or f32): the same separations and the same test
+/// (r² < reach², j ≠ i), the candidates kept in the visits' order (a compress of the indices).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,popcnt")]
-unsafe fn scan_wide(
-    (js, xs, ys): (&[u32], &[f64], &[f64]),
-    (xi, yi): (f64, f64),
-    reach2: f64,
+unsafe fn scan_wide<W: Wide>(
+    (js, xs, ys): (&[u32], &[W], &[W]),
+    c: (W, W),
+    reach2: W,
     i: u32,
     out: &mut [u32],
 ) -> usize {
@@ -208,8 +255,6 @@ unsafe fn scan_wide(
     let n = js.len();
     assert!(xs.len() == n && ys.len() == n && out.len() >= 9);
     let last = out.len() - 1;
-    let (vxi, vyi) = (_mm512_set1_pd(xi), _mm512_set1_pd(yi));
-    let vr2 = _mm512_set1_pd(reach2);
     let vi = _mm256_set1_epi32(i as i32);
     assert!(
         n.is_multiple_of(8),
@@ -217,13 +262,8 @@ unsafe fn scan_wide(
     );
     let mut k = 0;
     for s in (0..n).step_by(8) {
-        let x = _mm512_loadu_pd(xs.as_ptr().add(s));
-        let y = _mm512_loadu_pd(ys.as_ptr().add(s));
         let j = _mm256_loadu_si256(js.as_ptr().add(s) as *const __m256i);
-        let dx = _mm512_sub_pd(vxi, x);
-        let dy = _mm512_sub_pd(vyi, y);
-        let r2 = _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy));
-        let m = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, vr2) & !_mm256_cmpeq_epi32_mask(j, vi);
+        let m = W::near8(xs, ys, s, c, reach2) & !_mm256_cmpeq_epi32_mask(j, vi);
         let kept = _mm256_maskz_compress_epi32(m, j);
         if k + 8 <= last {
             // eight slots written, the first popcount(m) kept
@@ -595,29 +635,35 @@ mod tests {
 
     /// The build's two scans of a cell (eight at a time where the CPU has AVX-512, one at a
     /// time) give the same lists, including the candidates in the skin, in the same order; with
-    /// particles that left their cells since the numbering, as between re-sorts.
+    /// particles that left their cells since the numbering, as between re-sorts; in f64 and f32.
     #[test]
     fn wide_and_scalar_scans_give_the_same_lists() {
+        wide_and_scalar_lists::<f64>();
+        wide_and_scalar_lists::<f32>();
+    }
+
+    fn wide_and_scalar_lists<T: Real>() {
         let domain = unit_box();
         let h = 0.02;
-        let skin = 0.3 * h;
-        let kernel = CubicSpline::<f64>::new(h);
-        let grid = Grid::new(domain, 2.0 * h + skin);
+        let skin = T::c(0.3 * h);
+        let kernel = CubicSpline::<T>::new(h);
+        let grid = Grid::new(domain, 2.0 * h + 0.3 * h);
         let mut rng = crate::sph::rng::SplitMix64::new(4242);
         let mut rnd = || rng.next_f64();
         let n = 3000;
         let (x, y): (Vec<f64>, Vec<f64>) = (0..n).map(|_| (rnd(), rnd())).unzip();
-        let mut nb = Neighbours::default();
+        let mut nb = Neighbours::<T>::default();
+        let t = |a: &[f64]| -> Vec<T> { a.iter().map(|&v| T::c(v)).collect() };
         // number the particles in cell order, then move them (some change cells)
-        nb.bin(&grid, &x, &y);
+        nb.bin(&grid, &t(&x), &t(&y));
         let order = nb.sorted.clone();
-        let moved = |a: &[f64], s: f64| -> Vec<f64> {
+        let moved = |a: &[f64], s: f64| -> Vec<T> {
             let mut k = 0.0;
             order
                 .iter()
                 .map(|&i| {
                     k += 1.0;
-                    (a[i as usize] + s * (k * 0.618_034f64).fract() * h).clamp(0.0, 0.999_999)
+                    T::c((a[i as usize] + s * (k * 0.618_034f64).fract() * h).clamp(0.0, 0.999_999))
                 })
                 .collect()
         };
@@ -634,7 +680,7 @@ mod tests {
             assert!(rows.iter().all(|r| r.windows(2).all(|w| w[0] < w[1])));
             lists.push(rows);
         }
-        assert_eq!(lists[0], lists[1]);
+        assert_eq!(lists[0], lists[1], "{}", T::NAME);
         assert!(lists[0].iter().map(Vec::len).sum::<usize>() > 15 * n);
     }
 

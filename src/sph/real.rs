@@ -24,6 +24,8 @@ pub trait Real:
     fn get_le(b: &[u8]) -> Self;
     /// The slice as f64s, when this is f64 (for the list build's wide scan).
     fn as_f64s(s: &[Self]) -> Option<&[f64]>;
+    /// The slice as f32s, when this is f32 (for the list build's wide scan).
+    fn as_f32s(s: &[Self]) -> Option<&[f32]>;
     /// The passes' SIMD lanes of this precision (`passes::lanes`).
     #[cfg(target_arch = "x86_64")]
     type Lane: crate::sph::passes::lanes::Lane<E = Self>;
@@ -56,6 +58,9 @@ impl Real for f64 {
     fn as_f64s(s: &[Self]) -> Option<&[f64]> {
         Some(s)
     }
+    fn as_f32s(_: &[Self]) -> Option<&[f32]> {
+        None
+    }
 }
 
 impl Real for f32 {
@@ -84,5 +89,8 @@ impl Real for f32 {
     type Lane = crate::sph::passes::lanes::vector::F32x8;
     fn as_f64s(_: &[Self]) -> Option<&[f64]> {
         None
+    }
+    fn as_f32s(s: &[Self]) -> Option<&[f32]> {
+        Some(s)
     }
 }
