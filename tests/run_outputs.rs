@@ -89,9 +89,13 @@ fn sweep_tabulates_cost_and_error() {
     }
 }
 
-/// A short, coarse cavity (20×20, Re = 100, to t = 6 s) is already near Ghia et al. (1982): RMS
-/// centreline errors below 0.022 (measured 0.0152 for u and 0.0170 for v). Twice the viscosity
-/// gives 0.029 and 0.040, half of it 0.041 and 0.022, so a broken viscosity or wall fails here.
+/// A short, coarse cavity (20×20, Re = 100, to t = 6 s, the shipped scene's precision) is already
+/// near Ghia et al. (1982): the RMS centreline errors averaged over the rows of the last 3 s
+/// (validation.json's u/v_rms_mean) below 0.0245 and 0.033. Measured u 0.019–0.023 and v
+/// 0.025–0.028 in f32 and in f64 at four time-step safety factors (1, 0.995, 0.99, 0.98); twice
+/// the viscosity gives u 0.026–0.027, half of it u 0.041 and v 0.039, so a broken viscosity or wall
+/// fails here. The final state's own figure scatters too much for this (u 0.010–0.026 over the
+/// same runs).
 #[test]
 fn short_cavity_is_near_ghia() {
     let dir = tempfile::tempdir().unwrap();
@@ -102,9 +106,12 @@ fn short_cavity_is_near_ghia() {
         &["--set", "cavity.resolution=20", "--until", "6", "--quiet"],
     ));
     let v = json(run.join("validation.json"));
-    let (u, w) = (v["u_rms"].as_f64().unwrap(), v["v_rms"].as_f64().unwrap());
+    let (u, w) = (
+        v["u_rms_mean"].as_f64().unwrap(),
+        v["v_rms_mean"].as_f64().unwrap(),
+    );
     assert!(
-        u < 0.022 && w < 0.022,
-        "RMS error against Ghia: u {u}, v {w}"
+        u < 0.0245 && w < 0.033,
+        "RMS error against Ghia over the last 3 s: u {u}, v {w}"
     );
 }

@@ -264,6 +264,10 @@ pub struct CavitySection {
     pub steady_window: f64,
     /// Earliest time the run may stop as steady (s). Default 5.
     pub steady_min_time: f64,
+    /// validation.json's `u_rms_mean`/`v_rms_mean` average the metrics rows' errors over the
+    /// run's last `error_window` seconds (s): the error of one state scatters by about ±30 %
+    /// from row to row once steady (BENCHMARKS.md). Default 3.
+    pub error_window: f64,
 }
 
 impl Default for CavitySection {
@@ -276,6 +280,7 @@ impl Default for CavitySection {
             steady_tolerance: 1e-3,
             steady_window: 1.0,
             steady_min_time: 5.0,
+            error_window: 3.0,
         }
     }
 }
@@ -577,6 +582,11 @@ impl Scene {
             steady_min_time: r.f64(
                 "cavity.steady_min_time",
                 d.steady_min_time,
+                Range::closed(0.0, 1e9, "s"),
+            )?,
+            error_window: r.f64(
+                "cavity.error_window",
+                d.error_window,
                 Range::closed(0.0, 1e9, "s"),
             )?,
         };

@@ -16,6 +16,57 @@ use crate::sph::state::Snapshot;
 /// `[scene] kind = "cavity"`.
 pub struct Cavity;
 
+/// The cavity's metrics.csv columns: the RMS errors against Ghia of that row's state (NaN at a
+/// Reynolds number without reference data), so that the error's drift and scatter in time are
+/// on record beside the final state's figure of validation.json.
+const COLUMNS: &[&str] = &["u_rms_error", "v_rms_error"];
+
+/// The mean and standard deviation of the rows' errors (columns `u_rms_error`, `v_rms_error` of
+/// the run's metrics.csv, the durable record of every row, resumed runs included) over the rows
+/// at t ≥ `from`, and how many rows; None without such rows or with NaN errors (no reference).
+fn window_means(metrics: &str, from: f64) -> Option<([(f64, f64); 2], usize)> {
+    let mut lines = metrics.lines();
+    let head: Vec<&str> = lines.next()?.split(',').collect();
+    let col = |name: &str| head.iter().position(|c| *c == name);
+    let (t, u, v) = (col("time")?, col("u_rms_error")?, col("v_rms_error")?);
+    let mut xs: [Vec<f64>; 2] = [vec![], vec![]];
+    for l in lines {
+        let f: Vec<f64> = l
+            .split(',')
+            .map(|x| x.parse().unwrap_or(f64::NAN))
+            .collect();
+        if f.len() == head.len() && f[t] >= from {
+            xs[0].push(f[u]);
+            xs[1].push(f[v]);
+        }
+    }
+    let n = xs[0].len();
+    if n == 0 || xs.iter().flatten().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let stats = |a: &[f64]| {
+        let m = a.iter().sum::<f64>() / n as f64;
+        (
+            m,
+            (a.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / n as f64).sqrt(),
+        )
+    };
+    Some(([stats(&xs[0]), stats(&xs[1])], n))
+}
+
+/// The state's centreline velocities at Ghia's reference points.
+fn at_reference(scene: &Scene, s: &Snapshot) -> Vec<(ghia::GhiaPoint, ghia::Sample)> {
+    let c = &scene.cavity;
+    let h = scene.sph.h_over_dp * c.size / c.resolution as f64;
+    ghia::reference()
+        .into_iter()
+        .map(|g| {
+            let smp = ghia::sample_line(s, h, c.size, c.lid_speed, g.line, g.coord);
+            (g, smp)
+        })
+        .collect()
+}
+
 impl Validation for Cavity {
     fn resolution(&self, scene: &Scene) -> (&'static str, u64) {
         ("cavity.resolution", scene.cavity.resolution)
@@ -23,6 +74,19 @@ impl Validation for Cavity {
 
     fn reference_speed(&self, scene: &Scene) -> f64 {
         scene.cavity.lid_speed
+    }
+
+    fn metrics_columns(&self) -> &'static [&'static str] {
+        COLUMNS
+    }
+
+    fn row_values(&self, scene: &Scene, s: &Snapshot, _step: u64) -> Vec<f64> {
+        let at_ref = at_reference(scene, s);
+        ["u_vertical_centreline", "v_horizontal_centreline"]
+            .map(|line| {
+                ghia::errors(&at_ref, scene.cavity.reynolds, line).map_or(f64::NAN, |e| e.rms)
+            })
+            .to_vec()
     }
 
     /// Steady once t ≥ steady_min_time and the kinetic energy changed by less than
@@ -55,16 +119,13 @@ impl Validation for Cavity {
         let c = &scene.cavity;
         let dp = c.size / c.resolution as f64;
         let h = scene.sph.h_over_dp * dp;
-        let reference = ghia::reference();
         let mut csv = String::from("line,coord,velocity,kind\n");
-        let mut at_ref = vec![];
-        for g in &reference {
-            let smp = ghia::sample_line(s, h, c.size, c.lid_speed, g.line, g.coord);
+        let at_ref = at_reference(scene, s);
+        for (_, smp) in &at_ref {
             csv.push_str(&format!(
                 "{},{:.4},{:.6},ghia\n",
                 smp.line, smp.coord, smp.velocity
             ));
-            at_ref.push((g.clone(), smp));
         }
         for line in ["u_vertical_centreline", "v_horizontal_centreline"] {
             for k in 0..=100 {
@@ -79,6 +140,10 @@ impl Validation for Cavity {
         write_atomic(&dir.join("centrelines.csv"), csv.as_bytes())?;
         let u = ghia::errors(&at_ref, c.reynolds, "u_vertical_centreline");
         let v = ghia::errors(&at_ref, c.reynolds, "v_horizontal_centreline");
+        let from = time - c.error_window;
+        let means = std::fs::read_to_string(dir.join("metrics.csv"))
+            .ok()
+            .and_then(|m| window_means(&m, from - 1e-9 * time.abs().max(1.0)));
         let val = json!({
             "benchmark": "lid-driven cavity, Ghia, Ghia & Shin (1982) J. Comput. Phys. 48:387",
             "reynolds": c.reynolds,
@@ -88,6 +153,16 @@ impl Validation for Cavity {
             "u_max": u.as_ref().map(|e| e.max),
             "v_rms": v.as_ref().map(|e| e.rms),
             "v_max": v.as_ref().map(|e| e.max),
+            "u_rms_mean": means.map(|m| m.0[0].0),
+            "u_rms_std": means.map(|m| m.0[0].1),
+            "v_rms_mean": means.map(|m| m.0[1].0),
+            "v_rms_std": means.map(|m| m.0[1].1),
+            "error_window": format!(
+                "u/v_rms_mean and _std: over the {} metrics rows at t >= {:.4} s (the last {} s)",
+                means.map_or(0, |m| m.1),
+                from,
+                c.error_window
+            ),
             "steady": steady_at.is_some(),
             "steady_time": steady_at,
             "steady_criterion": format!(
@@ -108,6 +183,19 @@ mod tests {
     fn scene() -> Scene {
         let text = "[scene]\nkind = \"cavity\"\n[cavity]\nsteady_tolerance = 0.01\nsteady_window = 1.0\nsteady_min_time = 2.0\n";
         Scene::parse("t.toml", text, &[]).unwrap()
+    }
+
+    #[test]
+    fn window_means_of_the_rows_errors() {
+        let csv =
+            "step,time,u_rms_error,v_rms_error\n0,0.0,0.5,0.4\n10,1.0,0.2,0.1\n20,2.0,0.4,0.3\n";
+        let ([(um, us), (vm, vs)], n) = window_means(csv, 1.0).unwrap();
+        assert_eq!(n, 2);
+        assert!((um - 0.3).abs() < 1e-12 && (us - 0.1).abs() < 1e-12);
+        assert!((vm - 0.2).abs() < 1e-12 && (vs - 0.1).abs() < 1e-12);
+        assert!(window_means(csv, 3.0).is_none());
+        let nan = "time,u_rms_error,v_rms_error\n1.0,NaN,NaN\n";
+        assert!(window_means(nan, 0.0).is_none());
     }
 
     #[test]
