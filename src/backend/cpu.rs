@@ -147,26 +147,26 @@ fn gather_lanes_into<T: Real, G: Gather<T>>(
     }
 }
 
-/// As [`gather_into`], with the particles of the kinds in `serve` N = [`lanes::width`] at a time
-/// in SIMD lanes (`lanes(kind, indices, outputs)`, the pass's lanes, equal to its gather bit for
-/// bit), taken kind by kind in ascending index within blocks of consecutive particles, and the
-/// others (and each block's last few of each kind) by the gather.
-fn gather_kinds_into<T: Real, G: Gather<T>>(
-    pass: &G,
+/// The force pass with the fluid particles that [`Forces::lanes_serve`] N = [`lanes::width`] at
+/// a time in SIMD lanes ([`Forces::gather_lanes`], equal to the gather bit for bit), taken kind
+/// by kind in ascending index within blocks of consecutive particles, and the others (and each
+/// block's last few of each kind) by the gather.
+fn forces_into<T: Real>(
+    pass: &Forces<'_, T>,
     v: &View<'_, T>,
-    serve: [bool; 3],
-    out: &mut Vec<G::Out>,
-    lanes: impl Fn(Kind, &[usize], &mut [G::Out]) + Sync,
+    kind32: &[i32],
+    out: &mut Vec<Accel<T>>,
 ) {
     let n = lanes::width::<T>();
     let block = task_grain(v.p.len()).next_multiple_of(n);
-    out.resize(v.p.len(), G::Out::default());
+    out.resize(v.p.len(), Accel::default());
     let kind = &v.p.kind;
+    let serve = [Kind::Normal, Kind::Superfluid, Kind::Wall].map(|k| pass.lanes_serve(k));
     share::for_each_chunk(out, block, |c, o| {
         let a = c * block;
         let mut group = [[0usize; 8]; 3];
         let mut g = [0usize; 3];
-        let mut res = [G::Out::default(); 8];
+        let mut res = [Accel::default(); 8];
         for l in 0..o.len() {
             let i = a + l;
             let k = kind[i];
@@ -175,7 +175,7 @@ fn gather_kinds_into<T: Real, G: Gather<T>>(
                 group[ku][g[ku]] = i;
                 g[ku] += 1;
                 if g[ku] == n {
-                    lanes(k, &group[ku][..n], &mut res[..n]);
+                    pass.gather_lanes(v, kind32, k, &group[ku][..n], &mut res[..n]);
                     for (&i, r) in group[ku][..n].iter().zip(&res) {
                         o[i - a] = *r;
                     }
@@ -185,7 +185,7 @@ fn gather_kinds_into<T: Real, G: Gather<T>>(
                 o[l] = if pass.gathers(k) {
                     pass.gather(v, i)
                 } else {
-                    G::Out::default()
+                    Accel::default()
                 };
             }
         }
@@ -463,14 +463,7 @@ impl<T: Real> CpuBackend<T> {
                 nb: &self.nb,
                 kernel,
             };
-            if lanes {
-                let kind32 = &b.kind32;
-                gather_kinds_into(&pass, &v, [false, false, true], &mut b.walls, |_, il, o| {
-                    pass.gather_lanes(&v, kind32, il, o)
-                });
-            } else {
-                gather_some_into(&pass, &v, &mut b.walls);
-            }
+            gather_some_into(&pass, &v, &mut b.walls);
             apply_walls(
                 &mut self.particles,
                 &b.walls,
@@ -510,12 +503,7 @@ impl<T: Real> CpuBackend<T> {
                     .iter()
                     .any(|&k| pass.lanes_serve(k))
             {
-                let serve =
-                    [Kind::Normal, Kind::Superfluid, Kind::Wall].map(|k| pass.lanes_serve(k));
-                let kind32 = &b.kind32;
-                gather_kinds_into(&pass, &v, serve, &mut b.accel, |k, il, o| {
-                    pass.gather_lanes(&v, kind32, k, il, o)
-                });
+                forces_into(&pass, &v, &b.kind32, &mut b.accel);
             } else {
                 gather_into(&pass, &v, &mut b.accel);
             }

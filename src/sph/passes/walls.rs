@@ -3,7 +3,7 @@
 //! the no-slip ghost velocity 2v_w − ṽ, and, for the normal fluid's own viscosity, a ghost velocity
 //! from the normal fluid alone.
 
-use super::{lanes, Gather, View};
+use super::{Gather, View};
 use crate::sph::real::Real;
 use crate::sph::state::Kind;
 use crate::sph::terms::tait::Tait;
@@ -55,16 +55,6 @@ impl<T: Real> Gather<T> for Walls<T> {
                 }
             }
         });
-        self.close(v, w, &s, &sn)
-    }
-}
-
-impl<T: Real> Walls<T> {
-    /// Wall particle w's ghost state from its sums over the fluid (`s`) and over the normal
-    /// fluid (`sn`, with `normal_ghost`).
-    #[inline(always)]
-    fn close(&self, v: &View<'_, T>, w: usize, s: &WallSums<T>, sn: &WallSums<T>) -> WallOut<T> {
-        let p = v.p;
         let (vwx, vwy, awx, awy) = (p.vx[w], p.vy[w], p.ax[w], p.ay[w]);
         let (pw, gx, gy) = s.adami_wall_state(vwx, vwy, awx, awy, self.eos.pb);
         let (gnx, gny) = if self.normal_ghost {
@@ -82,62 +72,5 @@ impl<T: Real> Walls<T> {
             gnx,
             gny,
         }
-    }
-
-    /// The gathers of the wall particles `il` (N = [`lanes::width`] of them, as many as `out`
-    /// holds) in SIMD lanes, equal to [`Gather::gather`] of each bit for bit; `kind32` holds the
-    /// kinds as i32. Only where [`lanes::available`].
-    pub fn gather_lanes(
-        &self,
-        v: &View<'_, T>,
-        kind32: &[i32],
-        il: &[usize],
-        out: &mut [WallOut<T>],
-    ) {
-        assert!(il.len() == lanes::width::<T>() && out.len() == il.len());
-        assert!(il.iter().all(|&i| v.p.kind[i] == Kind::Wall));
-        #[cfg(target_arch = "x86_64")]
-        {
-            use lanes::Lane;
-            assert!(lanes::available::<T>());
-            let p = v.p;
-            let (inv_h, sigma) = v.kernel.constants();
-            let input = lanes::WallInput {
-                kind: kind32,
-                vx: &p.vx,
-                vy: &p.vy,
-                p: &p.p,
-                rho: &p.rho,
-                inv_h,
-                sigma,
-                normal: self.normal_ghost,
-            };
-            let il = T::Lane::arr(|l| il[l]);
-            // SAFETY: AVX2 is present (asserted above)
-            let s = unsafe { lanes::walls4::<T::Lane>(&lanes::geo(v), &input, il) };
-            for (l, o) in out.iter_mut().enumerate() {
-                let (a, n) = (
-                    s.fluid.map(|a| a.as_ref()[l]),
-                    s.normal.map(|a| a.as_ref()[l]),
-                );
-                let sums = WallSums {
-                    w: a[0],
-                    vx: a[1],
-                    vy: a[2],
-                    p: a[3],
-                    rx: a[4],
-                    ry: a[5],
-                };
-                let normal = WallSums {
-                    w: n[0],
-                    vx: n[1],
-                    vy: n[2],
-                    ..WallSums::default()
-                };
-                *o = self.close(v, il.as_ref()[l], &sums, &normal);
-            }
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        unreachable!("no lanes on this target: {kind32:?} {out:?}");
     }
 }
