@@ -361,7 +361,7 @@ impl<T: Real> CpuBackend<T> {
         self.timers.time("neighbours", || {
             if !nb.refresh(&p.x, &p.y) {
                 nb.bin(grid, &p.x, &p.y);
-                nb.build_with_skin(grid, kernel, &p.x, &p.y, skin);
+                nb.build_rows(grid, kernel, &p.x, &p.y, skin, Some(&p.kind));
             }
         });
         let params = &self.params;

@@ -7,6 +7,7 @@ use rayon::prelude::*;
 use super::kernel::CubicSpline;
 use super::real::Real;
 use super::share::Parts;
+use super::state::Kind;
 
 /// The rectangle the particles live in, with optional periodicity per axis.
 #[derive(Clone, Copy, Debug)]
@@ -132,12 +133,23 @@ struct Visits<T> {
 }
 
 impl<T: Real> Visits<T> {
-    fn fill(&mut self, cells: &[usize], cell_start: &[u32], sorted: &[u32], x: &[T], y: &[T]) {
+    /// The visits of `cells`; with `fluid_only`, the fluid particles' alone.
+    fn fill(
+        &mut self,
+        cells: &[usize],
+        (cell_start, sorted): (&[u32], &[u32]),
+        x: &[T],
+        y: &[T],
+        fluid_only: Option<&[Kind]>,
+    ) {
         self.j.clear();
         self.x.clear();
         self.y.clear();
         for &key in cells {
             for &j in &sorted[cell_start[key] as usize..cell_start[key + 1] as usize] {
+                if fluid_only.is_some_and(|k| k[j as usize] == Kind::Wall) {
+                    continue;
+                }
                 self.j.push(j);
                 self.x.push(x[j as usize]);
                 self.y.push(y[j as usize]);
@@ -471,7 +483,26 @@ impl<T: Real> Neighbours<T> {
         y: &[T],
         skin: T,
     ) {
+        self.build_rows(grid, kernel, x, y, skin, None)
+    }
+
+    /// As [`Neighbours::build_with_skin`], and with `kind`, the rows of wall particles keep
+    /// their fluid candidates only. A wall particle's row is read by the wall pass alone, which sums
+    /// over fluid neighbours only and skips the others: the same sums from half the visits, and
+    /// the density and pressure lanes of a group of walls end their walk sooner. Every fluid row is
+    /// as without `kind`.
+    pub fn build_rows(
+        &mut self,
+        grid: &Grid,
+        kernel: &CubicSpline<T>,
+        x: &[T],
+        y: &[T],
+        skin: T,
+        kind: Option<&[Kind]>,
+    ) {
         let n = x.len();
+        assert!(kind.is_none_or(|k| k.len() == n));
+        let is_wall = |i: usize| kind.is_some_and(|k| k[i] == Kind::Wall);
         let reach = kernel.support() + skin;
         let reach2 = reach * reach;
         self.skin = skin;
@@ -506,35 +537,47 @@ impl<T: Real> Neighbours<T> {
             let max = occupied
                 .par_iter()
                 .with_min_len(grain)
-                .map_init(Visits::default, |v, &key| {
-                    let (cells, nc) = cells_around(grid, key, px, py);
-                    v.fill(&cells[..nc], cell_start, sorted, x, y);
-                    v.out.resize(stride + 9, 0);
-                    let mut max = 0;
-                    let range =
-                        cell_start[key as usize] as usize..cell_start[key as usize + 1] as usize;
-                    for &i in &sorted[range] {
-                        let i = i as usize;
-                        let c = (x[i], y[i]);
-                        // the periodic flags as constants: no test of them per visit
-                        let k = match (px, py) {
-                            (false, false) => v.scan::<false, false>(c, images, reach2, i, wide),
-                            (true, false) => v.scan::<true, false>(c, images, reach2, i, wide),
-                            (false, true) => v.scan::<false, true>(c, images, reach2, i, wide),
-                            (true, true) => v.scan::<true, true>(c, images, reach2, i, wide),
-                        };
-                        let kept = k.min(stride);
-                        sort_nearly_ascending(&mut v.out[..kept]);
-                        // SAFETY: particle i is in this cell alone, so no other task writes row i
-                        unsafe {
-                            rows.range(i * stride..i * stride + kept)
-                                .copy_from_slice(&v.out[..kept]);
-                            counts.range(i..i + 1)[0] = kept as u32;
+                .map_init(
+                    || (Visits::default(), Visits::default()),
+                    |(all, fluid), &key| {
+                        let (cells, nc) = cells_around(grid, key, px, py);
+                        let range = cell_start[key as usize] as usize
+                            ..cell_start[key as usize + 1] as usize;
+                        let cells = &cells[..nc];
+                        all.fill(cells, (cell_start, sorted), x, y, None);
+                        all.out.resize(stride + 9, 0);
+                        // the walls of this cell scan the fluid visits alone
+                        if sorted[range.clone()].iter().any(|&i| is_wall(i as usize)) {
+                            fluid.fill(cells, (cell_start, sorted), x, y, kind);
+                            fluid.out.resize(stride + 9, 0);
                         }
-                        max = max.max(k);
-                    }
-                    max
-                })
+                        let mut max = 0;
+                        for &i in &sorted[range] {
+                            let i = i as usize;
+                            let v = if is_wall(i) { &mut *fluid } else { &mut *all };
+                            let c = (x[i], y[i]);
+                            // the periodic flags as constants: no test of them per visit
+                            let k = match (px, py) {
+                                (false, false) => {
+                                    v.scan::<false, false>(c, images, reach2, i, wide)
+                                }
+                                (true, false) => v.scan::<true, false>(c, images, reach2, i, wide),
+                                (false, true) => v.scan::<false, true>(c, images, reach2, i, wide),
+                                (true, true) => v.scan::<true, true>(c, images, reach2, i, wide),
+                            };
+                            let kept = k.min(stride);
+                            sort_nearly_ascending(&mut v.out[..kept]);
+                            // SAFETY: particle i is in this cell alone, so no other task writes row i
+                            unsafe {
+                                rows.range(i * stride..i * stride + kept)
+                                    .copy_from_slice(&v.out[..kept]);
+                                counts.range(i..i + 1)[0] = kept as u32;
+                            }
+                            max = max.max(k);
+                        }
+                        max
+                    },
+                )
                 .max()
                 .unwrap_or(0);
             if max <= stride {
@@ -682,6 +725,50 @@ mod tests {
         }
         assert_eq!(lists[0], lists[1], "{}", T::NAME);
         assert!(lists[0].iter().map(Vec::len).sum::<usize>() > 15 * n);
+    }
+
+    /// With the kinds, a wall particle's row keeps its fluid candidates only, in the same order,
+    /// and every fluid particle's row is as without them.
+    #[test]
+    fn wall_rows_keep_their_fluid_candidates() {
+        let domain = unit_box();
+        let h = 0.02;
+        let skin = 0.3 * h;
+        let kernel = CubicSpline::<f64>::new(h);
+        let grid = Grid::new(domain, 2.0 * h + skin);
+        let mut rng = crate::sph::rng::SplitMix64::new(77);
+        let n = 2000;
+        let (x, y): (Vec<f64>, Vec<f64>) = (0..n).map(|_| (rng.next_f64(), rng.next_f64())).unzip();
+        // walls below y = 0.2
+        let kind: Vec<Kind> = y
+            .iter()
+            .map(|&y| if y < 0.2 { Kind::Wall } else { Kind::Normal })
+            .collect();
+        let rows = |kind: Option<&[Kind]>| {
+            let mut nb = Neighbours::<f64>::default();
+            nb.bin(&grid, &x, &y);
+            nb.build_rows(&grid, &kernel, &x, &y, skin, kind);
+            let (c, k, stride) = nb.raw();
+            (0..n)
+                .map(|i| c[i * stride..i * stride + k[i] as usize].to_vec())
+                .collect::<Vec<Vec<u32>>>()
+        };
+        let (all, kept) = (rows(None), rows(Some(&kind)));
+        let mut dropped = 0;
+        for i in 0..n {
+            if kind[i] == Kind::Wall {
+                let fluid: Vec<u32> = all[i]
+                    .iter()
+                    .copied()
+                    .filter(|&j| kind[j as usize] != Kind::Wall)
+                    .collect();
+                dropped += all[i].len() - fluid.len();
+                assert_eq!(kept[i], fluid, "wall {i}");
+            } else {
+                assert_eq!(kept[i], all[i], "fluid {i}");
+            }
+        }
+        assert!(dropped > 1000, "{dropped} wall candidates dropped");
     }
 
     /// The Verlet-skin lists the backend uses in production (skin 0.3h, refreshed from the
