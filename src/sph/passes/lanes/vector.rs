@@ -154,23 +154,95 @@ operators!(
     _mm256_set1_ps
 );
 
+/// The float methods of [`Lane`] that both vectors have in the same shape, from their
+/// intrinsics.
+macro_rules! float_methods {
+    ($t:ident, $e:ty, $set1:ident, $loadu:ident, $storeu:ident, $max:ident, $min:ident, $sqrt:ident, $and:ident, $blendv:ident, $cmp:ident, $movemask:ident) => {
+        #[inline(always)]
+        unsafe fn splat(x: $e) -> Self {
+            $t($set1(x))
+        }
+        #[inline(always)]
+        unsafe fn set(a: &[$e]) -> Self {
+            $t($loadu(a[..Self::N].as_ptr()))
+        }
+        #[inline(always)]
+        unsafe fn load_at(p: *const $e) -> Self {
+            $t($loadu(p))
+        }
+        #[inline(always)]
+        unsafe fn store_at(self, p: *mut $e) {
+            $storeu(p, self.0)
+        }
+        #[inline(always)]
+        unsafe fn get(self) -> Self::A<$e> {
+            let mut a = Self::A::<$e>::default();
+            $storeu(a.as_mut_ptr(), self.0);
+            a
+        }
+        #[inline(always)]
+        unsafe fn max(self, o: Self) -> Self {
+            $t($max(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn min(self, o: Self) -> Self {
+            $t($min(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn sqrt(self) -> Self {
+            $t($sqrt(self.0))
+        }
+        #[inline(always)]
+        unsafe fn and(self, m: Self) -> Self {
+            $t($and(m.0, self.0))
+        }
+        #[inline(always)]
+        unsafe fn blend(self, b: Self, m: Self) -> Self {
+            $t($blendv(self.0, b.0, m.0))
+        }
+        #[inline(always)]
+        unsafe fn lt(self, o: Self) -> Self {
+            $t($cmp::<_CMP_LT_OQ>(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn gt(self, o: Self) -> Self {
+            $t($cmp::<_CMP_GT_OQ>(self.0, o.0))
+        }
+        #[inline(always)]
+        unsafe fn any(self) -> bool {
+            $movemask(self.0) != 0
+        }
+        #[inline(always)]
+        unsafe fn bits(self) -> u32 {
+            $movemask(self.0) as u32
+        }
+    };
+}
+
 impl Lane for F64x4 {
     type E = f64;
     const N: usize = 4;
     type A<X: Copy + Default> = [X; 4];
     type K = __m128i;
 
+    float_methods!(
+        F64x4,
+        f64,
+        _mm256_set1_pd,
+        _mm256_loadu_pd,
+        _mm256_storeu_pd,
+        _mm256_max_pd,
+        _mm256_min_pd,
+        _mm256_sqrt_pd,
+        _mm256_and_pd,
+        _mm256_blendv_pd,
+        _mm256_cmp_pd,
+        _mm256_movemask_pd
+    );
+
     #[inline(always)]
     fn arr<X: Copy + Default>(f: impl FnMut(usize) -> X) -> [X; 4] {
         std::array::from_fn(f)
-    }
-    #[inline(always)]
-    unsafe fn splat(x: f64) -> Self {
-        F64x4(_mm256_set1_pd(x))
-    }
-    #[inline(always)]
-    unsafe fn set(a: &[f64]) -> Self {
-        F64x4(_mm256_loadu_pd(a[..4].as_ptr()))
     }
     #[inline(always)]
     unsafe fn load(a: &[f64], j: &[usize; 4]) -> Self {
@@ -180,56 +252,6 @@ impl Lane for F64x4 {
             *a.get_unchecked(j[1]),
             *a.get_unchecked(j[0]),
         ))
-    }
-    #[inline(always)]
-    unsafe fn load_at(p: *const f64) -> Self {
-        F64x4(_mm256_loadu_pd(p))
-    }
-    #[inline(always)]
-    unsafe fn store_at(self, p: *mut f64) {
-        _mm256_storeu_pd(p, self.0)
-    }
-    #[inline(always)]
-    unsafe fn get(self) -> [f64; 4] {
-        let mut a = [0.0; 4];
-        _mm256_storeu_pd(a.as_mut_ptr(), self.0);
-        a
-    }
-    #[inline(always)]
-    unsafe fn max(self, o: Self) -> Self {
-        F64x4(_mm256_max_pd(self.0, o.0))
-    }
-    #[inline(always)]
-    unsafe fn min(self, o: Self) -> Self {
-        F64x4(_mm256_min_pd(self.0, o.0))
-    }
-    #[inline(always)]
-    unsafe fn sqrt(self) -> Self {
-        F64x4(_mm256_sqrt_pd(self.0))
-    }
-    #[inline(always)]
-    unsafe fn and(self, m: Self) -> Self {
-        F64x4(_mm256_and_pd(m.0, self.0))
-    }
-    #[inline(always)]
-    unsafe fn blend(self, b: Self, m: Self) -> Self {
-        F64x4(_mm256_blendv_pd(self.0, b.0, m.0))
-    }
-    #[inline(always)]
-    unsafe fn lt(self, o: Self) -> Self {
-        F64x4(_mm256_cmp_pd::<_CMP_LT_OQ>(self.0, o.0))
-    }
-    #[inline(always)]
-    unsafe fn gt(self, o: Self) -> Self {
-        F64x4(_mm256_cmp_pd::<_CMP_GT_OQ>(self.0, o.0))
-    }
-    #[inline(always)]
-    unsafe fn any(self) -> bool {
-        _mm256_movemask_pd(self.0) != 0
-    }
-    #[inline(always)]
-    unsafe fn bits(self) -> u32 {
-        _mm256_movemask_pd(self.0) as u32
     }
     #[inline(always)]
     unsafe fn k_load(a: &[i32], j: &[usize; 4]) -> __m128i {
@@ -280,17 +302,24 @@ impl Lane for F32x8 {
     type A<X: Copy + Default> = [X; 8];
     type K = __m256i;
 
+    float_methods!(
+        F32x8,
+        f32,
+        _mm256_set1_ps,
+        _mm256_loadu_ps,
+        _mm256_storeu_ps,
+        _mm256_max_ps,
+        _mm256_min_ps,
+        _mm256_sqrt_ps,
+        _mm256_and_ps,
+        _mm256_blendv_ps,
+        _mm256_cmp_ps,
+        _mm256_movemask_ps
+    );
+
     #[inline(always)]
     fn arr<X: Copy + Default>(f: impl FnMut(usize) -> X) -> [X; 8] {
         std::array::from_fn(f)
-    }
-    #[inline(always)]
-    unsafe fn splat(x: f32) -> Self {
-        F32x8(_mm256_set1_ps(x))
-    }
-    #[inline(always)]
-    unsafe fn set(a: &[f32]) -> Self {
-        F32x8(_mm256_loadu_ps(a[..8].as_ptr()))
     }
     #[inline(always)]
     unsafe fn load(a: &[f32], j: &[usize; 8]) -> Self {
@@ -304,56 +333,6 @@ impl Lane for F32x8 {
             *a.get_unchecked(j[1]),
             *a.get_unchecked(j[0]),
         ))
-    }
-    #[inline(always)]
-    unsafe fn load_at(p: *const f32) -> Self {
-        F32x8(_mm256_loadu_ps(p))
-    }
-    #[inline(always)]
-    unsafe fn store_at(self, p: *mut f32) {
-        _mm256_storeu_ps(p, self.0)
-    }
-    #[inline(always)]
-    unsafe fn get(self) -> [f32; 8] {
-        let mut a = [0.0; 8];
-        _mm256_storeu_ps(a.as_mut_ptr(), self.0);
-        a
-    }
-    #[inline(always)]
-    unsafe fn max(self, o: Self) -> Self {
-        F32x8(_mm256_max_ps(self.0, o.0))
-    }
-    #[inline(always)]
-    unsafe fn min(self, o: Self) -> Self {
-        F32x8(_mm256_min_ps(self.0, o.0))
-    }
-    #[inline(always)]
-    unsafe fn sqrt(self) -> Self {
-        F32x8(_mm256_sqrt_ps(self.0))
-    }
-    #[inline(always)]
-    unsafe fn and(self, m: Self) -> Self {
-        F32x8(_mm256_and_ps(m.0, self.0))
-    }
-    #[inline(always)]
-    unsafe fn blend(self, b: Self, m: Self) -> Self {
-        F32x8(_mm256_blendv_ps(self.0, b.0, m.0))
-    }
-    #[inline(always)]
-    unsafe fn lt(self, o: Self) -> Self {
-        F32x8(_mm256_cmp_ps::<_CMP_LT_OQ>(self.0, o.0))
-    }
-    #[inline(always)]
-    unsafe fn gt(self, o: Self) -> Self {
-        F32x8(_mm256_cmp_ps::<_CMP_GT_OQ>(self.0, o.0))
-    }
-    #[inline(always)]
-    unsafe fn any(self) -> bool {
-        _mm256_movemask_ps(self.0) != 0
-    }
-    #[inline(always)]
-    unsafe fn bits(self) -> u32 {
-        _mm256_movemask_ps(self.0) as u32
     }
     #[inline(always)]
     unsafe fn k_load(a: &[i32], j: &[usize; 8]) -> __m256i {
