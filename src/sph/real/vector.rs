@@ -4,7 +4,7 @@
 //! once over [`Lane`] gives each precision's scalar sums bit for bit.
 //!
 //! The operators and methods are `#[inline(always)]` without `#[target_feature]`: they run
-//! inlined into the kernels, which are compiled with AVX2 enabled (`super::encodings!`), and are
+//! inlined into the kernels of `sph::passes::lanes`, which are compiled with AVX2 enabled, and are
 //! called nowhere else.
 //!
 //! Safety, for every `unsafe` method of [`Lane`]: the CPU has AVX2, and the indices and pointers
@@ -14,7 +14,7 @@
 use std::arch::x86_64::*;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
-use crate::sph::real::Real;
+use super::Real;
 
 /// A vector of [`Lane::N`] lanes of [`Lane::E`], with lanes of i32 ([`Lane::K`]) beside it for
 /// kinds, counts and masks. A float mask has every bit of a lane set (true) or none (false).

@@ -1,6 +1,6 @@
 //! The passes' pair sums for a group of particles at a time in SIMD lanes, one particle per lane:
 //! four in f64, eight in f32, in one AVX2 register (x86-64 with AVX2; see [`available`] and
-//! [`vector`]). Each lane is one particle i and walks i's own candidate list in ascending
+//! `sph::real::vector`). Each lane is one particle i and walks i's own candidate list in ascending
 //! order, with the scalar pass's operations in the scalar pass's order (no fused multiply-add, no
 //! reassociation), so every lane's sums equal the scalar pass's bit for bit in either precision:
 //! the state hash, a resumed run and a run over MPI ranks do not depend on whether the lanes ran
@@ -12,10 +12,7 @@
 //! built.
 
 #[cfg(target_arch = "x86_64")]
-pub mod vector;
-
-#[cfg(target_arch = "x86_64")]
-pub use vector::Lane;
+pub use crate::sph::real::vector::Lane;
 
 use super::View;
 use crate::sph::real::Real;

@@ -1,8 +1,12 @@
-//! The floating-point type a solver runs in (`--precision f32|f64`).
+//! The floating-point type a solver runs in (`--precision f32|f64`), and its SIMD vectors
+//! ([`vector`], for the passes' lanes).
 
 use std::fmt::Debug;
 use std::iter::Sum;
 use std::ops::{AddAssign, SubAssign};
+
+#[cfg(target_arch = "x86_64")]
+pub mod vector;
 
 /// A floating-point scalar the CPU solver is generic over.
 pub trait Real:
@@ -28,7 +32,7 @@ pub trait Real:
     fn as_f32s(s: &[Self]) -> Option<&[f32]>;
     /// The passes' SIMD lanes of this precision (`passes::lanes`).
     #[cfg(target_arch = "x86_64")]
-    type Lane: crate::sph::passes::lanes::Lane<E = Self>;
+    type Lane: vector::Lane<E = Self>;
 }
 
 impl Real for f64 {
@@ -54,7 +58,7 @@ impl Real for f64 {
         f64::from_le_bytes(a)
     }
     #[cfg(target_arch = "x86_64")]
-    type Lane = crate::sph::passes::lanes::vector::F64x4;
+    type Lane = vector::F64x4;
     fn as_f64s(s: &[Self]) -> Option<&[f64]> {
         Some(s)
     }
@@ -86,7 +90,7 @@ impl Real for f32 {
         f32::from_le_bytes(a)
     }
     #[cfg(target_arch = "x86_64")]
-    type Lane = crate::sph::passes::lanes::vector::F32x8;
+    type Lane = vector::F32x8;
     fn as_f64s(_: &[Self]) -> Option<&[f64]> {
         None
     }
