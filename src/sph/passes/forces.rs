@@ -399,7 +399,7 @@ impl<T: Real> Forces<'_, T> {
 }
 
 impl<T: Real> Forces<'_, T> {
-    /// Whether [`Forces::gather4`] serves particles of kind `kind` in this pass, where
+    /// Whether [`Forces::gather_lanes`] serves particles of kind `kind` in this pass, where
     /// [`lanes::available`]: the fluid kinds, in a scene without a temperature gradient or
     /// surface tension (and, for the superfluid, without the transport velocity).
     pub fn lanes_serve(&self, kind: Kind) -> bool {

@@ -40,7 +40,7 @@ pub fn width<T: Real>() -> usize {
 /// The lanes' encodings: 0 not chosen yet, 1 AVX2, 2 AVX-512VL.
 static ENCODING: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
 
-/// Whether the lanes run in their AVX-512VL encoding: the same four-lane kernels, the same
+/// Whether the lanes run in their AVX-512VL encoding: the same lane kernels, the same
 /// operations in the same order (so the same sums bit for bit), compiled with AVX-512F and VL
 /// enabled, which gives the compiler 32 vector registers instead of 16 (the force kernel
 /// spills less). Chosen once from the CPU, unless [`set_evex`] chose.
