@@ -28,6 +28,10 @@ use crate::vortex::{Dynamics, VortexState};
 struct Buffers<T> {
     density: Vec<DensityOut<T>>,
     p_tait: Vec<T>,
+    /// With the lanes: each particle's pⱼVⱼ (the Tait pressure) and Vⱼ for the pressure
+    /// interpolant's lanes, +0 for a wall (the interpolant sums over fluid neighbours).
+    pv: Vec<T>,
+    vf: Vec<T>,
     pressure: Vec<PressureOut<T>>,
     walls: Vec<WallOut<T>>,
     /// Ghost velocity of wall particles from the normal fluid only, for the normal fluid's
@@ -404,6 +408,7 @@ impl<T: Real> CpuBackend<T> {
                 &mut self.particles,
                 &b.density,
                 &mut b.p_tait,
+                lanes.then_some((&mut b.pv, &mut b.vf)),
                 params.collision,
             );
         });
@@ -440,7 +445,7 @@ impl<T: Real> CpuBackend<T> {
                     let n = lanes::width::<T>();
                     let group = |i0: usize, _: Option<&mut [T]>, o: &mut [PressureOut<T>]| {
                         let w = cache.map(|c| &c[i0 * stride..(i0 + n) * stride]);
-                        pass.gather_lanes(&v, kind32, i0, w, o)
+                        pass.gather_lanes(&v, kind32, (&b.pv, &b.vf), i0, w, o)
                     };
                     gather_lanes_into(&pass, &v, &mut b.pressure, None, group);
                 } else {
@@ -746,11 +751,32 @@ fn apply_density<T: Real>(
     p: &mut Particles<T>,
     out: &[DensityOut<T>],
     p_tait: &mut Vec<T>,
+    interpolant: Option<(&mut Vec<T>, &mut Vec<T>)>,
     collision: bool,
 ) {
-    p_tait.resize(out.len(), T::zero());
+    let n = out.len();
+    p_tait.resize(n, T::zero());
     let kind = &p.kind;
-    (
+    let apply = |(rho, vol, vx, vy, pt, o, k): (
+        &mut T,
+        &mut T,
+        &mut T,
+        &mut T,
+        &mut T,
+        &DensityOut<T>,
+        &Kind,
+    )| {
+        if collision {
+            *vx += o.dvx;
+            *vy += o.dvy;
+        }
+        if k.is_fluid() {
+            *rho = o.rho;
+            *vol = o.vol;
+            *pt = o.p_tait;
+        }
+    };
+    let zip = (
         p.rho.par_iter_mut(),
         p.vol.par_iter_mut(),
         p.vx.par_iter_mut(),
@@ -758,20 +784,30 @@ fn apply_density<T: Real>(
         p_tait.par_iter_mut(),
         out.par_iter(),
         kind.par_iter(),
-    )
-        .into_par_iter()
-        .with_min_len(task_grain(kind.len()))
-        .for_each(|(rho, vol, vx, vy, pt, o, k)| {
-            if collision {
-                *vx += o.dvx;
-                *vy += o.dvy;
-            }
-            if k.is_fluid() {
-                *rho = o.rho;
-                *vol = o.vol;
-                *pt = o.p_tait;
-            }
-        });
+    );
+    match interpolant {
+        Some((pv, vf)) => {
+            pv.resize(n, T::zero());
+            vf.resize(n, T::zero());
+            (zip.into_par_iter(), pv.par_iter_mut(), vf.par_iter_mut())
+                .into_par_iter()
+                .with_min_len(task_grain(n))
+                .for_each(|(a, pv, vf)| {
+                    let (o, k) = (a.5, *a.6);
+                    apply(a);
+                    // pⱼVⱼ formed as `pressure_interpolant_term` forms it
+                    (*pv, *vf) = if k.is_fluid() {
+                        (o.p_tait * o.vol, o.vol)
+                    } else {
+                        (T::zero(), T::zero())
+                    };
+                });
+        }
+        None => zip
+            .into_par_iter()
+            .with_min_len(task_grain(n))
+            .for_each(apply),
+    }
 }
 
 /// Stores pass 2's pressures of fluid particles.

@@ -368,8 +368,11 @@ pub struct InterpolantSums<L: Lane> {
 /// What pass 2 reads besides the geometry.
 pub struct InterpolantInput<'a, E> {
     pub kind: &'a [i32],
-    pub p_tait: &'a [E],
-    pub vol: &'a [E],
+    /// pⱼVⱼ (the Tait pressure, as `pressure_interpolant_term` forms it) and Vⱼ of a fluid
+    /// particle, +0 of a wall: the interpolant's terms over fluid neighbours without a test of
+    /// kinds.
+    pub pv: &'a [E],
+    pub vf: &'a [E],
     pub vx: &'a [E],
     pub vy: &'a [E],
     pub inv_h: E,
@@ -400,13 +403,7 @@ unsafe fn interpolant4_body<L: Lane>(
 ) -> InterpolantSums<L> {
     let il = L::arr(|l| i0 + l);
     g.check(
-        &[
-            d.kind.len(),
-            d.p_tait.len(),
-            d.vol.len(),
-            d.vx.len(),
-            d.vy.len(),
-        ],
+        &[d.kind.len(), d.pv.len(), d.vf.len(), d.vx.len(), d.vy.len()],
         il.as_ref(),
     );
     let walk = Walk::<L>::new(g, il);
@@ -436,22 +433,20 @@ unsafe fn interpolant4_body<L: Lane>(
                 )
             }
         };
-        let kj = L::k_load(d.kind, &s.j);
+        let vm = L::widen(s.valid);
         if d.interpolate {
-            let m = L::widen(L::k_andnot(L::k_eq(kj, wall), s.valid));
-            let vj = L::load(d.vol, &s.j);
-            let pj = L::load(d.p_tait, &s.j);
-            let a = pj * vj * w;
-            num = num + a.and(m);
-            den = den + (vj * w).and(m);
+            // a wall's terms are +0 (its pv and vf are), as the scalar pass leaves them out
+            let a = L::load(d.pv, &s.j) * w;
+            num = num + a.and(vm);
+            den = den + (L::load(d.vf, &s.j) * w).and(vm);
         }
         if let Some(walls) = d.friction {
+            let kj = L::k_load(d.kind, &s.j);
             let mut take = L::k_eq(kj, normal);
             if walls {
                 take = L::k_or(take, L::k_eq(kj, wall));
             }
             let wc = w.and(L::widen(take));
-            let vm = L::widen(s.valid);
             let ex = wc * (vxi - L::load(d.vx, &s.j));
             let ey = wc * (vyi - L::load(d.vy, &s.j));
             sx = sx + ex.and(vm);

@@ -112,12 +112,15 @@ impl<T: Real> Pressure<'_, T> {
 impl<T: Real> Pressure<'_, T> {
     /// The gathers of particles i0..i0 + N in SIMD lanes (N = [`lanes::width`], the length of
     /// `out`), equal to [`Gather::gather`] of each bit for bit; `kind32` holds the kinds as i32;
-    /// `cache`, when pass 1 kept it, the group's kernel values ([`lanes::WCache`]). Only where
+    /// `cache`, when pass 1 kept it, the group's kernel values ([`lanes::WCache`]); `fluid`,
+    /// each particle's (pⱼVⱼ, Vⱼ) from the Tait pressures, +0 for a wall. Only where
     /// [`lanes::available`].
+    #[allow(clippy::too_many_arguments)]
     pub fn gather_lanes(
         &self,
         v: &View<'_, T>,
         kind32: &[i32],
+        (pv, vf): (&[T], &[T]),
         i0: usize,
         cache: Option<&lanes::WCache<T>>,
         out: &mut [PressureOut<T>],
@@ -134,8 +137,8 @@ impl<T: Real> Pressure<'_, T> {
             let (inv_h, sigma) = v.kernel.constants();
             let input = lanes::InterpolantInput {
                 kind: kind32,
-                p_tait: self.p_tait,
-                vol: &p.vol,
+                pv,
+                vf,
                 vx: &p.vx,
                 vy: &p.vy,
                 inv_h,
