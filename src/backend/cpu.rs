@@ -746,7 +746,8 @@ pub(crate) fn kick_drift<T: Real>(p: &mut Particles<T>, dt: T, params: &SolverPa
 }
 
 /// Stores pass 1's density, volume and collision correction (collisions: every particle, walls
-/// with a zero correction) and keeps the Tait pressures for pass 2.
+/// with a zero correction) and keeps the Tait pressures for pass 2; with `interpolant`, also
+/// each particle's pⱼVⱼ and Vⱼ for the interpolant's lanes (+0 for walls).
 fn apply_density<T: Real>(
     p: &mut Particles<T>,
     out: &[DensityOut<T>],
