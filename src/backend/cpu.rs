@@ -28,8 +28,9 @@ use crate::vortex::{Dynamics, VortexState};
 struct Buffers<T> {
     density: Vec<DensityOut<T>>,
     p_tait: Vec<T>,
-    /// With the lanes: each particle's pⱼVⱼ (the Tait pressure) and Vⱼ for the pressure
-    /// interpolant's lanes, +0 for a wall (the interpolant sums over fluid neighbours).
+    /// With the lanes and the pressure interpolant: each particle's pⱼVⱼ (the Tait pressure) and
+    /// Vⱼ for the interpolant's lanes, +0 for a wall (the interpolant sums over fluid
+    /// neighbours).
     pv: Vec<T>,
     vf: Vec<T>,
     pressure: Vec<PressureOut<T>>,
@@ -408,7 +409,7 @@ impl<T: Real> CpuBackend<T> {
                 &mut self.particles,
                 &b.density,
                 &mut b.p_tait,
-                lanes.then_some((&mut b.pv, &mut b.vf)),
+                (lanes && params.shepard_pressure).then_some((&mut b.pv, &mut b.vf)),
                 params.collision,
             );
         });

@@ -5,6 +5,7 @@ pub mod checkpoint;
 pub mod frame_meta;
 pub mod lock;
 pub mod metrics;
+pub mod table;
 pub mod vtk;
 
 use std::fs::File;

@@ -10,6 +10,7 @@ use super::Validation;
 use crate::analysis::ghia;
 use crate::config::Scene;
 use crate::error::Result;
+use crate::output::table::Table;
 use crate::output::{write_atomic, write_json};
 use crate::sph::state::Snapshot;
 
@@ -24,22 +25,24 @@ const COLUMNS: &[&str] = &["u_rms_error", "v_rms_error"];
 /// The mean and standard deviation of the rows' errors (columns `u_rms_error`, `v_rms_error` of
 /// the run's metrics.csv, the durable record of every row, resumed runs included) over the rows
 /// at t ≥ `from`, and how many rows; None without such rows or with NaN errors (no reference).
-fn window_means(metrics: &str, from: f64) -> Option<([(f64, f64); 2], usize)> {
-    let mut lines = metrics.lines();
-    let head: Vec<&str> = lines.next()?.split(',').collect();
-    let col = |name: &str| head.iter().position(|c| *c == name);
-    let (t, u, v) = (col("time")?, col("u_rms_error")?, col("v_rms_error")?);
-    let mut xs: [Vec<f64>; 2] = [vec![], vec![]];
-    for l in lines {
-        let f: Vec<f64> = l
-            .split(',')
-            .map(|x| x.parse().unwrap_or(f64::NAN))
-            .collect();
-        if f.len() == head.len() && f[t] >= from {
-            xs[0].push(f[u]);
-            xs[1].push(f[v]);
-        }
+fn window_means(metrics: &Table, from: f64) -> Option<([(f64, f64); 2], usize)> {
+    if !["time", "u_rms_error", "v_rms_error"]
+        .iter()
+        .all(|c| metrics.has(c))
+    {
+        return None;
     }
+    let time = metrics.col("time");
+    let kept = |name: &str| -> Vec<f64> {
+        metrics
+            .col(name)
+            .into_iter()
+            .zip(&time)
+            .filter(|&(_, &t)| t >= from)
+            .map(|(x, _)| x)
+            .collect()
+    };
+    let xs = [kept("u_rms_error"), kept("v_rms_error")];
     let n = xs[0].len();
     if n == 0 || xs.iter().flatten().any(|x| !x.is_finite()) {
         return None;
@@ -141,8 +144,9 @@ impl Validation for Cavity {
         let u = ghia::errors(&at_ref, c.reynolds, "u_vertical_centreline");
         let v = ghia::errors(&at_ref, c.reynolds, "v_horizontal_centreline");
         let from = time - c.error_window;
-        let means = std::fs::read_to_string(dir.join("metrics.csv"))
+        let means = Table::read(&dir.join("metrics.csv"))
             .ok()
+            .flatten()
             .and_then(|m| window_means(&m, from - 1e-9 * time.abs().max(1.0)));
         let val = json!({
             "benchmark": "lid-driven cavity, Ghia, Ghia & Shin (1982) J. Comput. Phys. 48:387",
@@ -189,13 +193,14 @@ mod tests {
     fn window_means_of_the_rows_errors() {
         let csv =
             "step,time,u_rms_error,v_rms_error\n0,0.0,0.5,0.4\n10,1.0,0.2,0.1\n20,2.0,0.4,0.3\n";
-        let ([(um, us), (vm, vs)], n) = window_means(csv, 1.0).unwrap();
+        let table = |t: &str| Table::parse(t, std::path::Path::new("metrics.csv")).unwrap();
+        let ([(um, us), (vm, vs)], n) = window_means(&table(csv), 1.0).unwrap();
         assert_eq!(n, 2);
         assert!((um - 0.3).abs() < 1e-12 && (us - 0.1).abs() < 1e-12);
         assert!((vm - 0.2).abs() < 1e-12 && (vs - 0.1).abs() < 1e-12);
-        assert!(window_means(csv, 3.0).is_none());
+        assert!(window_means(&table(csv), 3.0).is_none());
         let nan = "time,u_rms_error,v_rms_error\n1.0,NaN,NaN\n";
-        assert!(window_means(nan, 0.0).is_none());
+        assert!(window_means(&table(nan), 0.0).is_none());
     }
 
     #[test]

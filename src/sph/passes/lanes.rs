@@ -370,7 +370,7 @@ pub struct InterpolantInput<'a, E> {
     pub kind: &'a [i32],
     /// pⱼVⱼ (the Tait pressure, as `pressure_interpolant_term` forms it) and Vⱼ of a fluid
     /// particle, +0 of a wall: the interpolant's terms over fluid neighbours without a test of
-    /// kinds.
+    /// kinds. Read only with `interpolate` (else they may be empty).
     pub pv: &'a [E],
     pub vf: &'a [E],
     pub vx: &'a [E],
@@ -402,8 +402,10 @@ unsafe fn interpolant4_body<L: Lane>(
     cache: Option<&WCache<L::E>>,
 ) -> InterpolantSums<L> {
     let il = L::arr(|l| i0 + l);
+    // pv and vf are read (and kept by the caller) only where the interpolant is on
+    let read = |a: &[L::E]| if d.interpolate { a.len() } else { usize::MAX };
     g.check(
-        &[d.kind.len(), d.pv.len(), d.vf.len(), d.vx.len(), d.vy.len()],
+        &[d.kind.len(), read(d.pv), read(d.vf), d.vx.len(), d.vy.len()],
         il.as_ref(),
     );
     let walk = Walk::<L>::new(g, il);
