@@ -255,6 +255,26 @@ fn coincident_particles_give_no_nan() {
     assert!(s.vx.iter().chain(&s.vy).chain(&s.p).all(|v| v.is_finite()));
 }
 
+/// The stage timers count the steps alone: the evaluation before the first step (the initial
+/// sort, lists and passes) is the setup, so Σ stages / steps is the cost of a step on every
+/// backend (the GPU backend times its steps only).
+#[test]
+fn stage_timers_count_steps_not_the_setup() {
+    let sc = scene(TG, &["taylor_green.resolution=16"]);
+    let setup = scenes::build::<f64>(&sc);
+    let mut b = CpuBackend::new(setup.params, setup.particles).unwrap();
+    let t = b.timers();
+    assert!(t.stages.is_empty(), "stages before a step: {:?}", t.stages);
+    assert!(t.setup > std::time::Duration::ZERO);
+    let setup_time = t.setup;
+    b.step().unwrap();
+    let t = b.timers();
+    for stage in ["neighbours", "density", "forces", "integrate", "check"] {
+        assert!(t.stages.contains_key(stage), "no {stage} after a step");
+    }
+    assert_eq!(t.setup, setup_time, "a step changed the setup time");
+}
+
 /// Zero viscosity runs: no NaN, no energy gain, and only the Riemann solver's dissipation (7 % over
 /// 200 steps at 20×20 measured).
 #[test]

@@ -301,6 +301,7 @@ impl<T: Real> CpuBackend<T> {
         let (dt, bad) = b.scan();
         b.check(bad)?;
         b.dt = dt;
+        b.timers.close_setup();
         Ok(b)
     }
 

@@ -217,6 +217,7 @@ impl<T: Real> DomainBackend<T> {
         b.fail(bad)?;
         b.local.dt = dt;
         b.exchange();
+        b.local.timers.close_setup();
         Ok(b)
     }
 

@@ -12,10 +12,13 @@ use crate::sph::state::Snapshot;
 
 pub use crate::error::BlowUp;
 
-/// Wall time spent per stage of the step, for the manifest.
+/// Wall time spent per stage of the step, for the manifest: `stages` over the steps taken, and
+/// `setup` the backend's work before the first step (the initial sort, lists and evaluation), so
+/// that Σ `stages` / steps is the cost of one step on every backend.
 #[derive(Clone, Debug, Default)]
 pub struct StageTimers {
     pub stages: BTreeMap<&'static str, Duration>,
+    pub setup: Duration,
 }
 
 impl StageTimers {
@@ -25,6 +28,13 @@ impl StageTimers {
         let r = f();
         *self.stages.entry(stage).or_default() += t0.elapsed();
         r
+    }
+
+    /// Ends the setup: what the stages hold so far (the evaluation before the first step) moves
+    /// to `setup`.
+    pub fn close_setup(&mut self) {
+        self.setup += self.stages.values().sum::<Duration>();
+        self.stages.clear();
     }
 
     /// Seconds per stage.

@@ -44,7 +44,9 @@ pub fn manifest(
         "wall_seconds": wall,
         "particle_steps_per_second": psps,
         "peak_rss_bytes": peak_rss(),
+        // the steps' stages; the backend's work before the first step apart
         "stage_seconds": b.timers().seconds(),
+        "setup_seconds": b.timers().setup.as_secs_f64(),
         "terms": b.terms(),
         "final_state_sha256": b.state_hash(),
         "two_fluid": validation.two_fluid_constants(scene),
