@@ -152,6 +152,7 @@ fn extending_a_finished_run_equals_one_longer_run() {
     let mut args = base.to_vec();
     args.extend(["--until", "0.13"]);
     assert_success(&run_scene("configs/taylor_green.toml", &b, &args));
+    let first = manifest(&b);
     assert_success(
         &he4sph()
             .arg("resume")
@@ -160,6 +161,20 @@ fn extending_a_finished_run_equals_one_longer_run() {
             .output()
             .unwrap(),
     );
+    // the manifest's times cover both sessions: the setup is the first session's (the resumed
+    // backend sets nothing up), and every stage adds the second session's steps to the first's
+    let resumed = manifest(&b);
+    assert!(first["setup_seconds"].as_f64().unwrap() > 0.0);
+    assert_eq!(resumed["setup_seconds"], first["setup_seconds"]);
+    let stages = first["stage_seconds"].as_object().unwrap();
+    assert!(stages.contains_key("forces"));
+    for (stage, t) in stages {
+        let after = resumed["stage_seconds"][stage].as_f64().unwrap();
+        assert!(
+            after > t.as_f64().unwrap(),
+            "{stage}: {after} after, {t} before"
+        );
+    }
     assert_eq!(
         manifest(&a)["final_state_sha256"],
         manifest(&b)["final_state_sha256"]

@@ -32,6 +32,11 @@ pub struct Carried {
     pub history: Vec<(f64, f64)>,
     /// Wall seconds of the earlier sessions.
     pub wall_before: f64,
+    /// The earlier sessions' `stage_seconds` and `setup_seconds` (manifest.json), which the
+    /// manifest adds to this session's, as `wall_seconds` adds `wall_before`: Σ stages / steps
+    /// stays the cost of a step after a resume.
+    pub stages_before: serde_json::Map<String, serde_json::Value>,
+    pub setup_before: f64,
 }
 
 /// The step loop with its outputs.
@@ -233,6 +238,12 @@ impl Driver<'_> {
             status,
             message,
         );
+        let c = &self.carried;
+        for (stage, before) in &c.stages_before {
+            let now = m["stage_seconds"][stage].as_f64().unwrap_or(0.0);
+            m["stage_seconds"][stage] = (now + before.as_f64().unwrap_or(0.0)).into();
+        }
+        m["setup_seconds"] = (m["setup_seconds"].as_f64().unwrap_or(0.0) + c.setup_before).into();
         for o in &self.observers {
             if let Some((key, value)) = o.manifest() {
                 m[key] = value;

@@ -473,11 +473,17 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
         let device = b.device();
         let schedule = Schedule::of(&scene.output);
         schedule.cut_back(dir, header.step)?;
-        let wall_before = std::fs::read_to_string(src.join("manifest.json"))
+        // what the earlier sessions spent, from their manifest
+        let before = std::fs::read_to_string(src.join("manifest.json"))
             .ok()
             .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-            .and_then(|m| m["wall_seconds"].as_f64())
-            .unwrap_or(0.0);
+            .unwrap_or_default();
+        let wall_before = before["wall_seconds"].as_f64().unwrap_or(0.0);
+        let stages_before = before["stage_seconds"]
+            .as_object()
+            .cloned()
+            .unwrap_or_default();
+        let setup_before = before["setup_seconds"].as_f64().unwrap_or(0.0);
         let mut d = Driver {
             scene: &scene,
             validation: validation::of(scene.kind),
@@ -493,6 +499,8 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
                 last_row_step: header.last_row_step,
                 history: header.history.clone(),
                 wall_before,
+                stages_before,
+                setup_before,
             },
             observers: observers::open(&scene, &schedule, rerun, device, root),
             start: Instant::now(),
