@@ -18,6 +18,7 @@ use crate::sph::share;
 use crate::sph::state::{Kind, Particles, Snapshot};
 use crate::sph::task_grain;
 use crate::sph::terms::mutual_friction_tsuzuki2021::friction_coefficient;
+use crate::sph::terms::pressure_interpolant_imoto2019::pressure_interpolant_term;
 use crate::sph::terms::surface_tension_hu_adams2006::Stress;
 use crate::sph::terms::tait::Tait;
 use crate::vortex::sample::{Sample, SamplePass};
@@ -798,9 +799,9 @@ fn apply_density<T: Real>(
                 .for_each(|(a, pv, vf)| {
                     let (o, k) = (a.5, *a.6);
                     apply(a);
-                    // pⱼVⱼ formed as `pressure_interpolant_term` forms it
+                    // the interpolant's term at W = 1 (exact: pⱼVⱼ and Vⱼ as the term forms them)
                     (*pv, *vf) = if k.is_fluid() {
-                        (o.p_tait * o.vol, o.vol)
+                        pressure_interpolant_term(o.p_tait, o.vol, T::one())
                     } else {
                         (T::zero(), T::zero())
                     };

@@ -20,16 +20,13 @@ pub struct Cavity;
 /// The cavity's metrics.csv columns: the RMS errors against Ghia of that row's state (NaN at a
 /// Reynolds number without reference data), so that the error's drift and scatter in time are
 /// on record beside the final state's figure of validation.json.
-const COLUMNS: &[&str] = &["u_rms_error", "v_rms_error"];
+const COLUMNS: [&str; 2] = ["u_rms_error", "v_rms_error"];
 
 /// The mean and standard deviation of the rows' errors (columns `u_rms_error`, `v_rms_error` of
 /// the run's metrics.csv, the durable record of every row, resumed runs included) over the rows
 /// at t ≥ `from`, and how many rows; None without such rows or with NaN errors (no reference).
 fn window_means(metrics: &Table, from: f64) -> Option<([(f64, f64); 2], usize)> {
-    if !["time", "u_rms_error", "v_rms_error"]
-        .iter()
-        .all(|c| metrics.has(c))
-    {
+    if !metrics.has("time") || !COLUMNS.iter().all(|c| metrics.has(c)) {
         return None;
     }
     let time = metrics.col("time");
@@ -42,7 +39,7 @@ fn window_means(metrics: &Table, from: f64) -> Option<([(f64, f64); 2], usize)> 
             .map(|(x, _)| x)
             .collect()
     };
-    let xs = [kept("u_rms_error"), kept("v_rms_error")];
+    let xs = COLUMNS.map(kept);
     let n = xs[0].len();
     if n == 0 || xs.iter().flatten().any(|x| !x.is_finite()) {
         return None;
@@ -80,7 +77,7 @@ impl Validation for Cavity {
     }
 
     fn metrics_columns(&self) -> &'static [&'static str] {
-        COLUMNS
+        &COLUMNS
     }
 
     fn row_values(&self, scene: &Scene, s: &Snapshot, _step: u64) -> Vec<f64> {
