@@ -152,11 +152,22 @@ fn cmd_scenes(dir: &Path) -> Result<ExitCode> {
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
         .collect();
     files.sort();
-    for f in files {
-        match Scene::load(&f, &[]) {
+    let mut invalid = 0;
+    for f in &files {
+        match Scene::load(f, &[]) {
             Ok(s) => println!("{:<28} {}", f.display(), s.description),
-            Err(e) => println!("{:<28} (invalid: {e})", f.display()),
+            Err(e) => {
+                invalid += 1;
+                println!("{:<28} (invalid: {e})", f.display());
+            }
         }
+    }
+    if invalid > 0 {
+        return Err(Error::Refused(format!(
+            "{invalid} of the {} scene files in {} are invalid (listed above)",
+            files.len(),
+            dir.display()
+        )));
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -181,6 +192,9 @@ fn parse_grid(file: &str, g: &str) -> Result<(String, Vec<String>)> {
     }
     Ok((k.trim().to_string(), vals))
 }
+
+/// Most worker threads a command accepts (as `run.threads`).
+const MAX_THREADS: u64 = 1024;
 
 fn cmd_bench(a: crate::cli::BenchArgs) -> Result<ExitCode> {
     let mut backends = vec![];
@@ -222,6 +236,12 @@ fn cmd_bench(a: crate::cli::BenchArgs) -> Result<ExitCode> {
             a.seconds
         )));
     }
+    if a.threads > MAX_THREADS {
+        return Err(Error::Refused(format!(
+            "--threads {}: allowed 0 (one per core) to {MAX_THREADS}",
+            a.threads
+        )));
+    }
     crate::run::bench::bench(&crate::run::bench::BenchOptions {
         backends,
         sizes,
@@ -242,6 +262,17 @@ fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
         .iter()
         .map(|g| parse_grid(&file, g))
         .collect::<Result<_>>()?;
+    let points = grid.iter().fold(1f64, |n, (_, vals)| n * vals.len() as f64);
+    if points > a.max_points as f64 && !a.yes {
+        return Err(Error::Refused(format!(
+            "the grid has {points:.0} points (every combination of {}), more than --max-points {}; pass --yes to run them all, or raise --max-points",
+            grid.iter()
+                .map(|(k, v)| format!("{} values of {k}", v.len()))
+                .collect::<Vec<_>>()
+                .join(" × "),
+            a.max_points
+        )));
+    }
     // every combination, validated before any run starts
     let mut combos: Vec<Vec<(String, String)>> = vec![vec![]];
     for (k, vals) in &grid {
@@ -262,6 +293,7 @@ fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
         sets.extend(c.iter().map(|(k, v)| format!("{k}={v}")));
         let s = Scene::load(&a.scene, &sets)?;
         crate::run::check_memory(&s)?;
+        crate::run::check_duration(&s)?;
         scenes.push((sets, s));
     }
     let name = scenes
@@ -275,12 +307,7 @@ fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
     // under mpirun (feature `mpi`) point k runs on rank k mod size; rank 0 writes sweep.csv
     let ranks = crate::ranks::Ranks::init()?;
     // the sweep directory is rank 0's until it ends; each point's `run` locks its own
-    let _lock = if ranks.rank == 0 {
-        Some(prepare_dir(&dir, a.overrides.force)?)
-    } else {
-        None
-    };
-    ranks.barrier();
+    let _lock = ranks.agree_at_root(|| prepare_dir(&dir, a.overrides.force), "the sweep")?;
     let exe = std::env::current_exe()
         .map_err(|e| Error::Other(format!("cannot find own executable: {e}")))?;
     let error_keys = [

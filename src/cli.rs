@@ -219,6 +219,12 @@ pub struct SweepArgs {
     /// Sweep directory (default runs/sweep-<scene name>).
     #[arg(short, long)]
     pub out: Option<PathBuf>,
+    /// Most points a sweep runs without --yes.
+    #[arg(long, value_name = "N", default_value_t = 64)]
+    pub max_points: u64,
+    /// Run a sweep of more than --max-points points.
+    #[arg(long)]
+    pub yes: bool,
     #[command(flatten)]
     pub overrides: Overrides,
 }

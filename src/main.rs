@@ -8,18 +8,30 @@ fn main() -> ExitCode {
     let code = match he4sph::app::dispatch(cli) {
         Ok(code) => code,
         Err(e) => {
-            // over MPI ranks rank 0 reports what every rank stopped on; the others add only
-            // what may be their own
+            // over MPI ranks an interruption or a blow-up is agreed by every rank (rank 0
+            // reports it); any other error may be one rank's alone, with the others waiting in a
+            // collective: it ends the whole job (MPI_Abort). Rank 0 reports at once; another rank
+            // waits a moment first, so that an error of every rank is printed once, by rank 0.
+            let collective = matches!(
+                e,
+                he4sph::Error::Interrupted { .. } | he4sph::Error::BlowUp(_)
+            );
             match he4sph::ranks::scene_ranks() {
-                Some(r) if r.rank > 0 => {
-                    if !matches!(
-                        e,
-                        he4sph::Error::Interrupted { .. } | he4sph::Error::BlowUp(_)
-                    ) {
-                        eprintln!("error (rank {}): {e}", r.rank);
+                Some(r) if collective => {
+                    if r.rank == 0 {
+                        eprintln!("error: {e}");
                     }
                 }
-                _ => eprintln!("error: {e}"),
+                Some(r) => {
+                    if r.rank > 0 {
+                        std::thread::sleep(std::time::Duration::from_millis(500));
+                        eprintln!("error (rank {} of {}): {e}", r.rank, r.size);
+                    } else {
+                        eprintln!("error (rank 0 of {}): {e}", r.size);
+                    }
+                    he4sph::ranks::abort(e.exit_code());
+                }
+                None => eprintln!("error: {e}"),
             }
             ExitCode::from(e.exit_code())
         }

@@ -66,6 +66,18 @@ pub fn finish() {
     }
 }
 
+/// Ends every rank of this process's scene job at once (MPI_Abort) with exit `code`, so that an
+/// error on one rank never leaves the others blocked in a collective; outside a job it only
+/// exits.
+pub fn abort(code: u8) -> ! {
+    #[cfg(feature = "mpi")]
+    if let Some(u) = SCENE.get().and_then(|r| r.universe.as_ref()) {
+        use mpi::topology::Communicator;
+        u.world().abort(code as i32);
+    }
+    std::process::exit(code as i32)
+}
+
 /// Whether this process writes a scene's outputs: one process, or rank 0 of a scene's ranks.
 pub fn is_root() -> bool {
     scene_ranks().is_none_or(|r| r.rank == 0)
@@ -114,6 +126,26 @@ impl Ranks {
         Err(Error::Refused(format!(
             "started as {size} MPI ranks, but this build has no MPI; rebuild with `cargo build --release --features mpi` (Debian/Ubuntu: apt-get install -y libopenmpi-dev openmpi-bin libclang-dev), or run as one process"
         )))
+    }
+
+    /// Runs `f` on rank 0 alone and lets every rank know how it went, in place of a barrier: an
+    /// error on rank 0 is returned there, and the other ranks stop too (instead of waiting for
+    /// rank 0 in the next collective). Returns rank 0's value (None elsewhere).
+    pub fn agree_at_root<T>(&self, f: impl FnOnce() -> Result<T>, what: &str) -> Result<Option<T>> {
+        let mine = (self.rank == 0).then(f);
+        let mut failed = [if matches!(mine, Some(Err(_))) {
+            1.0
+        } else {
+            0.0
+        }];
+        self.max_f64(&mut failed);
+        match mine {
+            Some(r) => r.map(Some),
+            None if failed[0] > 0.0 => Err(Error::Refused(format!(
+                "rank 0 could not start {what} (its message says why)"
+            ))),
+            None => Ok(None),
+        }
     }
 
     /// Waits for every rank.

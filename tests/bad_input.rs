@@ -38,6 +38,18 @@ fn fixture(dir: &Path) {
     for run in ["R", "nock", "oldver", "resized"] {
         assert_success(&run_in(dir, &["run", "scene.toml", "-o", run, "--quiet"]));
     }
+    assert_success(&run_in(
+        dir,
+        &["run", "scene.toml", "-o", "Rplus", "--quiet"],
+    ));
+    std::fs::write(dir.join("Rplus/thesis.tex"), "a user's file").unwrap();
+    std::fs::create_dir(dir.join("notrun")).unwrap();
+    std::fs::write(dir.join("notrun/thesis.tex"), "a user's file").unwrap();
+    std::fs::write(
+        dir.join("cyl.toml"),
+        "[scene]\nkind = \"rotating_cylinder\"\n[cylinder]\nresolution = 16\n[run]\nend_time = 0.01\n",
+    )
+    .unwrap();
     std::fs::create_dir(dir.join("R/frames")).unwrap();
     std::fs::write(dir.join("R/frames/species_00000000.png"), b"frame").unwrap();
     std::fs::remove_dir_all(dir.join("nock/checkpoints")).unwrap();
@@ -281,7 +293,268 @@ fn run_cases(abs: &str) -> Vec<Case> {
         ),
     ];
     v.extend(other_cases());
+    v.extend(safety_cases());
     v
+}
+
+/// Issue 32: what lost users' files, what changed the disk on a refusal, and what never ended.
+fn safety_cases() -> Vec<Case> {
+    let long = "n".repeat(300);
+    let r = |extra: &[&str]| -> Vec<String> {
+        let mut v: Vec<String> = ["run", "scene.toml", "-o", "out", "--quiet"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let cyl = |extra: &[&str]| -> Vec<String> {
+        let mut v: Vec<String> = ["run", "cyl.toml", "-o", "out", "--quiet"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    vec![
+        case(
+            "run --force over a directory that holds no run (it emptied it)",
+            &["run", "scene.toml", "-o", "notrun", "--force", "--quiet"],
+            &["notrun", "thesis.tex", "--force removes only"],
+        ),
+        case(
+            "run --force over a run holding a user's file",
+            &["run", "scene.toml", "-o", "Rplus", "--force", "--quiet"],
+            &["Rplus", "thesis.tex", "did not write"],
+        ),
+        case(
+            "run --force -o . (the working directory)",
+            &["run", "scene.toml", "-o", ".", "--force", "--quiet"],
+            &["--force removes only"],
+        ),
+        case(
+            "run --force -o .. (above the working directory)",
+            &["run", "scene.toml", "-o", "..", "--force", "--quiet"],
+            &["--force removes only"],
+        ),
+        case(
+            "scene.name = \".\" (runs/ itself; --force deleted every run)",
+            &r(&["--set", "scene.name=\".\"", "--force"]),
+            &["scene.name", "directory reference"],
+        ),
+        case(
+            "scene.name = \"..\"",
+            &r(&["--set", "scene.name=\"..\""]),
+            &["scene.name", "directory reference"],
+        ),
+        case(
+            "scene.name of 300 bytes (was exit 1)",
+            &r(&["--set", &format!("scene.name=\"{long}\"")]),
+            &["scene.name", "300 bytes", "at most 200"],
+        ),
+        case(
+            "scene.name holding a NUL (was exit 1)",
+            &r(&["--set", "scene.name=\"a\\u0000b\""]),
+            &["scene.name", "control character"],
+        ),
+        case(
+            "scene.name holding a newline",
+            &r(&["--set", "scene.name=\"a\\nb\""]),
+            &["scene.name", "control character"],
+        ),
+        case(
+            "scene.name with a separator",
+            &r(&["--set", "scene.name=\"a/b\""]),
+            &["scene.name", "path separator"],
+        ),
+        case(
+            "run --force on a run with a Rerun recording onto the run's own file (it emptied the run first)",
+            &["run", "scene.toml", "-o", "R", "--force", "--quiet", "--rerun-save", "R/metrics.csv"],
+            &["--rerun-save"],
+        ),
+        case(
+            "video -o onto a checkpoint of the run",
+            &["video", "R", "-o", "R/checkpoints/checkpoint_000000000001.bin"],
+            &["-o", "lands on the run's own", "checkpoints"],
+        ),
+        case(
+            "video -o onto the run's metrics",
+            &["video", "R", "-o", "R/metrics.csv"],
+            &["lands on the run's own", "metrics.csv"],
+        ),
+        case(
+            "video -o into another run's checkpoints",
+            &["video", "R", "-o", "oldver/checkpoints/x.mp4"],
+            &["lands on the run's own", "checkpoints"],
+        ),
+        case(
+            "count --results onto a run's metrics.csv",
+            &["count", "real.png", "--results", "R/metrics.csv"],
+            &["--results", "lands on the run's own", "metrics.csv"],
+        ),
+        case(
+            "count --summary onto a run's manifest",
+            &["count", "real.png", "--summary", "R/manifest.json"],
+            &["--summary", "manifest.json"],
+        ),
+        case(
+            "count --results onto its own input image",
+            &["count", "real.png", "--results", "real.png"],
+            &["--results real.png", "one of the images"],
+        ),
+        case(
+            "count --summary onto a run's scene.toml",
+            &["count", "real.png", "--summary", "R/scene.toml"],
+            &["--summary", "scene.toml"],
+        ),
+        case(
+            "bench -o onto a run's validation.json",
+            &["bench", "--sizes", "1000", "-o", "R/validation.json"],
+            &["-o", "validation.json", "lands on the run's own"],
+        ),
+        case(
+            "bench --threads 100000",
+            &["bench", "--threads", "100000", "-o", "b.json"],
+            &["--threads 100000", "1024"],
+        ),
+        case(
+            "bench --sizes 50000000 (past this machine's memory)",
+            &["bench", "--sizes", "50000000", "-o", "b.json"],
+            &["GiB", "available"],
+        ),
+        case(
+            "bench -o a directory",
+            &["bench", "--sizes", "1000", "-o", "R"],
+            &["-o R", "is a directory"],
+        ),
+        case(
+            "analyze -o into the run's frames",
+            &["analyze", "R", "-o", "R/frames"],
+            &["-o", "lands on the run's own", "frames"],
+        ),
+        case(
+            "analyze -o onto the run's checkpoints",
+            &["analyze", "R", "-o", "R/checkpoints"],
+            &["lands on the run's own", "checkpoints"],
+        ),
+        case(
+            "resume --steps below the checkpoint's step (it stored max_steps = 1)",
+            &["resume", "R", "--steps", "1"],
+            &["--steps 1", "at step", "total step count"],
+        ),
+        case(
+            "resume --until before the checkpoint's time",
+            &["resume", "R", "--until", "0.0005"],
+            &["--until 0.0005", "already"],
+        ),
+        case(
+            "resume of a finished run without --until or --steps",
+            &["resume", "R"],
+            &["run.end_time", "--until"],
+        ),
+        case(
+            "output.interval that cannot advance time (the row loop never ended)",
+            &r(&["--set", "output.interval=1e-300"]),
+            &["output.interval", "output.row_limit"],
+        ),
+        case(
+            "output.row_limit of 0",
+            &r(&["--set", "output.row_limit=0"]),
+            &["output.row_limit", "0"],
+        ),
+        case(
+            "run.step_limit of 0",
+            &r(&["--set", "run.step_limit=0"]),
+            &["run.step_limit", "0"],
+        ),
+        case(
+            "a cavity of ν = 1e12 (about 1e17 steps)",
+            &r(&["--set", "fluid.kinematic_viscosity=1e12"]),
+            &["run.step_limit", "steps", "viscosity"],
+        ),
+        case(
+            "a cavity at run.safety = 1e-12",
+            &r(&["--set", "run.safety=1e-12"]),
+            &["run.step_limit", "run.safety = 0.000000000001"],
+        ),
+        case(
+            "a cylinder at run.safety = 1e-12",
+            &cyl(&["--set", "run.safety=1e-12"]),
+            &["run.step_limit", "cyl.toml"],
+        ),
+        case(
+            "a cylinder with α and L at their limits (friction far past stability)",
+            &cyl(&[
+                "--set",
+                "helium.alpha=10",
+                "--set",
+                "two_fluid.line_density=1e12",
+                "--set",
+                "run.end_time=100",
+            ]),
+            &["run.step_limit", "mutual friction"],
+        ),
+        case(
+            "a cylinder at 1e6 rad/s for 1e9 s",
+            &cyl(&[
+                "--set",
+                "cylinder.omega=1e6",
+                "--set",
+                "run.end_time=1e9",
+                "--set",
+                "output.interval=1e4",
+            ]),
+            &["run.step_limit", "sound speed"],
+        ),
+        case(
+            "a sweep of a million points without --yes",
+            &[
+                "sweep",
+                "scene.toml",
+                "-o",
+                "sw",
+                "--grid",
+                &format!("cavity.reynolds={}", (1..=100).map(|k| k.to_string()).collect::<Vec<_>>().join(",")),
+                "--grid",
+                &format!("run.end_time={}", (1..=100).map(|k| format!("{}e-4", k)).collect::<Vec<_>>().join(",")),
+                "--grid",
+                &format!("cavity.lid_speed={}", (1..=100).map(|k| k.to_string()).collect::<Vec<_>>().join(",")),
+            ],
+            &["1000000 points", "--yes", "--max-points 64"],
+        ),
+        case(
+            "a sweep of 65 points without --yes",
+            &[
+                "sweep",
+                "scene.toml",
+                "-o",
+                "sw",
+                "--grid",
+                &format!("cavity.reynolds={}", (1..=65).map(|k| k.to_string()).collect::<Vec<_>>().join(",")),
+            ],
+            &["65 points", "65 values of cavity.reynolds", "--yes"],
+        ),
+        case(
+            "sweep --force over a directory that holds no sweep",
+            &["sweep", "scene.toml", "-o", "notrun", "--force", "--grid", "cavity.reynolds=10,20"],
+            &["notrun", "thesis.tex", "did not write"],
+        ),
+        case(
+            "sweep --force over a run holding a user's file",
+            &["sweep", "scene.toml", "-o", "Rplus", "--force", "--grid", "cavity.reynolds=10,20"],
+            &["Rplus", "thesis.tex"],
+        ),
+        case(
+            "calibrate --force over a directory that holds no run",
+            &["calibrate", "cyl.toml", "--c-omega", "0.01,0.02", "-o", "notrun", "--force", "--set", "vortex.enabled=true"],
+            &["notrun", "thesis.tex", "did not write"],
+        ),
+        case(
+            "scenes over a directory with invalid scenes (the CI step could not fail)",
+            &["scenes", "--dir", "."],
+            &["are invalid"],
+        ),
+    ]
 }
 
 fn other_cases() -> Vec<Case> {

@@ -160,16 +160,36 @@ fn existing_directory_needs_force() {
         std::fs::read_to_string(dir.path().join("out/keep.txt")).unwrap(),
         "mine"
     );
+    // --force removes only a he4sph run: a folder holding a user's file is refused, and kept
     let out = run_in(
         dir.path(),
         &["run", "scene.toml", "-o", "out", "--quiet", "--force"],
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("keep.txt") && err.contains("did not write"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("out/keep.txt")).unwrap(),
+        "mine"
+    );
+    // a run is replaced with --force
+    assert_success(&run_in(
+        dir.path(),
+        &["run", "scene.toml", "-o", "run", "--quiet"],
+    ));
+    let out = run_in(
+        dir.path(),
+        &["run", "scene.toml", "-o", "run", "--quiet", "--force"],
     );
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(dir.path().join("out/manifest.json").exists());
+    assert!(dir.path().join("run/manifest.json").exists());
 }
 
 #[test]
@@ -248,7 +268,7 @@ fn empty_scene_name() {
         "name",
         OK,
         &["--set", "scene.name=\"\""],
-        &["scene.name", "non-empty"],
+        &["scene.name", "is empty"],
     );
 }
 

@@ -71,6 +71,11 @@ pub struct RunSection {
     pub max_steps: u64,
     /// Safety factor on the three time-step bounds of SPEC §3 (1 = at the bound). Default 1.
     pub safety: f64,
+    /// Most steps a run may be estimated to need before it starts (from `run.end_time`, the time
+    /// step at the scene's reference speed with `run.safety` and every bound of SPEC §3, or
+    /// `run.max_steps` where lower): a scene past it is refused, naming the bound that governs.
+    /// Raise it for a run that is meant to be that long. Default 1e9.
+    pub step_limit: f64,
     /// `"f64"` or `"f32"`. Default `"f64"`.
     pub precision: Precision,
     /// Worker threads; 0 = one per core. Default 0.
@@ -99,6 +104,7 @@ impl Default for RunSection {
             end_time: 10.0,
             max_steps: 0,
             safety: 1.0,
+            step_limit: 1e9,
             precision: Precision::F64,
             threads: 0,
             simd: true,
@@ -113,6 +119,9 @@ impl Default for RunSection {
 pub struct OutputSection {
     /// Simulated time between rows of metrics.csv (s). Default 0.1.
     pub interval: f64,
+    /// Most rows of metrics.csv a run may ask for (`run.end_time` / `output.interval`): more is
+    /// refused before the run starts. Default 1e6.
+    pub row_limit: u64,
     /// Steps between checkpoints (one is also written at the end and on SIGINT/SIGTERM);
     /// 0 = only those. Default 2000.
     pub checkpoint_every: u64,
@@ -158,6 +167,7 @@ impl Default for OutputSection {
     fn default() -> Self {
         OutputSection {
             interval: 0.1,
+            row_limit: 1_000_000,
             checkpoint_every: 2000,
             checkpoint_keep: 3,
             vtk_every: 0,
@@ -391,13 +401,11 @@ impl Scene {
             _ => SceneKind::TaylorGreen,
         };
         let name = r.string("scene.name", &stem)?;
-        if name.is_empty() || name.contains(['/', '\\']) {
+        if let Some(why) = bad_name(&name) {
             return Err(ConfigError::new(
                 file,
                 "scene.name",
-                format!(
-                    "`scene.name` = \"{name}\" must be non-empty and contain no path separator"
-                ),
+                format!("`scene.name` = {name:?} {why}: it names the run directory `runs/NAME`"),
             ));
         }
         let resolved = resolved_toml(&root, &name);
@@ -409,6 +417,11 @@ impl Scene {
             end_time: r.f64("run.end_time", d.end_time, Range::left_open(0.0, 1e9, "s"))?,
             max_steps: r.u64("run.max_steps", d.max_steps, 0, u64::MAX >> 1)?,
             safety: r.f64("run.safety", d.safety, Range::left_open(0.0, 10.0, ""))?,
+            step_limit: r.f64(
+                "run.step_limit",
+                d.step_limit,
+                Range::left_open(0.0, 1e15, "steps"),
+            )?,
             precision: match r.choice("run.precision", "f64", &["f64", "f32"])?.as_str() {
                 "f32" => Precision::F32,
                 _ => Precision::F64,
@@ -458,6 +471,7 @@ impl Scene {
                 d.interval,
                 Range::left_open(0.0, 1e9, "s"),
             )?,
+            row_limit: r.u64("output.row_limit", d.row_limit, 1, 1_000_000_000)?,
             checkpoint_every: r.u64(
                 "output.checkpoint_every",
                 d.checkpoint_every,
@@ -686,22 +700,16 @@ impl Scene {
                 ),
             ));
         }
-        if self.kind == SceneKind::RotatingCylinder {
-            // dt ≈ 0.25 h / (c0 + ΩR) with c0 = factor·ΩR: refuse runs of more than 1e9 steps
-            let c = &self.cylinder;
-            let v = c.wall_speed().max(1e-300);
-            let dt = 0.25 * self.sph.h_over_dp * c.dp() / ((self.sph.sound_speed_factor + 1.0) * v);
-            let steps = self.run.end_time / dt;
-            if c.omega > 0.0 && steps > 1e9 {
-                return Err(ConfigError::new(
-                    &self.file,
-                    "cylinder.omega",
-                    format!(
-                        "`cylinder.omega` = {} gives a time step of {dt:.3e} s, so {:.2e} steps to run.end_time = {} s (limit 1e9); lower Ω, the resolution or the end time",
-                        c.omega, steps, self.run.end_time
-                    ),
-                ));
-            }
+        let rows = self.run.end_time / self.output.interval;
+        if rows > self.output.row_limit as f64 {
+            return Err(ConfigError::new(
+                &self.file,
+                "output.interval",
+                format!(
+                    "`output.interval` = {} s asks for {rows:.3e} rows of metrics.csv up to run.end_time = {} s (limit `output.row_limit` = {}); raise the interval, or the limit if that many rows are meant",
+                    self.output.interval, self.run.end_time, self.output.row_limit
+                ),
+            ));
         }
         if self.kind == SceneKind::TaylorGreen {
             // The periodic cell grid needs ≥ 3 cells of size 2h per side.
@@ -736,6 +744,33 @@ impl Scene {
             SceneKind::RotatingCylinder => 2.0 * self.cylinder.eta() / self.cylinder.rho_n(),
         }
     }
+}
+
+/// Longest `scene.name`, in bytes (a directory name must fit the file system's 255).
+pub const NAME_MAX_BYTES: usize = 200;
+
+/// Why `name` cannot name a run directory, if it cannot: empty, `.` or `..`, a path separator,
+/// a NUL or other control character, or longer than [`NAME_MAX_BYTES`].
+pub fn bad_name(name: &str) -> Option<String> {
+    if name.is_empty() {
+        return Some("is empty".into());
+    }
+    if name == "." || name == ".." {
+        return Some("is a directory reference, not a name".into());
+    }
+    if name.contains(['/', '\\']) {
+        return Some("holds a path separator".into());
+    }
+    if name.chars().any(char::is_control) {
+        return Some("holds a control character (NUL, newline, ...)".into());
+    }
+    if name.len() > NAME_MAX_BYTES {
+        return Some(format!(
+            "is {} bytes long; at most {NAME_MAX_BYTES} are allowed",
+            name.len()
+        ));
+    }
+    None
 }
 
 /// `output.colormap` as the scene names it: "auto" or the map's name.

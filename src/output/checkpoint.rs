@@ -98,10 +98,33 @@ pub fn write(run: &Path, header: &Header, payload: &[u8], keep: usize) -> Result
     if let Ok(f) = std::fs::File::open(&d) {
         let _ = f.sync_all();
     }
-    for old in list(run).into_iter().skip(keep) {
-        let _ = std::fs::remove_file(old);
-    }
+    prune(run, &path, keep);
     Ok(path)
+}
+
+/// Keeps the checkpoint just written and the newest valid ones below it, `keep` in all, and
+/// removes the older ones. Only valid checkpoints count: a corrupt file (one at a higher step,
+/// left by an interrupted session, or a damaged one between) never takes a valid one's place,
+/// so pruning cannot leave a run with no checkpoint to resume from. Corrupt files above the one
+/// just written are left for `resume` to report; those below the oldest kept one go with it.
+fn prune(run: &Path, written: &Path, keep: usize) {
+    let mut kept = 0;
+    let mut below = false;
+    for f in list(run) {
+        if f == written {
+            below = true;
+            kept += 1;
+            continue;
+        }
+        if !below {
+            continue;
+        }
+        if kept < keep && read(&f).is_ok() {
+            kept += 1;
+        } else if kept >= keep {
+            let _ = std::fs::remove_file(&f);
+        }
+    }
 }
 
 /// The fault-injection point of `HE4SPH_ABORT_IN_CHECKPOINT` (module docs), if set.
@@ -232,7 +255,18 @@ pub fn remove_leftovers(run: &Path) {
 /// checkpoint of another format version is refused (exit 2) with both versions and what to do:
 /// falling back to an older one would throw away the later one's steps. Writes nothing.
 pub fn newest_valid(run: &Path) -> Result<(PathBuf, Header, Vec<u8>)> {
+    newest_valid_where(run, |_| Ok(()))
+}
+
+/// [`newest_valid`] among the checkpoints that `accept` takes: a valid checkpoint it refuses
+/// (say, one whose rows the tables no longer hold) is reported on stderr and an older one is
+/// tried. When none is taken, the refusal gives `accept`'s reason for the newest valid one.
+pub fn newest_valid_where(
+    run: &Path,
+    accept: impl Fn(&Header) -> std::result::Result<(), String>,
+) -> Result<(PathBuf, Header, Vec<u8>)> {
     let files = list(run);
+    let mut refused: Option<String> = None;
     if files.is_empty() {
         return Err(Error::Refused(format!(
             "{}: no checkpoint to resume from (is this a run directory?)",
@@ -241,7 +275,13 @@ pub fn newest_valid(run: &Path) -> Result<(PathBuf, Header, Vec<u8>)> {
     }
     for f in &files {
         match read(f) {
-            Ok((h, payload)) => return Ok((f.clone(), h, payload)),
+            Ok((h, payload)) => match accept(&h) {
+                Ok(()) => return Ok((f.clone(), h, payload)),
+                Err(why) => {
+                    eprintln!("warning: not resuming from {}: {why}", f.display());
+                    refused.get_or_insert(format!("{}: {why}", f.display()));
+                }
+            },
             Err(e @ Unusable::Version { .. }) => {
                 return Err(Error::Refused(format!(
                     "{}: {e}; continue the run with the he4sph that wrote it, or start it again with this one (`he4sph run {} -o {} --force`)",
@@ -252,6 +292,12 @@ pub fn newest_valid(run: &Path) -> Result<(PathBuf, Header, Vec<u8>)> {
             }
             Err(e) => eprintln!("warning: skipping checkpoint {}: {e}", f.display()),
         }
+    }
+    if let Some(why) = refused {
+        return Err(Error::Refused(format!(
+            "{}: no valid checkpoint can be resumed; the newest: {why}",
+            run.display()
+        )));
     }
     Err(Error::Refused(format!(
         "{}: none of its {} checkpoints is valid",

@@ -164,9 +164,210 @@ impl Drop for RunLock {
     }
 }
 
+/// Files and folders that he4sph writes at the top of a run directory (the `run` and `resume`
+/// outputs, `render`'s frames, `analyze`'s default report).
+pub const RUN_ENTRIES: &[&str] = &[
+    LOCK_FILE,
+    "scene.toml",
+    "manifest.json",
+    "metrics.csv",
+    "timing.csv",
+    "vortices.csv",
+    "validation.json",
+    "profile.csv",
+    "centrelines.csv",
+    "particles.pvd",
+    "checkpoints",
+    "frames",
+    "vtk",
+    "report",
+];
+
+/// Files whose presence marks a directory as one of he4sph's: a run, a sweep or a calibration.
+const MARKERS: &[&str] = &[
+    "scene.toml",
+    "manifest.json",
+    "sweep.csv",
+    "calibration.json",
+];
+
+/// Whether `name` (a top-level entry of a he4sph directory) is one that he4sph writes: a run's
+/// own entries, `video`'s default `FIELD.mp4`, a sweep's `sweep.csv` and `pointNNN/`, a
+/// calibration's `calibration.{json,csv}` and `c_omega_K/`, and the temporary files of an
+/// interrupted atomic write.
+fn is_own_entry(name: &str) -> bool {
+    let numbered = |prefix: &str| {
+        name.strip_prefix(prefix)
+            .is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+    };
+    RUN_ENTRIES.contains(&name)
+        || matches!(name, "sweep.csv" | "calibration.json" | "calibration.csv")
+        || numbered("point")
+        || numbered("c_omega_")
+        || name.ends_with(".mp4")
+        || name.ends_with(".tmp")
+}
+
+/// Whether `dir` is a directory of he4sph's own: it holds a marker file (or a sweep's or a
+/// calibration's sub-run that does), and nothing at its top level that he4sph does not write.
+/// A directory that holds nothing but a lock file counts as one (a run stopped before it wrote).
+pub fn is_he4sph_dir(dir: &Path) -> bool {
+    foreign_entries(dir).is_some_and(|f| f.is_empty())
+}
+
+/// The top-level entries of `dir` that he4sph did not write (empty when every entry is its
+/// own), or None when `dir` cannot be read or holds no run, sweep or calibration at all.
+fn foreign_entries(dir: &Path) -> Option<Vec<String>> {
+    let mut foreign = vec![];
+    let mut marked = false;
+    let mut entries = 0;
+    for e in std::fs::read_dir(dir).ok()? {
+        let e = e.ok()?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name == LOCK_FILE {
+            continue;
+        }
+        entries += 1;
+        let sub_run = (name.starts_with("point") || name.starts_with("c_omega_"))
+            && e.file_type().is_ok_and(|t| t.is_dir());
+        if MARKERS.contains(&name.as_str()) || (sub_run && is_he4sph_dir(&e.path())) {
+            marked = true;
+        }
+        if !is_own_entry(&name) || (sub_run && !is_he4sph_dir(&e.path())) {
+            foreign.push(name);
+        }
+    }
+    if !marked && entries > 0 && foreign.is_empty() {
+        return None;
+    }
+    foreign.sort();
+    Some(foreign)
+}
+
+/// Refuses (exit 2) to clear `dir` for `--force` unless it is a he4sph run, sweep or calibration
+/// directory holding only what he4sph writes: `--force` never deletes a user's file. Writes
+/// nothing.
+pub fn check_clearable(dir: &Path) -> Result<()> {
+    match foreign_entries(dir) {
+        Some(f) if f.is_empty() => Ok(()),
+        Some(f) => {
+            let shown: Vec<&str> = f.iter().take(5).map(String::as_str).collect();
+            Err(Error::Refused(format!(
+                "output directory {} holds {} that he4sph did not write ({}{}); --force removes only a he4sph run, sweep or calibration, so move them away or choose another -o",
+                dir.display(),
+                if f.len() == 1 { "a file".to_string() } else { format!("{} files", f.len()) },
+                shown.join(", "),
+                if f.len() > 5 { ", ..." } else { "" }
+            )))
+        }
+        None => Err(Error::Refused(format!(
+            "output directory {} is not a he4sph run (no scene.toml or manifest.json); --force removes only a he4sph run, sweep or calibration, so choose another -o",
+            dir.display()
+        ))),
+    }
+}
+
+/// `path` made absolute through its nearest existing ancestor (canonical), with the missing
+/// rest appended as given.
+fn absolute(path: &Path) -> Option<PathBuf> {
+    let path = if path.is_absolute() {
+        path.to_path_buf()
+    } else {
+        std::env::current_dir().ok()?.join(path)
+    };
+    let mut rest = vec![];
+    let mut at = path.as_path();
+    loop {
+        if let Ok(c) = std::fs::canonicalize(at) {
+            return Some(rest.iter().rev().fold(c, |p, r| p.join(r)));
+        }
+        rest.push(at.file_name()?.to_os_string());
+        at = at.parent()?;
+    }
+}
+
+/// Whether `dir` is a run directory: its manifest, or its scene copy beside its lock file (a
+/// folder of scene files is not one).
+fn is_run(dir: &Path) -> bool {
+    dir.join("manifest.json").is_file()
+        || (dir.join("scene.toml").is_file() && dir.join(LOCK_FILE).is_file())
+}
+
+/// The run directory that `path` (a file or folder to be written) lies in, if any: the nearest
+/// folder above it that holds a run's manifest, or its scene copy and lock, canonical.
+pub fn enclosing_run(path: &Path) -> Option<PathBuf> {
+    let full = absolute(path)?;
+    full.parent()?
+        .ancestors()
+        .find(|a| is_run(a))
+        .map(Path::to_path_buf)
+}
+
+/// Refuses (exit 2) an output path `path` of flag `flag` that lands on one of a run's own files
+/// (its tables, manifest, scene, lock, checkpoints, frames or VTK snapshots), unless its first
+/// component under the run is in `allowed` (the command's own output there). Writes nothing.
+pub fn refuse_run_file(flag: &str, path: &Path, allowed: &[&str]) -> Result<()> {
+    let (Some(run), Some(full)) = (enclosing_run(path), absolute(path)) else {
+        return Ok(());
+    };
+    let Ok(rel) = full.strip_prefix(&run) else {
+        return Ok(());
+    };
+    let first = rel
+        .components()
+        .next()
+        .map(|c| c.as_os_str().to_string_lossy().into_owned())
+        .unwrap_or_default();
+    if RUN_ENTRIES.contains(&first.as_str()) && !allowed.contains(&first.as_str()) {
+        return Err(Error::Refused(format!(
+            "{flag} {}: lands on the run's own `{}` in {}; write it elsewhere (a run's tables, checkpoints and frames are written by its run alone)",
+            path.display(),
+            rel.display(),
+            run.display()
+        )));
+    }
+    Ok(())
+}
+
+/// For a command writing `path` (flag `flag`): refuses one of a run's own files
+/// ([`refuse_run_file`]) and, where `path` lies in a run directory other than `held` (a run this
+/// command already locked), takes that run's lock for the writing, so that no run is written by
+/// two processes at once.
+pub fn lock_for_output(
+    flag: &str,
+    path: &Path,
+    allowed: &[&str],
+    held: Option<&Path>,
+) -> Result<Option<RunLock>> {
+    refuse_run_file(flag, path, allowed)?;
+    let Some(run) = enclosing_run(path) else {
+        return Ok(None);
+    };
+    if held.and_then(|h| std::fs::canonicalize(h).ok()).as_deref() == Some(run.as_path()) {
+        return Ok(None);
+    }
+    RunLock::acquire(&run).map(Some)
+}
+
+/// [`lock_for_output`] for several output paths of one command: each checked, and each run
+/// directory among them locked once.
+pub fn lock_outputs(outputs: &[(&str, &Path)], allowed: &[&str]) -> Result<Vec<RunLock>> {
+    for (flag, p) in outputs {
+        refuse_run_file(flag, p, allowed)?;
+    }
+    let mut runs: Vec<PathBuf> = outputs
+        .iter()
+        .filter_map(|(_, p)| enclosing_run(p))
+        .collect();
+    runs.sort();
+    runs.dedup();
+    runs.iter().map(|r| RunLock::acquire(r)).collect()
+}
+
 /// Creates the run directory `dir` and locks it. An existing directory is refused without
 /// `force` (or while another process writes it); with `force` it is locked and emptied, so a
-/// directory in use is never cleared. The parent must exist: a missing one is refused (exit 2)
+/// directory in use is never cleared, and only when it is a he4sph directory holding only what
+/// he4sph writes ([`check_clearable`]). The parent must exist: a missing one is refused (exit 2)
 /// before anything is written, naming it.
 pub fn create_run_dir(dir: &Path, force: bool) -> Result<RunLock> {
     // at most twice: a directory created by another process between the two checks is then
@@ -187,6 +388,7 @@ pub fn create_run_dir(dir: &Path, force: bool) -> Result<RunLock> {
                         dir.display()
                     )));
                 }
+                check_clearable(dir)?;
                 let lock = RunLock::acquire(dir)?;
                 lock.clear()?;
                 return Ok(lock);
@@ -256,16 +458,16 @@ mod tests {
         let d = tempfile::tempdir().unwrap();
         let run = d.path().join("run");
         let lock = create_run_dir(&run, false).unwrap();
-        std::fs::create_dir(run.join("sub")).unwrap();
-        std::fs::write(run.join("sub/a"), "a").unwrap();
-        std::fs::write(run.join("b"), "b").unwrap();
+        std::fs::create_dir(run.join("frames")).unwrap();
+        std::fs::write(run.join("frames/a"), "a").unwrap();
+        std::fs::write(run.join("scene.toml"), "b").unwrap();
         // held: refused with and without force, nothing removed
         assert!(create_run_dir(&run, true).is_err());
         assert!(create_run_dir(&run, false)
             .unwrap_err()
             .to_string()
             .contains("being written"));
-        assert!(run.join("sub/a").exists());
+        assert!(run.join("frames/a").exists());
         drop(lock);
         assert!(create_run_dir(&run, false)
             .unwrap_err()
@@ -279,6 +481,21 @@ mod tests {
         assert_eq!(names, [LOCK_FILE]);
         lock.abandon();
         assert!(run.exists(), "abandon keeps a directory it did not create");
+        // a directory with a file he4sph did not write, or no run at all, is never cleared
+        std::fs::write(run.join("scene.toml"), "s").unwrap();
+        std::fs::write(run.join("thesis.tex"), "t").unwrap();
+        let e = create_run_dir(&run, true).unwrap_err().to_string();
+        assert!(
+            e.contains("thesis.tex") && e.contains("did not write"),
+            "{e}"
+        );
+        assert!(run.join("thesis.tex").exists() && run.join("scene.toml").exists());
+        std::fs::remove_file(run.join("scene.toml")).unwrap();
+        std::fs::create_dir(run.join("frames")).unwrap();
+        std::fs::remove_file(run.join("thesis.tex")).unwrap();
+        let e = create_run_dir(&run, true).unwrap_err().to_string();
+        assert!(e.contains("not a he4sph run"), "{e}");
+        assert!(run.join("frames").is_dir());
         let fresh = d.path().join("fresh");
         create_run_dir(&fresh, false).unwrap().abandon();
         assert!(!fresh.exists(), "abandon removes a directory it created");

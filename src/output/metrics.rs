@@ -69,9 +69,20 @@ impl CsvWriter {
         Self::open(path, 0)
     }
 
-    /// An existing table cut back to its header and first `rows` data rows (resume).
-    pub fn resume(path: &Path, columns: &[&str], rows: u64) -> Result<Self> {
+    /// Whether the table at `path` can be resumed at `rows` rows: its header is `columns` and it
+    /// holds at least `rows` data rows. Reads only; the refusal names the file and both counts.
+    pub fn check_resume(path: &Path, columns: &[&str], rows: u64) -> Result<()> {
         let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
+        Self::kept(path, &text, columns, rows).map(|_| ())
+    }
+
+    /// The header and the first `rows` data rows of `text`, or why the table cannot be resumed.
+    fn kept<'a>(
+        path: &Path,
+        text: &'a str,
+        columns: &[&str],
+        rows: u64,
+    ) -> Result<(&'a str, Vec<&'a str>)> {
         let mut lines = text.lines();
         let header = lines.next().unwrap_or_default();
         if header != columns.join(",") {
@@ -80,7 +91,12 @@ impl CsvWriter {
                 path.display()
             )));
         }
-        let kept: Vec<&str> = lines.take(rows as usize).collect();
+        // a last line without its newline was cut by a crash mid-write: not a row
+        let mut kept: Vec<&str> = lines.collect();
+        if !text.ends_with('\n') && !kept.is_empty() {
+            kept.pop();
+        }
+        kept.truncate(rows as usize);
         if (kept.len() as u64) < rows {
             return Err(Error::Refused(format!(
                 "{}: holds {} rows, the checkpoint expects {rows}",
@@ -88,6 +104,13 @@ impl CsvWriter {
                 kept.len()
             )));
         }
+        Ok((header, kept))
+    }
+
+    /// An existing table cut back to its header and first `rows` data rows (resume).
+    pub fn resume(path: &Path, columns: &[&str], rows: u64) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
+        let (header, kept) = Self::kept(path, &text, columns, rows)?;
         let mut out = String::from(header);
         out.push('\n');
         for l in kept {

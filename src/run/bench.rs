@@ -135,7 +135,18 @@ pub fn bench(o: &BenchOptions) -> Result<serde_json::Value> {
             }
         }
     }
+    for scene in &scenes {
+        crate::run::check_memory(scene)?;
+    }
     crate::output::require_parent("-o", &o.out, "create it first")?;
+    if o.out.is_dir() {
+        return Err(Error::Refused(format!(
+            "-o {}: is a directory; name the report file, e.g. {}",
+            o.out.display(),
+            o.out.join("bench.json").display()
+        )));
+    }
+    let _lock = crate::output::lock::lock_for_output("-o", &o.out, &[], None)?;
     let mut results = vec![];
     println!(
         "{:<12} {:>10} {:>8} {:>10} {:>12} {:>10}  stages (ms per step)",

@@ -110,6 +110,7 @@ fn start_point(o: &CalibrateOptions, out: &Path, c: f64, k: usize) -> Result<()>
     crate::ranks::strip_launcher_env(&mut cmd);
     eprintln!("calibrate: run {k} at Cω = {c:.6} into {}", dir.display());
     let out = cmd
+        .stdin(std::process::Stdio::null())
         .status()
         .map_err(|e| Error::Other(format!("cannot start a calibration run: {e}")))?;
     if !out.success() {
@@ -187,12 +188,7 @@ pub fn calibrate(o: &CalibrateOptions) -> Result<()> {
     // under mpirun (feature `mpi`) the two first runs go to ranks 0 and 1 at once; rank 0 then
     // extrapolates and runs the check alone
     let ranks = crate::ranks::Ranks::init()?;
-    let _lock = if ranks.rank == 0 {
-        Some(super::prepare_dir(&out, o.force)?)
-    } else {
-        None
-    };
-    ranks.barrier();
+    let _lock = ranks.agree_at_root(|| super::prepare_dir(&out, o.force), "the calibration")?;
     let mut points = if ranks.size == 1 {
         vec![
             run_point(o, &out, o.c_omega[0], 0)?,

@@ -310,7 +310,15 @@ impl Driver<'_> {
             let row = self.b.time() >= self.carried.next_output * (1.0 - 1e-9);
             if row {
                 while self.carried.next_output <= self.b.time() * (1.0 + 1e-9) {
-                    self.carried.next_output += interval;
+                    let next = self.carried.next_output + interval;
+                    if next <= self.carried.next_output {
+                        // refused by the scene check (`output.row_limit`); kept as a guard
+                        return Err(Error::Other(format!(
+                            "output.interval = {interval} s no longer advances the row time at t = {} s",
+                            self.carried.next_output
+                        )));
+                    }
+                    self.carried.next_output = next;
                 }
             }
             let due = Due {

@@ -96,6 +96,42 @@ pub fn check_memory(scene: &Scene) -> Result<()> {
     Ok(())
 }
 
+/// Steps a scene is expected to take: `run.end_time` over the time step at the scene's reference
+/// speed (every bound of SPEC §3, with `run.safety`), or `run.max_steps` where lower; with the
+/// time step and the name of the bound that governs it.
+pub fn step_estimate(scene: &Scene) -> (f64, f64, &'static str) {
+    let params = scenes::build::<f32>(scene).params;
+    let vref = validation::of(scene.kind).reference_speed(scene);
+    let (name, dt) = params
+        .time_step_bounds(vref)
+        .into_iter()
+        .fold(("", f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+    let dt = dt * scene.run.safety;
+    let mut steps = scene.run.end_time / dt;
+    if scene.run.max_steps > 0 {
+        steps = steps.min(scene.run.max_steps as f64);
+    }
+    (steps, dt, name)
+}
+
+/// Refuses (exit 2) a scene whose step estimate ([`step_estimate`]) passes `run.step_limit`:
+/// a run that would not end in any reasonable time, named with the bound that governs.
+pub fn check_duration(scene: &Scene) -> Result<()> {
+    let (steps, dt, name) = step_estimate(scene);
+    if steps.is_finite() && steps <= scene.run.step_limit {
+        return Ok(());
+    }
+    Err(ConfigError::new(
+        &scene.file,
+        "run.step_limit",
+        format!(
+            "the scene needs about {steps:.2e} steps to run.end_time = {} s: its time step is {dt:.3e} s (run.safety = {} times {name}), and `run.step_limit` is {:.0e}; lower the end time, raise run.safety or change what governs the step, or set `run.max_steps` or raise `run.step_limit` if a run that long is meant",
+            scene.run.end_time, scene.run.safety, scene.run.step_limit
+        ),
+    )
+    .into())
+}
+
 /// Builds the backend a scene asks for (`[run] backend`, `run.precision`) over its initial state.
 pub fn make_backend(scene: &Scene) -> Result<Box<dyn Backend>> {
     open_backend(scene, None)
@@ -248,6 +284,7 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
     resolve_backend(&mut scene);
     let scene = scene;
     check_memory(&scene)?;
+    check_duration(&scene)?;
     if let Some(r) = ranks {
         refuse_over_ranks(&scene, r.size)?;
     }
@@ -260,6 +297,10 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
             crate::device::no_solver_adapter_help,
         )
         .map_err(|e| Error::Refused(format!("`--backend gpu`: {e}")))?;
+    }
+    // every check that writes nothing comes before the run directory is made or cleared
+    if root {
+        opts.rerun.check().map_err(Error::Refused)?;
     }
     let dir = match (&opts.out, root) {
         (_, false) => rank_scratch(ranks),
@@ -375,6 +416,25 @@ fn agree_to_start<T>(ranks: Option<&ranks::Ranks>, mine: Result<T>) -> Result<T>
     }
 }
 
+/// Over several ranks, every rank must restore the same checkpoint: each reports the step and a
+/// digest of the payload it read, and a rank that differs from rank 0 (a file that changed
+/// between the reads, a directory not shared alike) stops the job before any step.
+fn agree_on_checkpoint(r: &ranks::Ranks, h: &checkpoint::Header, payload: &[u8]) -> Result<()> {
+    use sha2::{Digest, Sha256};
+    let d = Sha256::digest(payload);
+    // 48 bits of the digest, exact in an f64
+    let digest = d[..6].iter().fold(0u64, |a, &b| a << 8 | b as u64) as f64;
+    let all = r.all_gather_f64(&[h.step as f64, digest]);
+    let root = (all[0], all[1]);
+    match all.chunks(2).position(|c| (c[0], c[1]) != root) {
+        None => Ok(()),
+        Some(k) => Err(Error::Refused(format!(
+            "rank {k} read another checkpoint (step {}) than rank 0 (step {}), or the same file changed between their reads; resume again once the run directory is stable",
+            all[2 * k], root.0
+        ))),
+    }
+}
+
 /// What `he4sph resume` was asked for.
 #[derive(Clone, Debug, Default)]
 pub struct ResumeOptions {
@@ -412,6 +472,11 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
     let mut scene = Scene::load(&scene_path, &sets)?;
     resolve_backend(&mut scene);
     let scene = scene;
+    check_duration(&scene)?;
+    if root {
+        opts.rerun.check().map_err(Error::Refused)?;
+    }
+    let columns = metrics_columns(&scene);
     // over several ranks only rank 0 writes into the run; the others read its checkpoint and
     // continue their copies of its tables in a scratch directory, removed at the end
     let scratch = (!root).then(|| rank_scratch(ranks));
@@ -428,37 +493,39 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
                 lock
             }
         };
-        Ok((lock, newest_checkpoint(src, &scene)?))
+        let found = resumable_checkpoint(src, &scene, &columns)?;
+        check_extension(opts, &scene, &found.1)?;
+        Ok((lock, found))
     })();
     let (_lock, (path, header, payload)) = agree_to_start(ranks, started)?;
+    if let Some(r) = ranks {
+        agree_on_checkpoint(r, &header, &payload)?;
+    }
     let dir: &Path = scratch.as_deref().unwrap_or(src);
-    if root {
-        eprintln!(
-            "resuming {} from {} (step {}, t = {:.6e} s)",
-            dir.display(),
-            path.display(),
-            header.step,
-            header.time
-        );
-    }
-    let rerun = if root {
-        observers::open_rerun(&opts.rerun, &scene)?
-    } else {
-        None
-    };
-    if root {
-        checkpoint::remove_leftovers(dir);
-        write_atomic(&scene_path, scene.resolved_toml.as_bytes())?;
-    }
     let pool = thread_pool(scene.run.threads)?;
     let threads = pool.current_num_threads();
     let result = pool.install(|| {
+        // the last check: the state decodes; only then is anything in the run rewritten
         let b = restore_backend(&scene, &header, &payload)?;
-        let metrics = CsvWriter::resume(
-            &dir.join("metrics.csv"),
-            &metrics_columns(&scene),
-            header.metrics_rows,
-        )?;
+        if root {
+            eprintln!(
+                "resuming {} from {} (step {}, t = {:.6e} s)",
+                dir.display(),
+                path.display(),
+                header.step,
+                header.time
+            );
+        }
+        let rerun = if root {
+            observers::open_rerun(&opts.rerun, &scene)?
+        } else {
+            None
+        };
+        if root {
+            checkpoint::remove_leftovers(dir);
+            write_atomic(&scene_path, scene.resolved_toml.as_bytes())?;
+        }
+        let metrics = CsvWriter::resume(&dir.join("metrics.csv"), &columns, header.metrics_rows)?;
         let timing =
             CsvWriter::resume(&dir.join("timing.csv"), TIMING_COLUMNS, header.timing_rows)?;
         let vortices = if scene.vortex.enabled {
@@ -561,6 +628,80 @@ fn newest_checkpoint(dir: &Path, scene: &Scene) -> Result<(PathBuf, checkpoint::
         )));
     }
     Ok((path, header, payload))
+}
+
+/// The newest valid checkpoint of a run whose rows its tables still hold (metrics.csv and
+/// timing.csv are appended without fsync, so after a crash they may end before the newest
+/// checkpoint's rows: an older checkpoint that they cover is taken then). Reads only.
+fn resumable_checkpoint(
+    dir: &Path,
+    scene: &Scene,
+    columns: &[&str],
+) -> Result<(PathBuf, checkpoint::Header, Vec<u8>)> {
+    let expected = scenes::particle_count(scene) as u64;
+    let precision = precision_name(scene);
+    checkpoint::newest_valid_where(dir, |h| {
+        if h.particles != expected || h.precision != precision {
+            return Err(format!(
+                "holds {} {} particles, the run's scene ({}) has {expected} {precision}",
+                h.particles,
+                h.precision,
+                dir.join("scene.toml").display()
+            ));
+        }
+        let mut tables = vec![
+            ("metrics.csv", columns, h.metrics_rows),
+            ("timing.csv", TIMING_COLUMNS, h.timing_rows),
+        ];
+        if scene.vortex.enabled {
+            tables.push((
+                "vortices.csv",
+                crate::vortex::report::TABLE_COLUMNS,
+                h.vortex_rows,
+            ));
+        }
+        for (f, cols, rows) in tables {
+            CsvWriter::check_resume(&dir.join(f), cols, rows).map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    })
+}
+
+/// Refuses a `resume --steps N` or `--until T` that would not take the run past its checkpoint
+/// (`--steps` is the run's total step count, `--until` its end time): such a resume would
+/// "complete" at once and store a limit that stops every later one. Writes nothing.
+fn check_extension(opts: &ResumeOptions, scene: &Scene, h: &checkpoint::Header) -> Result<()> {
+    if let Some(n) = opts.steps {
+        if n <= h.step {
+            return Err(Error::Refused(format!(
+                "--steps {n}: the run is at step {} already; --steps is the run's total step count, so give more than {}",
+                h.step, h.step
+            )));
+        }
+    }
+    if let Some(t) = opts.until {
+        if t <= h.time * (1.0 + 1e-12) {
+            return Err(Error::Refused(format!(
+                "--until {t}: the run is at t = {:.6e} s already; --until is the run's end time, so give a later one",
+                h.time
+            )));
+        }
+    }
+    let steps_left = scene.run.max_steps == 0 || scene.run.max_steps > h.step;
+    let time_left = scene.run.end_time > h.time * (1.0 + 1e-12);
+    if !steps_left {
+        return Err(Error::Refused(format!(
+            "the run stops at `run.max_steps` = {} and its checkpoint is at step {}; give --steps N with N > {} to extend it",
+            scene.run.max_steps, h.step, h.step
+        )));
+    }
+    if !time_left {
+        return Err(Error::Refused(format!(
+            "the run ends at `run.end_time` = {} s and its checkpoint is at t = {:.6e} s; give --until T with a later T to extend it",
+            scene.run.end_time, h.time
+        )));
+    }
+    Ok(())
 }
 
 /// The scene file of a run directory, or why `dir` is none.

@@ -132,9 +132,76 @@ impl SolverParams {
         if amax > 0.0 {
             dt = dt.min(0.25 * (self.h / amax).sqrt());
         }
+        if let Some(b) = self.linear_bound() {
+            dt = dt.min(b.1);
+        }
         self.safety * dt
     }
+
+    /// The tightest bound of the two terms linear in velocity (SPEC §3), before the safety
+    /// factor, with its name: the normal fluid's viscosity with species volumes and the mutual
+    /// friction. Kick–drift–kick is stable for dt·λmax < 2 on each; the bounds take 0.8 of it.
+    ///
+    /// - Viscosity over normal (and wall) neighbours with the species volume m/(ρ ρn/ρ): the
+    ///   largest eigenvalue of the operator is λ1/(ρn/ρ), λ1 = 5.68 ν/h² the one-fluid value (at
+    ///   h = 1.2 dp), reached inside pure normal groups and an upper bound for any mix (33.8 ν/h²
+    ///   at ρn/ρ = 0.166; random mixes 22–25), so dt ≤ 1.6/5.68 · (ρn/ρ) h²/ν = 0.28 (ρn/ρ) h²/ν.
+    /// - Mutual friction: an isolated normal particle's relative velocity decays at (1 + Ns) r,
+    ///   r = (2/3) α κ L, with Ns ≈ 20 superfluid neighbours, the largest rate of the operator:
+    ///   dt ≤ 1.6/21 / r = 0.076 / r, at L(0) (L only decays).
+    ///
+    /// BENCHMARKS.md, "The time step's linear terms", has the eigenvalues.
+    pub fn linear_bound(&self) -> Option<(&'static str, f64)> {
+        let tf = self.two_fluid.as_ref()?;
+        let mut best: Option<(&'static str, f64)> = None;
+        let mut take = |name, dt: f64| {
+            if dt.is_finite() && dt > 0.0 && best.is_none_or(|(_, b)| dt < b) {
+                best = Some((name, dt));
+            }
+        };
+        let share = tf.rho_n / (tf.rho_s + tf.rho_n);
+        if self.nu > 0.0 && !tf.viscosity_all_pairs && share > 0.0 {
+            take(
+                "the normal fluid's viscosity with species volumes, 0.28 (ρn/ρ) h²/ν",
+                VISCOUS_SPECIES * share * self.h * self.h / self.nu,
+            );
+        }
+        if let Some(mf) = tf.mutual_friction {
+            let rate = 2.0 / 3.0 * mf.alpha * mf.kappa * mf.line_density;
+            if rate > 0.0 {
+                take(
+                    "the mutual friction, 0.076 / ((2/3) α κ L)",
+                    MUTUAL_FRICTION / rate,
+                );
+            }
+        }
+        best
+    }
+
+    /// Every bound of the time step at the largest speed `vmax` and no acceleration, before the
+    /// safety factor, each with its name (for the estimate of a run's length).
+    pub fn time_step_bounds(&self, vmax: f64) -> Vec<(&'static str, f64)> {
+        let mut v = vec![(
+            "the sound speed, 0.25 h/(c0 + |v|)",
+            0.25 * self.h / (self.c_max + vmax),
+        )];
+        if self.nu > 0.0 {
+            v.push((
+                "the viscosity, 0.125 h²/ν",
+                0.125 * self.h * self.h / self.nu,
+            ));
+        }
+        v.extend(self.linear_bound());
+        v
+    }
 }
+
+/// dt ≤ this · (ρn/ρ) h²/ν for the normal fluid's viscosity with species volumes
+/// ([`SolverParams::linear_bound`]).
+pub const VISCOUS_SPECIES: f64 = 0.28;
+
+/// dt ≤ this / ((2/3) α κ L) for the mutual friction ([`SolverParams::linear_bound`]).
+pub const MUTUAL_FRICTION: f64 = 0.076;
 
 /// How the vortex detection finds the quadtree's deepest leaves (SPEC §5; `vortex::detect`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -26,7 +26,40 @@ impl Target {
     pub fn is_some(&self) -> bool {
         self.save.is_some() || self.connect.is_some()
     }
+
+    /// What opening the recording would refuse, checked without writing anything, so that a run
+    /// refuses a bad Rerun option before it touches its directory: both targets given, a build
+    /// without the `rerun` feature, a recording whose directory is missing or that names a
+    /// directory or a file of a run.
+    pub fn check(&self) -> Result<(), String> {
+        if !self.is_some() {
+            return Ok(());
+        }
+        if self.save.is_some() && self.connect.is_some() {
+            return Err("give either --rerun-save or --rerun-connect, not both".into());
+        }
+        if !cfg!(feature = "rerun") {
+            return Err(NO_RERUN.into());
+        }
+        if let Some(p) = &self.save {
+            crate::output::require_parent("--rerun-save", p, "create it first")
+                .map_err(|e| e.to_string())?;
+            if p.is_dir() {
+                return Err(format!(
+                    "--rerun-save {}: is a directory; name the recording file, e.g. {}",
+                    p.display(),
+                    p.join("run.rrd").display()
+                ));
+            }
+            crate::output::lock::refuse_run_file("--rerun-save", p, &[])
+                .map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    }
 }
+
+/// Why `--rerun-save` and `--rerun-connect` cannot work in this build.
+const NO_RERUN: &str = "this he4sph was built without Rerun support; rebuild with `cargo build --release --features rerun` to use --rerun-save or --rerun-connect";
 
 /// `HOST:PORT` becomes `rerun+http://HOST:PORT/proxy`; full URLs pass unchanged.
 pub fn connect_url(addr: &str) -> String {
@@ -248,7 +281,7 @@ mod imp {
 
     impl Sink {
         pub fn open(_: &Target, _: &str) -> Result<Sink, String> {
-            Err("this he4sph was built without Rerun support; rebuild with `cargo build --release --features rerun` to use --rerun-save or --rerun-connect".into())
+            Err(NO_RERUN.into())
         }
         pub fn time(&self, _: u64, _: f64) {
             match *self {}

@@ -415,6 +415,30 @@ pub fn run_count(a: &CountArgs) -> Result<()> {
     if let Some(p) = &a.summary {
         check_output("--summary", p)?;
     }
+    let outputs: Vec<(&str, &Path)> = [("--results", &a.results), ("--summary", &a.summary)]
+        .into_iter()
+        .filter_map(|(f, p)| p.as_deref().map(|p| (f, p)))
+        .collect();
+    for (flag, out) in &outputs {
+        let same = |p: &Path| {
+            p == *out
+                || std::fs::canonicalize(p)
+                    .ok()
+                    .is_some_and(|c| std::fs::canonicalize(out).ok().is_some_and(|o| o == c))
+        };
+        if let Some(img) = a
+            .images
+            .iter()
+            .chain(a.circulation.as_ref())
+            .find(|p| same(p))
+        {
+            return Err(Error::Refused(format!(
+                "{flag} {}: is one of the images counted ({}); write the table elsewhere",
+                out.display(),
+                img.display()
+            )));
+        }
+    }
     if let (Some(r), Some(s)) = (&a.results, &a.summary) {
         if r == s {
             return Err(Error::Refused(format!(
@@ -423,6 +447,7 @@ pub fn run_count(a: &CountArgs) -> Result<()> {
             )));
         }
     }
+    let _locks = crate::output::lock::lock_outputs(&outputs, &[])?;
     let circ = a
         .circulation
         .as_deref()
