@@ -475,7 +475,7 @@ fn safety_cases() -> Vec<Case> {
         case(
             "a cavity at run.safety = 1e-12",
             &r(&["--set", "run.safety=1e-12"]),
-            &["run.step_limit", "run.safety = 0.000000000001"],
+            &["run.step_limit", "run.safety = 1e-12"],
         ),
         case(
             "a cylinder at run.safety = 1e-12",
@@ -548,6 +548,131 @@ fn safety_cases() -> Vec<Case> {
             "calibrate --force over a directory that holds no run",
             &["calibrate", "cyl.toml", "--c-omega", "0.01,0.02", "-o", "notrun", "--force", "--set", "vortex.enabled=true"],
             &["notrun", "thesis.tex", "did not write"],
+        ),
+        case("resume --until nan", &["resume", "R", "--until", "nan"], &["run.end_time"]),
+        case("resume --until inf", &["resume", "R", "--until", "inf"], &["run.end_time"]),
+        case(
+            "resume --threads past the limit",
+            &["resume", "R", "--until", "1", "--threads", "100000"],
+            &["run.threads", "100000"],
+        ),
+        case(
+            "resume with a Rerun recording onto the run's metrics",
+            &["resume", "R", "--until", "1", "--rerun-save", "R/metrics.csv"],
+            &["--rerun-save"],
+        ),
+        case(
+            "run --threads past the limit",
+            &r(&["--threads", "100000"]),
+            &["run.threads", "100000"],
+        ),
+        case(
+            "run.step_limit negative",
+            &r(&["--set", "run.step_limit=-1"]),
+            &["run.step_limit", "-1"],
+        ),
+        case(
+            "output.row_limit not an integer",
+            &r(&["--set", "output.row_limit=1.5"]),
+            &["output.row_limit"],
+        ),
+        case(
+            "output.interval of 0",
+            &r(&["--set", "output.interval=0"]),
+            &["output.interval", "0"],
+        ),
+        case(
+            "run --force -o a run's frames folder",
+            &["run", "scene.toml", "-o", "R/frames", "--force", "--quiet"],
+            &["R/frames", "species_00000000.png", "did not write"],
+        ),
+        case(
+            "run --force -o a run's checkpoints folder",
+            &["run", "scene.toml", "-o", "R/checkpoints", "--force", "--quiet"],
+            &["R/checkpoints", "checkpoint_", "did not write"],
+        ),
+        case(
+            "sweep --max-points 0",
+            &["sweep", "scene.toml", "-o", "sw", "--max-points", "0", "--grid", "cavity.reynolds=10"],
+            &["1 points", "--max-points 0", "--yes"],
+        ),
+        case(
+            "sweep of 4 points past --max-points 3",
+            &[
+                "sweep", "scene.toml", "-o", "sw", "--max-points", "3", "--grid",
+                "cavity.reynolds=10,20", "--grid", "cavity.lid_speed=1,2",
+            ],
+            &["4 points", "2 values of cavity.reynolds × 2 values of cavity.lid_speed"],
+        ),
+        case(
+            "sweep -o an existing run without --force",
+            &["sweep", "scene.toml", "-o", "R", "--grid", "cavity.reynolds=10,20"],
+            &["R", "already exists", "--force"],
+        ),
+        case(
+            "sweep with scene.name = \"..\"",
+            &["sweep", "scene.toml", "--grid", "cavity.reynolds=10", "--set", "scene.name=\"..\""],
+            &["scene.name", "directory reference"],
+        ),
+        case(
+            "sweep of an endless point",
+            &["sweep", "scene.toml", "-o", "sw", "--grid", "run.safety=1,1e-12"],
+            &["run.step_limit"],
+        ),
+        case(
+            "count --results onto a run's timing.csv",
+            &["count", "real.png", "--results", "R/timing.csv"],
+            &["--results", "timing.csv"],
+        ),
+        case(
+            "count --summary into a run's checkpoints",
+            &["count", "real.png", "--summary", "R/checkpoints/s.csv"],
+            &["--summary", "checkpoints"],
+        ),
+        case(
+            "count --results onto the circulation frame",
+            &["count", "real.png", "--circulation", "real.png", "--results", "real.png"],
+            &["one of the images"],
+        ),
+        case(
+            "video -o onto the run's scene.toml",
+            &["video", "R", "-o", "R/scene.toml"],
+            &["lands on the run's own", "scene.toml"],
+        ),
+        case(
+            "video -o onto the run's lock file",
+            &["video", "R", "-o", "R/he4sph.lock"],
+            &["lands on the run's own", "he4sph.lock"],
+        ),
+        case(
+            "video -o onto one of its frames",
+            &["video", "R", "-o", "R/frames/species_00000000.png"],
+            &["lands on the run's own", "frames"],
+        ),
+        case(
+            "analyze -o onto the run's metrics.csv",
+            &["analyze", "R", "-o", "R/metrics.csv"],
+            &["R/metrics.csv", "not a directory"],
+        ),
+        case(
+            "bench -o into a run's frames",
+            &["bench", "--sizes", "1000", "-o", "R/frames/b.json"],
+            &["lands on the run's own", "frames"],
+        ),
+        case(
+            "bench --threads 2000",
+            &["bench", "--threads", "2000", "-o", "b.json"],
+            &["--threads 2000"],
+        ),
+        case(
+            "calibrate with scene.name = \".\"",
+            &["calibrate", "cyl.toml", "--c-omega", "0.01,0.02", "--set", "vortex.enabled=true", "--set", "scene.name=\".\""],
+            &["scene.name", "directory reference"],
+        ),
+        case(
+            "calibrate -o a run holding a user's file",
+            &["calibrate", "cyl.toml", "--c-omega", "0.01,0.02", "-o", "Rplus", "--force", "--set", "vortex.enabled=true"],
+            &["Rplus", "thesis.tex"],
         ),
         case(
             "scenes over a directory with invalid scenes (the CI step could not fail)",
@@ -905,7 +1030,7 @@ fn bad_input_exits_2_names_the_problem_and_writes_nothing() {
             "fewer than 5 cases of `{c}`"
         );
     }
-    assert!(cases.len() >= 50, "{} cases", cases.len());
+    assert!(cases.len() >= 150, "{} cases", cases.len());
     let mut failures = vec![];
     for c in &cases {
         let before = tree(dir);

@@ -525,3 +525,86 @@ fn what_cannot_be_split_is_refused() {
         assert!(!dir.exists(), "{scene}: made the run directory");
     }
 }
+
+/// An error on one rank alone (here a full disk on rank 0, which writes the run: an MPMD launch
+/// gives it alone the injected write budget) ended that rank and left the other blocked in the
+/// step's next collective, for ever. It now ends the whole job within seconds (MPI_Abort), with
+/// the error printed once, naming the rank and the file.
+#[cfg(feature = "mpi")]
+#[test]
+fn an_error_on_one_rank_ends_every_rank() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out_dir = tmp.path().join("full");
+    let bin = env!("CARGO_BIN_EXE_he4sph");
+    let scene = root("configs/rotating_cylinder_small.toml");
+    let run_args = |v: &mut Vec<String>| {
+        v.extend(
+            [
+                bin,
+                "run",
+                scene.to_str().unwrap(),
+                "-o",
+                out_dir.to_str().unwrap(),
+                "--quiet",
+                "--threads",
+                "1",
+                "--steps",
+                "100000",
+                "--set",
+                "cylinder.resolution=40",
+                "--set",
+                "output.frame_every=0",
+                "--set",
+                "output.interval=1e-4",
+            ]
+            .map(String::from),
+        )
+    };
+    let mut args: Vec<String> = [
+        "--oversubscribe",
+        "-np",
+        "1",
+        "env",
+        "HE4SPH_FAIL_WRITES_AFTER_BYTES=60000",
+    ]
+    .map(String::from)
+    .to_vec();
+    run_args(&mut args);
+    args.extend([":", "-np", "1"].map(String::from));
+    run_args(&mut args);
+    let t0 = std::time::Instant::now();
+    let mut child = std::process::Command::new("mpirun")
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .env_remove("HE4SPH_FAIL_WRITES_AFTER_BYTES")
+        .args(&args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if t0.elapsed().as_secs() > 120 {
+            let _ = child.kill();
+            panic!("the job did not end within 120 s of one rank's error: a rank hangs");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    };
+    let mut err = String::new();
+    use std::io::Read;
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    assert!(!status.success(), "{err}");
+    assert!(err.contains("error (rank 0 of 2)"), "{err}");
+    assert_eq!(err.matches("error (rank").count(), 1, "printed once: {err}");
+    assert!(
+        err.contains("No space left") || err.contains("os error 28"),
+        "{err}"
+    );
+}

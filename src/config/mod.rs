@@ -706,7 +706,7 @@ impl Scene {
                 &self.file,
                 "output.interval",
                 format!(
-                    "`output.interval` = {} s asks for {rows:.3e} rows of metrics.csv up to run.end_time = {} s (limit `output.row_limit` = {}); raise the interval, or the limit if that many rows are meant",
+                    "`output.interval` = {:?} s asks for {rows:.3e} rows of metrics.csv up to run.end_time = {:?} s (limit `output.row_limit` = {}); raise the interval, or the limit if that many rows are meant",
                     self.output.interval, self.run.end_time, self.output.row_limit
                 ),
             ));

@@ -261,7 +261,17 @@ impl Driver<'_> {
         }
         if let Err(e) = &result {
             if !matches!(e, Error::BlowUp(_) | Error::Interrupted { .. }) {
-                let _ = self.write_manifest("failed", Some(&e.to_string()));
+                if self.lockstep {
+                    // this rank's error alone (a write, say): the full manifest gathers the state
+                    // from ranks that are waiting in the step's collectives, so it would never
+                    // be written; the job is aborted next (`ranks::abort`)
+                    if crate::ranks::is_root() {
+                        let m = super::manifest::failed_to_start(self.scene, &e.to_string());
+                        let _ = write_json(&self.dir.join("manifest.json"), &m);
+                    }
+                } else {
+                    let _ = self.write_manifest("failed", Some(&e.to_string()));
+                }
             }
         }
         result

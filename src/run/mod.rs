@@ -125,7 +125,7 @@ pub fn check_duration(scene: &Scene) -> Result<()> {
         &scene.file,
         "run.step_limit",
         format!(
-            "the scene needs about {steps:.2e} steps to run.end_time = {} s: its time step is {dt:.3e} s (run.safety = {} times {name}), and `run.step_limit` is {:.0e}; lower the end time, raise run.safety or change what governs the step, or set `run.max_steps` or raise `run.step_limit` if a run that long is meant",
+            "the scene needs about {steps:.2e} steps to run.end_time = {:?} s: its time step is {dt:.3e} s (run.safety = {:?} times {name}), and `run.step_limit` is {:.0e}; lower the end time, raise run.safety or change what governs the step, or set `run.max_steps` or raise `run.step_limit` if a run that long is meant",
             scene.run.end_time, scene.run.safety, scene.run.step_limit
         ),
     )
