@@ -142,6 +142,44 @@ fn rotating_cylinder_matches_the_cpu_backend() {
     parity(&sc, 300, 5.0 * 0.1);
 }
 
+/// The two-fluid options that the shipped scenes leave at their defaults, on the device as on
+/// the CPU: partial species densities (per-species rest density and sound speed) with the
+/// thermomechanical term of a temperature gradient, and the normal fluid's viscosity over every
+/// fluid neighbour with the all-fluid ghost velocity and no wall friction.
+#[test]
+fn two_fluid_options_match_the_cpu_backend() {
+    let cases: [&[&str]; 2] = [
+        &[
+            "two_fluid.species_density=\"partial\"",
+            "cylinder.temperature_gradient=2.0",
+        ],
+        &[
+            "two_fluid.viscosity_pairs=\"all\"",
+            "two_fluid.ghost_velocity=\"all_fluid\"",
+            "two_fluid.wall_friction=false",
+        ],
+    ];
+    for sets in cases {
+        let mut all = vec!["cylinder.resolution=40".to_string()];
+        all.extend(sets.iter().map(|s| s.to_string()));
+        let sc = Scene::load(&root("configs/rotating_cylinder_small.toml"), &all).expect("scene");
+        let tf = scenes::build::<f32>(&sc)
+            .params
+            .two_fluid
+            .expect("two fluids");
+        if sets[0].contains("partial") {
+            assert!(tf.thermomechanical.is_some() && tf.rest_density[0] < tf.rest_density[1]);
+        } else {
+            assert!(tf.viscosity_all_pairs && !tf.ghost_normal_only && !tf.wall_friction);
+        }
+        eprintln!("{sets:?}");
+        // partial densities are unstable without extra damping (SPEC §2): the CPU reference
+        // itself stops after about 35 steps, so that case is compared over the first 30
+        let steps = if sets[0].contains("partial") { 30 } else { 300 };
+        parity(&sc, steps, 5.0 * 0.1);
+    }
+}
+
 /// The small rotating scene with the Hu–Adams surface stress instead of the pair pressure: the
 /// colour pass and the surface force on the device.
 #[test]

@@ -1,8 +1,9 @@
 //! The counter against ImageJ itself (Debian's `imagej`, run headless under xvfb): on generated
 //! images of known discs (PNG clean and anti-aliased with noise, grey and RGB; a 16-bit and a
 //! 32-bit TIFF, a 3-slice 16-bit TIFF stack slice by slice, a grey JPEG and an RGB BMP, written
-//! by the `tiff` and `image` encoders) and on frames the tool rendered, the same threshold level, the same particles in the same order, areas within 1 px
-//! and centroids within 0.5 px, for the Default, Otsu and IsoData thresholds. Skipped with a message
+//! by the `tiff` and `image` encoders) and on frames the tool rendered, the same threshold level, the same particles in the same order, the same areas
+//! and centroids within 2e-6 px (ImageJ's six decimals), for the Default, Otsu and IsoData
+//! thresholds, and for a fixed threshold with size and circularity filters. Skipped with a message
 //! where ImageJ is not installed, unless CI is set (CI installs it).
 
 mod common;
@@ -161,17 +162,17 @@ fn compare_slices(jar: &Path, image: &Path, method: Method, dark: bool) -> Agree
         for (k, (a, b)) in ours.blobs.iter().zip(&ij).enumerate() {
             da = da.max((a.area as f64 - b.area).abs());
             dc = dc.max((a.x - b.x).abs().max((a.y - b.y).abs()));
+            // exact where ImageJ is exact: areas are pixel counts, centroids are written with
+            // six decimals
+            assert_eq!(a.area as f64, b.area, "{what} #{}: area", k + 1);
             assert!(
-                (a.area as f64 - b.area).abs() <= 1.0,
-                "{what} #{}: area {} vs {}",
+                (a.x - b.x).abs() <= 2e-6 && (a.y - b.y).abs() <= 2e-6,
+                "{what} #{}: centroid ({}, {}) vs ({}, {})",
                 k + 1,
-                a.area,
-                b.area
-            );
-            assert!(
-                (a.x - b.x).abs() <= 0.5 && (a.y - b.y).abs() <= 0.5,
-                "{what} #{}: centroid",
-                k + 1
+                a.x,
+                a.y,
+                b.x,
+                b.y
             );
             assert!(
                 (a.perimeter - b.perim).abs() <= 1e-3 * b.perim.max(1.0),
@@ -431,6 +432,100 @@ fn counter_matches_imagej_on_tiff_stacks_jpeg_and_bmp() {
             if p == &stack {
                 assert_eq!(a.len(), 3);
             }
+        }
+    }
+}
+
+/// `count --threshold N` with `--min-area`, `--max-area` and `--circularity` against ImageJ with
+/// the same fixed threshold and the same "size" and "circularity" ranges of Analyze Particles, on
+/// grey and tinted RGB discs, bright on dark and dark on bright: the same particles, in the same
+/// order, with the same areas and centroids.
+#[test]
+fn counter_filters_match_imagej() {
+    let Some(jar) = imagej_jar() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let macro_path = common::root("tests/imagej/analyze_options.ijm");
+    // (image, rgb, bright, level, min area, max area, circularity range)
+    let cases = [
+        ("grey.png", false, true, 120u8, 20u64, 300u64, (0.0, 1.0)),
+        ("grey_round.png", false, true, 90, 1, u64::MAX, (0.8, 1.0)),
+        ("rgb.png", true, true, 140, 10, 200, (0.5, 1.0)),
+        ("rgb_dark.png", true, false, 130, 5, 500, (0.3, 0.9)),
+    ];
+    for (k, (name, rgb, bright, level, min_area, max_area, circ)) in cases.into_iter().enumerate() {
+        let p = dir.path().join(name);
+        let look = Look {
+            seed: 40 + k as u64,
+            aa: true,
+            noise: 6.0,
+            rgb,
+            bright,
+        };
+        discs(&p, 320, 240, &look);
+        // bright objects (`--dark`) are the pixels above the level, dark ones at or below it
+        let (lower, upper) = if bright {
+            (level as u32 + 1, 255)
+        } else {
+            (0, level as u32)
+        };
+        let csv = p.with_extension("csv");
+        let max = if max_area == u64::MAX {
+            "Infinity".to_string()
+        } else {
+            max_area.to_string()
+        };
+        let out = Command::new("xvfb-run")
+            .args(["-a", "java", "-Djava.awt.headless=false", "-jar"])
+            .arg(&jar)
+            .arg("-batch")
+            .arg(&macro_path)
+            .arg(format!(
+                "{} {} {lower} {upper} {min_area} {max} {} {}",
+                p.display(),
+                csv.display(),
+                circ.0,
+                circ.1
+            ))
+            .output()
+            .expect("start ImageJ");
+        assert!(
+            csv.is_file(),
+            "ImageJ wrote no results: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = std::fs::read_to_string(&csv).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+        let (ca, cx, cy) = (col("Area"), col("X"), col("Y"));
+        let ij: Vec<Vec<f64>> = lines
+            .map(|l| {
+                l.split(',')
+                    .map(|v| v.parse().unwrap_or(f64::NAN))
+                    .collect()
+            })
+            .collect();
+        let img = &load_image(&p).unwrap()[0];
+        let ours = analyze(
+            img,
+            &CountOptions {
+                method: Method::Level(level),
+                dark: bright,
+                min_area,
+                max_area,
+                circularity: circ,
+            },
+        );
+        assert_eq!(ours.level, level, "{name}: the fixed level");
+        assert_eq!(ours.blobs.len(), ij.len(), "{name}: particle count");
+        assert!(!ij.is_empty(), "{name}: no particle passes the filters");
+        for (j, (a, b)) in ours.blobs.iter().zip(&ij).enumerate() {
+            assert_eq!(a.area as f64, b[ca], "{name} #{}: area", j + 1);
+            assert!(
+                (a.x - b[cx]).abs() <= 2e-6 && (a.y - b[cy]).abs() <= 2e-6,
+                "{name} #{}: centroid",
+                j + 1
+            );
         }
     }
 }

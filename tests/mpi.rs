@@ -132,10 +132,12 @@ fn calibrate_over_ranks_matches_one_process() {
         let out = cmd
             .arg("calibrate")
             .arg(root("configs/vortex_lattice_small.toml"))
-            .args(["--c-omega", "0.05,0.1"])
+            .args(["--c-omega", "0.1,0.3"])
             .args([
                 "--set",
-                "cylinder.resolution=40",
+                "cylinder.resolution=60",
+                "--set",
+                "cylinder.initial_state=\"rigid\"",
                 "--set",
                 "output.interval=0.05",
             ])
@@ -143,7 +145,7 @@ fn calibrate_over_ranks_matches_one_process() {
                 "--set",
                 "output.frame_every=0",
                 "--set",
-                "run.end_time=0.3",
+                "run.end_time=0.5",
                 "-o",
             ])
             .arg(dir)
@@ -158,10 +160,14 @@ fn calibrate_over_ranks_matches_one_process() {
     };
     let (code1, rows1) = calibrate(&tmp.path().join("one"), false);
     let (code2, rows2) = calibrate(&tmp.path().join("two"), true);
-    assert_eq!(rows1.len(), 3, "{rows1:?}");
+    // run to its end: the header, the two runs and the third at the extrapolated Cω
+    assert_eq!(rows1.len(), 4, "{rows1:?}");
     assert_eq!(rows2, rows1);
-    // the one-process exit code (2 when the two plateaus are equal), or mpirun's report of it
-    assert_eq!(code1 == Some(0), code2 == Some(0), "{code1:?} {code2:?}");
+    assert_eq!((code1, code2), (Some(0), Some(0)));
+    let c1 = json(tmp.path().join("one/calibration.json"))["calibrated_c_omega"].clone();
+    let c2 = json(tmp.path().join("two/calibration.json"))["calibrated_c_omega"].clone();
+    assert!(c1.as_f64().is_some_and(|c| c > 0.0), "{c1}");
+    assert_eq!(c1, c2);
 }
 
 /// `mpirun` with `n` ranks (oversubscribed) running he4sph with `args`.
@@ -184,7 +190,7 @@ fn mpirun(n: u32, args: &[&str]) -> std::process::Command {
 #[test]
 fn run_over_ranks_matches_one_process() {
     let tmp = tempfile::tempdir().unwrap();
-    let cases: [(&str, &[&str]); 4] = [
+    let cases: [(&str, &[&str]); 5] = [
         (
             "configs/vortex_lattice_small.toml",
             &[
@@ -194,6 +200,8 @@ fn run_over_ranks_matches_one_process() {
                 "cylinder.initial_state=\"rigid\"",
                 "--set",
                 "output.interval=0.005",
+                "--set",
+                "spin.c_omega=1.0",
                 "--steps",
                 "400",
             ],
@@ -224,16 +232,27 @@ fn run_over_ranks_matches_one_process() {
                 "f32",
             ],
         ),
+        // periodic, at two threads a rank
+        (
+            "configs/taylor_green.toml",
+            &[
+                "--set",
+                "taylor_green.resolution=40",
+                "--steps",
+                "200",
+                "--threads",
+                "2",
+            ],
+        ),
     ];
     for (k, (scene, extra)) in cases.iter().enumerate() {
-        let mut args: Vec<&str> = vec![
-            "run",
-            "--quiet",
-            "--threads",
-            "1",
-            "--set",
-            "output.frame_every=0",
-        ];
+        let threads = if extra.contains(&"--threads") {
+            &[][..]
+        } else {
+            &["--threads", "1"][..]
+        };
+        let mut args: Vec<&str> = vec!["run", "--quiet", "--set", "output.frame_every=0"];
+        args.extend_from_slice(threads);
         args.extend_from_slice(extra);
         let one = tmp.path().join(format!("{k}-one"));
         let out = he4sph()
@@ -246,6 +265,25 @@ fn run_over_ranks_matches_one_process() {
         assert_success(&out);
         let reference = json(one.join("manifest.json"))["final_state_sha256"].clone();
         let metrics = std::fs::read_to_string(one.join("metrics.csv")).unwrap();
+        let vortices = std::fs::read_to_string(one.join("vortices.csv")).ok();
+        if scene.contains("vortex") {
+            // the comparison must see clusters and vortices, not two empty tables
+            let t = vortices
+                .as_deref()
+                .expect("the vortex scene writes vortices.csv");
+            let mut lines = t.lines();
+            let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+            let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+            assert!(rows.len() >= 5, "{} cluster rows", rows.len());
+            let col = header
+                .iter()
+                .position(|c| *c == "vortex")
+                .expect("vortices.csv has its vortex column");
+            assert!(
+                rows.iter().any(|r| r[col] == "1" || r[col] == "true"),
+                "no vortex among the clusters"
+            );
+        }
         for n in [2, 4] {
             let dir = tmp.path().join(format!("{k}-np{n}"));
             let out = mpirun(n, &args)
@@ -272,7 +310,7 @@ fn run_over_ranks_matches_one_process() {
             );
             assert_eq!(
                 std::fs::read_to_string(dir.join("vortices.csv")).ok(),
-                std::fs::read_to_string(one.join("vortices.csv")).ok(),
+                vortices,
                 "{scene} on {n} ranks: vortices.csv"
             );
         }

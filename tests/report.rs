@@ -114,6 +114,12 @@ fn a_vortex_run_becomes_figures_and_a_report_with_its_own_numbers() {
             svg.starts_with("<svg") && svg.contains("</svg>"),
             "{stem}.svg"
         );
+        // ink is not enough (axes and labels alone have it): the figure draws data, in colour
+        let marks = data_marks(&svg);
+        assert!(
+            marks >= 1,
+            "{stem}.svg: no coloured data mark (axes alone?)"
+        );
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(
@@ -151,7 +157,29 @@ fn a_vortex_run_becomes_figures_and_a_report_with_its_own_numbers() {
         value(&nums, "lattice defects at the end"),
         col("lattice_defects")
     ));
-    let (plateau, _, _) = he4sph::run::calibrate::plateau(&run).unwrap();
+    // the plateau as its definition says, from the table itself (not the report's function):
+    // the mean of n_vortices over the rows of the last quarter of the run's time
+    let rows: Vec<Vec<f64>> = metrics
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let (t_col, n_col) = (
+        header.iter().position(|h| *h == "time").unwrap(),
+        header.iter().position(|h| *h == "n_vortices").unwrap(),
+    );
+    let end = rows.last().unwrap()[t_col];
+    let quarter: Vec<f64> = rows
+        .iter()
+        .filter(|r| r[t_col] >= 0.75 * end)
+        .map(|r| r[n_col])
+        .collect();
+    assert!(
+        quarter.len() >= 2,
+        "{} rows in the last quarter",
+        quarter.len()
+    );
+    let plateau = quarter.iter().sum::<f64>() / quarter.len() as f64;
     assert!(close(
         value(&nums, "plateau vortex count (mean over the last quarter)"),
         plateau
@@ -179,6 +207,27 @@ fn a_vortex_run_becomes_figures_and_a_report_with_its_own_numbers() {
     for label in ["cylinder.c_omega=0.3", "cylinder.c_omega=0.25"] {
         assert!(svg.contains(label), "no series labelled {label}");
     }
+}
+
+/// Polylines of three points or more, rectangles and dots of a colour other than grey in an SVG
+/// chart: the data, where axes, ticks and frames are black or grey.
+fn data_marks(svg: &str) -> usize {
+    let coloured = |attr: &str, line: &str| {
+        line.split(&format!("{attr}=\"#"))
+            .nth(1)
+            .and_then(|r| r.get(..6))
+            .is_some_and(|h| !(h[..2] == h[2..4] && h[2..4] == h[4..]))
+    };
+    svg.lines()
+        .filter(|l| {
+            (l.starts_with("<polyline")
+                && coloured("stroke", l)
+                && l.split("points=\"")
+                    .nth(1)
+                    .is_some_and(|p| p.split('"').next().unwrap_or("").split(' ').count() >= 3))
+                || ((l.starts_with("<rect x=") || l.starts_with("<circle")) && coloured("fill", l))
+        })
+        .count()
 }
 
 /// The report in headless Chromium: a screenshot that is not blank, and no console messages
