@@ -332,9 +332,11 @@ fn safety_cases() -> Vec<Case> {
             &["run", "scene.toml", "-o", ".", "--force", "--quiet"],
             &["--force removes only"],
         ),
+        // (a path through `..` that ends at the working directory: a `-o ..` here would be the
+        // system's temporary directory, which a regression would empty)
         case(
-            "run --force -o .. (above the working directory)",
-            &["run", "scene.toml", "-o", "..", "--force", "--quiet"],
+            "run --force -o R/.. (a path through .. to the working directory)",
+            &["run", "scene.toml", "-o", "R/..", "--force", "--quiet"],
             &["--force removes only"],
         ),
         case(
