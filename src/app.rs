@@ -391,19 +391,27 @@ fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
             cmd.arg("--set").arg(s);
         }
         crate::ranks::strip_launcher_env(&mut cmd);
-        let out = cmd
-            .output()
-            .map_err(|e| Error::Other(format!("cannot start a sweep run: {e}")))?;
-        if !out.status.success() {
-            let msg = String::from_utf8_lossy(&out.stderr);
-            eprintln!("point {k}: {}", msg.trim());
+        let (status, stderr, signal) = crate::run::run_child(&mut cmd, true)?;
+        if !status.success() {
+            eprintln!("point {k}: {}", stderr.trim());
         }
-        codes[k] = out.status.code().unwrap_or(-1);
+        codes[k] = status.code().unwrap_or(-1);
         if alone {
             let r = row(k, codes[k]);
             println!("{}", r.join("\t"));
             csv.push_str(&(r.join(",") + "\n"));
             crate::output::write_atomic(&dir.join("sweep.csv"), csv.as_bytes())?;
+        }
+        if let Some(signal) = signal {
+            return Err(Error::Stopped {
+                signal,
+                what: format!(
+                    "sweep {} after point {k} of {} (its run checkpointed; `he4sph resume {}` continues it)",
+                    dir.display(),
+                    scenes.len(),
+                    point_dir(k).display()
+                ),
+            });
         }
     }
     if !alone {

@@ -41,6 +41,10 @@ pub enum Error {
         time: f64,
         dir: String,
     },
+    /// SIGINT or SIGTERM stopped a command of several runs (`sweep`, `calibrate`) after passing
+    /// the signal on to its running point (exit 130 or 143).
+    #[error("{what}: stopped by {signal}")]
+    Stopped { signal: &'static str, what: String },
     /// Anything else (exit 1).
     #[error("{0}")]
     Other(String),
@@ -52,7 +56,7 @@ impl Error {
         match self {
             Error::Config(_) | Error::Refused(_) => 2,
             Error::BlowUp(_) => 3,
-            Error::Interrupted { signal, .. } => {
+            Error::Interrupted { signal, .. } | Error::Stopped { signal, .. } => {
                 if *signal == "SIGINT" {
                     130
                 } else {

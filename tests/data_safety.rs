@@ -317,3 +317,71 @@ fn endless_runs_are_refused_and_the_limits_can_be_raised() {
     let raised = [&short[..], &["--set", "run.step_limit=100"]].concat();
     assert_success(&tg_run(&tmp.path().join("raised"), "0", "0", &raised));
 }
+
+/// SIGTERM to a `sweep` killed the sweep and left its running point going on alone, and with a
+/// signal handler it would have started the next point. It is now passed on to the running
+/// point, which checkpoints and stops as a run does; the sweep writes its row and stops with
+/// exit 143, starting no other point.
+#[test]
+fn sigterm_stops_a_sweep_and_its_running_point() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sw = tmp.path().join("sw");
+    let mut child = he4sph()
+        .arg("sweep")
+        .arg(root("configs/taylor_green.toml"))
+        .args([
+            "--grid",
+            "taylor_green.resolution=40,41,42",
+            "--set",
+            "run.end_time=100",
+            "--set",
+            "output.interval=1",
+            "-o",
+        ])
+        .arg(&sw)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while !sw.join("point000/metrics.csv").is_file() {
+        assert!(t0.elapsed().as_secs() < 60, "the first point never started");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    // SAFETY: kill(2) on the child this test started
+    unsafe {
+        libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
+    }
+    let t1 = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(t1.elapsed().as_secs() < 30, "the sweep ignored SIGTERM");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    let mut err = String::new();
+    use std::io::Read;
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    assert_eq!(status.code(), Some(143), "{err}");
+    assert!(err.contains("stopped by SIGTERM"), "{err}");
+    assert_eq!(
+        json(sw.join("point000/manifest.json"))["status"],
+        "interrupted"
+    );
+    assert!(
+        !sw.join("point001").exists(),
+        "a point started after SIGTERM"
+    );
+    let csv = std::fs::read_to_string(sw.join("sweep.csv")).unwrap();
+    assert!(
+        csv.lines().nth(1).is_some_and(|l| l.contains("exit-143")),
+        "{csv}"
+    );
+}

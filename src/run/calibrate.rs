@@ -109,10 +109,17 @@ fn start_point(o: &CalibrateOptions, out: &Path, c: f64, k: usize) -> Result<()>
     }
     crate::ranks::strip_launcher_env(&mut cmd);
     eprintln!("calibrate: run {k} at Cω = {c:.6} into {}", dir.display());
-    let out = cmd
-        .stdin(std::process::Stdio::null())
-        .status()
-        .map_err(|e| Error::Other(format!("cannot start a calibration run: {e}")))?;
+    let (out, _, signal) = super::run_child(&mut cmd, false)?;
+    if let Some(signal) = signal {
+        return Err(Error::Stopped {
+            signal,
+            what: format!(
+                "calibration run {k} at Cω = {c} in {} (checkpointed; `he4sph resume {}` continues it)",
+                dir.display(),
+                dir.display()
+            ),
+        });
+    }
     if !out.success() {
         return Err(Error::Other(format!(
             "the calibration run at Cω = {c} failed (exit {}); see {}",

@@ -224,6 +224,60 @@ fn warn_budget(scene: &Scene, b: &dyn Backend) {
     }
 }
 
+/// Runs a child he4sph (a point of a sweep or a calibration) to its end. A SIGINT or SIGTERM
+/// that reaches this process meanwhile is passed on to the child, which checkpoints and stops as
+/// a run does; the signal is returned with the child's status, so that the caller stops too
+/// instead of starting the next point. The child's standard error is captured (its output
+/// dropped) when `capture`, else both are inherited; it never reads standard input.
+pub fn run_child(
+    cmd: &mut std::process::Command,
+    capture: bool,
+) -> Result<(std::process::ExitStatus, String, Option<&'static str>)> {
+    use std::io::Read;
+    use std::process::Stdio;
+    signals::register();
+    cmd.stdin(Stdio::null());
+    if capture {
+        cmd.stdout(Stdio::null()).stderr(Stdio::piped());
+    }
+    let mut child = cmd
+        .spawn()
+        .map_err(|e| Error::Other(format!("cannot start a run: {e}")))?;
+    let reader = child.stderr.take().map(|mut e| {
+        std::thread::spawn(move || {
+            let mut s = String::new();
+            let _ = e.read_to_string(&mut s);
+            s
+        })
+    });
+    let mut signal = None;
+    let status = loop {
+        if let Some(s) = child
+            .try_wait()
+            .map_err(|e| Error::Other(format!("waiting for a run: {e}")))?
+        {
+            break s;
+        }
+        if signal.is_none() {
+            if let Some(sig) = signals::take() {
+                let num = if sig == "SIGINT" {
+                    libc::SIGINT
+                } else {
+                    libc::SIGTERM
+                };
+                // SAFETY: kill(2) on our own child's id, which it keeps until we reap it
+                unsafe {
+                    libc::kill(child.id() as libc::pid_t, num);
+                }
+                signal = Some(sig);
+            }
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    let stderr = reader.and_then(|r| r.join().ok()).unwrap_or_default();
+    Ok((status, stderr, signal))
+}
+
 /// A rayon pool with `threads` workers (0 = one per core).
 pub fn thread_pool(threads: u64) -> Result<rayon::ThreadPool> {
     rayon::ThreadPoolBuilder::new()
