@@ -451,3 +451,60 @@ fn lattice_layout_and_all_pair_viscosity_run() {
         }
     }
 }
+
+/// The default job's spin-up from rest (the wall starts at Ω, the fluid at rest), which every
+/// other rigid-rotation test skips by starting rigid: at 40 across both species start at rest,
+/// rise monotonically over the first 3 s and turn at Ω within 5 % by t = 4 s (measured 5.02 and
+/// 5.01 rad/s; 5.28 / 5.31 by 8 s at this coarse resolution, 5.10 / 5.09 at the scene's 80).
+#[test]
+fn spin_up_from_rest_reaches_omega() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("spin-up");
+    assert_success(&run_scene(
+        "configs/rotating_cylinder_small.toml",
+        &dir,
+        &[
+            "--quiet",
+            "--threads",
+            "2",
+            "--set",
+            "cylinder.resolution=40",
+            "--set",
+            "output.frame_every=0",
+            "--set",
+            "run.end_time=4.0",
+            "--set",
+            "output.interval=0.5",
+        ],
+    ));
+    let text = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let (t, s, n) = (
+        col("time"),
+        col("omega_fit_superfluid"),
+        col("omega_fit_normal"),
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!((rows[0][s], rows[0][n]), (0.0, 0.0), "starts at rest");
+    let early: Vec<&Vec<f64>> = rows.iter().filter(|r| r[t] <= 3.01).collect();
+    for w in early.windows(2) {
+        assert!(
+            w[1][s] > w[0][s] && w[1][n] > w[0][n],
+            "the spin-up is not monotonic at t = {}",
+            w[1][t]
+        );
+    }
+    let last = rows.last().unwrap();
+    assert!((last[t] - 4.0).abs() < 1e-3, "{}", last[t]);
+    for (what, k) in [("superfluid", s), ("normal", n)] {
+        assert!(
+            (last[k] / 5.0 - 1.0).abs() < 0.05,
+            "{what}: {} rad/s at t = 4 s against Ω = 5",
+            last[k]
+        );
+    }
+}
