@@ -264,3 +264,29 @@ pub fn hashes_with_and_without_lanes(
     }
     (on, off, kind.starts_with("avx2"))
 }
+
+/// Waits for `child` at most `secs` seconds (killing it and panicking with `why` past them) and
+/// returns its status with what it wrote on its (piped) standard error.
+pub fn wait_within(
+    child: &mut std::process::Child,
+    secs: u64,
+    why: &str,
+) -> (std::process::ExitStatus, String) {
+    use std::io::Read;
+    let t0 = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if t0.elapsed().as_secs() >= secs {
+            let _ = child.kill();
+            panic!("{why} (still running after {secs} s)");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    let mut err = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        e.read_to_string(&mut err).unwrap();
+    }
+    (status, err)
+}

@@ -204,25 +204,22 @@ fn count_into_a_run_takes_its_lock() {
     }
     write_rgb(&png, 16, 16, &px);
     let table = run.join("counts.csv");
+    let count = || {
+        he4sph()
+            .args(["count", "--dark", "--results"])
+            .arg(&table)
+            .arg(&png)
+            .output()
+            .unwrap()
+    };
     let lock = he4sph::output::lock::RunLock::acquire(&run).unwrap();
-    let out = he4sph()
-        .args(["count", "--dark", "--results"])
-        .arg(&table)
-        .arg(&png)
-        .output()
-        .unwrap();
+    let out = count();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("being written by"), "{err}");
     assert!(!table.exists());
     drop(lock);
-    let out = he4sph()
-        .args(["count", "--dark", "--results"])
-        .arg(&table)
-        .arg(&png)
-        .output()
-        .unwrap();
-    assert_success(&out);
+    assert_success(&count());
     assert!(std::fs::read_to_string(&table).unwrap().lines().count() == 2);
 }
 
@@ -353,22 +350,7 @@ fn sigterm_stops_a_sweep_and_its_running_point() {
     unsafe {
         libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
     }
-    let t1 = std::time::Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        assert!(t1.elapsed().as_secs() < 30, "the sweep ignored SIGTERM");
-        std::thread::sleep(std::time::Duration::from_millis(50));
-    };
-    let mut err = String::new();
-    use std::io::Read;
-    child
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut err)
-        .unwrap();
+    let (status, err) = wait_within(&mut child, 30, "the sweep ignored SIGTERM");
     assert_eq!(status.code(), Some(143), "{err}");
     assert!(err.contains("stopped by SIGTERM"), "{err}");
     assert_eq!(

@@ -610,7 +610,6 @@ fn an_error_on_one_rank_ends_every_rank() {
     run_args(&mut args);
     args.extend([":", "-np", "1"].map(String::from));
     run_args(&mut args);
-    let t0 = std::time::Instant::now();
     let mut child = std::process::Command::new("mpirun")
         .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
         .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
@@ -620,24 +619,11 @@ fn an_error_on_one_rank_ends_every_rank() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        if t0.elapsed().as_secs() > 120 {
-            let _ = child.kill();
-            panic!("the job did not end within 120 s of one rank's error: a rank hangs");
-        }
-        std::thread::sleep(std::time::Duration::from_millis(200));
-    };
-    let mut err = String::new();
-    use std::io::Read;
-    child
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut err)
-        .unwrap();
+    let (status, err) = wait_within(
+        &mut child,
+        120,
+        "the job did not end after one rank's error: a rank hangs",
+    );
     assert!(!status.success(), "{err}");
     assert!(err.contains("error (rank 0 of 2)"), "{err}");
     assert_eq!(err.matches("error (rank").count(), 1, "printed once: {err}");
