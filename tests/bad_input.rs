@@ -419,10 +419,12 @@ fn safety_cases() -> Vec<Case> {
             &["bench", "--threads", "100000", "-o", "b.json"],
             &["--threads 100000", "1024"],
         ),
+        // (50000000 itself is refused by the memory estimate on a machine of 24 GiB, and would
+        // run on a larger one, so the corpus takes the count past the flag's range)
         case(
-            "bench --sizes 50000000 (past this machine's memory)",
-            &["bench", "--sizes", "50000000", "-o", "b.json"],
-            &["GiB", "available"],
+            "bench --sizes past the flag's range",
+            &["bench", "--sizes", "50000001", "-o", "b.json"],
+            &["--sizes 50000001", "50000000"],
         ),
         case(
             "bench -o a directory",
