@@ -415,3 +415,40 @@ fn calibrate_with_equal_counts_is_refused() {
     let cal = std::fs::read_to_string(d.join("cal/calibration.csv")).unwrap();
     assert_eq!(cal.lines().count(), 3, "{cal}");
 }
+
+/// The manifest's `particles_per_quantum` (issue 33's diagnostics): qκ/(2ω0 dp²), with ω0 the
+/// manifest's own spin and dp = D/resolution; absent (null) without vortex dynamics.
+#[test]
+fn the_manifest_gives_particles_per_quantum() {
+    let tmp = tempfile::tempdir().unwrap();
+    write_scene(tmp.path());
+    run(
+        tmp.path(),
+        &["run", "v.toml", "-o", "v", "--steps", "3", "--quiet"],
+    );
+    let m = json(tmp.path().join("v/manifest.json"));
+    let omega0 = m["two_fluid"]["spin_omega0"].as_f64().unwrap();
+    let dp = 0.2 / 40.0;
+    let expected = 0.01 / (2.0 * omega0 * dp * dp);
+    let got = m["particles_per_quantum"].as_f64().unwrap();
+    assert!(
+        (got / expected - 1.0).abs() < 1e-12,
+        "{got} against {expected}"
+    );
+    assert!(got > 1.0 && got < 1e4, "{got}");
+    run(
+        tmp.path(),
+        &[
+            "run",
+            "v.toml",
+            "-o",
+            "off",
+            "--steps",
+            "3",
+            "--quiet",
+            "--set",
+            "vortex.enabled=false",
+        ],
+    );
+    assert!(json(tmp.path().join("off/manifest.json"))["particles_per_quantum"].is_null());
+}

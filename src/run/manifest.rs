@@ -50,7 +50,17 @@ pub fn manifest(
         "terms": b.terms(),
         "final_state_sha256": b.state_hash(),
         "two_fluid": validation.two_fluid_constants(scene),
+        "particles_per_quantum": particles_per_quantum(b),
     })
+}
+
+/// Normal particles that carry one quantum qκ under Eq. 18 (each carries 2ω0 m/ρ = 2ω0 dp²):
+/// qκ/(2ω0 dp²), for scenes with vortex dynamics (SPEC §6's scaling; the paper's scene has ≈ 312
+/// at Cω = 0.004). None without vortex dynamics or spin.
+fn particles_per_quantum(b: &dyn Backend) -> Option<f64> {
+    let v = b.params().vortex.as_ref()?;
+    let n = v.q_kappa() / (2.0 * v.spin * v.dp * v.dp);
+    n.is_finite().then_some(n)
 }
 
 /// The manifest of a run whose backend could not be built.
