@@ -211,7 +211,7 @@ fn is_own_entry(name: &str) -> bool {
 /// Whether `dir` is a directory of he4sph's own: it holds a marker file (or a sweep's or a
 /// calibration's sub-run that does), and nothing at its top level that he4sph does not write.
 /// A directory that holds nothing but a lock file counts as one (a run stopped before it wrote).
-pub fn is_he4sph_dir(dir: &Path) -> bool {
+fn is_he4sph_dir(dir: &Path) -> bool {
     foreign_entries(dir).is_some_and(|f| f.is_empty())
 }
 
@@ -230,10 +230,10 @@ fn foreign_entries(dir: &Path) -> Option<Vec<String>> {
         entries += 1;
         let sub_run = (name.starts_with("point") || name.starts_with("c_omega_"))
             && e.file_type().is_ok_and(|t| t.is_dir());
-        if MARKERS.contains(&name.as_str()) || (sub_run && is_he4sph_dir(&e.path())) {
-            marked = true;
-        }
-        if !is_own_entry(&name) || (sub_run && !is_he4sph_dir(&e.path())) {
+        // a sweep's or calibration's sub-run is read once, recursively
+        let sub_ok = sub_run && is_he4sph_dir(&e.path());
+        marked |= MARKERS.contains(&name.as_str()) || sub_ok;
+        if !is_own_entry(&name) || (sub_run && !sub_ok) {
             foreign.push(name);
         }
     }
@@ -293,25 +293,27 @@ fn is_run(dir: &Path) -> bool {
         || (dir.join("scene.toml").is_file() && dir.join(LOCK_FILE).is_file())
 }
 
-/// The run directory that `path` (a file or folder to be written) lies in, if any: the nearest
-/// folder above it that holds a run's manifest, or its scene copy and lock, canonical.
-pub fn enclosing_run(path: &Path) -> Option<PathBuf> {
+/// The run directory that `path` (a file or folder to be written) lies in, if any, canonical:
+/// the nearest folder above it that holds a run's manifest, or its scene copy and lock; with the
+/// path's place under it.
+fn place_in_run(path: &Path) -> Option<(PathBuf, PathBuf)> {
     let full = absolute(path)?;
-    full.parent()?
+    let run = full
+        .parent()?
         .ancestors()
-        .find(|a| is_run(a))
-        .map(Path::to_path_buf)
+        .find(|a| is_run(a))?
+        .to_path_buf();
+    let rel = full.strip_prefix(&run).ok()?.to_path_buf();
+    Some((run, rel))
 }
 
 /// Refuses (exit 2) an output path `path` of flag `flag` that lands on one of a run's own files
 /// (its tables, manifest, scene, lock, checkpoints, frames or VTK snapshots), unless its first
-/// component under the run is in `allowed` (the command's own output there). Writes nothing.
-pub fn refuse_run_file(flag: &str, path: &Path, allowed: &[&str]) -> Result<()> {
-    let (Some(run), Some(full)) = (enclosing_run(path), absolute(path)) else {
-        return Ok(());
-    };
-    let Ok(rel) = full.strip_prefix(&run) else {
-        return Ok(());
+/// component under the run is in `allowed` (the command's own output there); returns the run it
+/// lands in. Writes nothing.
+pub fn refuse_run_file(flag: &str, path: &Path, allowed: &[&str]) -> Result<Option<PathBuf>> {
+    let Some((run, rel)) = place_in_run(path) else {
+        return Ok(None);
     };
     let first = rel
         .components()
@@ -326,39 +328,24 @@ pub fn refuse_run_file(flag: &str, path: &Path, allowed: &[&str]) -> Result<()> 
             run.display()
         )));
     }
-    Ok(())
+    Ok(Some(run))
 }
 
-/// For a command writing `path` (flag `flag`): refuses one of a run's own files
-/// ([`refuse_run_file`]) and, where `path` lies in a run directory other than `held` (a run this
-/// command already locked), takes that run's lock for the writing, so that no run is written by
-/// two processes at once.
-pub fn lock_for_output(
-    flag: &str,
-    path: &Path,
+/// For a command writing the output paths `outputs` (each with its flag): refuses any that lands
+/// on a run's own files ([`refuse_run_file`]), then locks each run directory among them once,
+/// other than `held` (a run this command already locked), so that no run is written by two
+/// processes at once.
+pub fn lock_outputs(
+    outputs: &[(&str, &Path)],
     allowed: &[&str],
     held: Option<&Path>,
-) -> Result<Option<RunLock>> {
-    refuse_run_file(flag, path, allowed)?;
-    let Some(run) = enclosing_run(path) else {
-        return Ok(None);
-    };
-    if held.and_then(|h| std::fs::canonicalize(h).ok()).as_deref() == Some(run.as_path()) {
-        return Ok(None);
-    }
-    RunLock::acquire(&run).map(Some)
-}
-
-/// [`lock_for_output`] for several output paths of one command: each checked, and each run
-/// directory among them locked once.
-pub fn lock_outputs(outputs: &[(&str, &Path)], allowed: &[&str]) -> Result<Vec<RunLock>> {
+) -> Result<Vec<RunLock>> {
+    let mut runs = vec![];
     for (flag, p) in outputs {
-        refuse_run_file(flag, p, allowed)?;
+        runs.extend(refuse_run_file(flag, p, allowed)?);
     }
-    let mut runs: Vec<PathBuf> = outputs
-        .iter()
-        .filter_map(|(_, p)| enclosing_run(p))
-        .collect();
+    let held = held.and_then(|h| std::fs::canonicalize(h).ok());
+    runs.retain(|r| Some(r) != held.as_ref());
     runs.sort();
     runs.dedup();
     runs.iter().map(|r| RunLock::acquire(r)).collect()

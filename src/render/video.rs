@@ -76,10 +76,9 @@ pub fn encode(dir: &Path, field: &str, fps: u32, out: Option<&Path>) -> Result<(
             out.join(format!("{field}.mp4")).display()
         )));
     }
-    crate::output::lock::refuse_run_file("-o", &out, &[])?;
     let _lock = RunLock::acquire(dir)?;
     // a movie written into another run takes that run's lock too
-    let _out_lock = crate::output::lock::lock_for_output("-o", &out, &[], Some(dir))?;
+    let _out_lock = crate::output::lock::lock_outputs(&[("-o", &out)], &[], Some(dir))?;
     // listed again under the lock: a run that held it may have cut frames back
     let frames = some_frames_of(dir, field)?;
     let scratch = tempdir_in(parent)?;

@@ -102,7 +102,7 @@ pub fn analyze(dirs: &[PathBuf], out: Option<&Path>) -> Result<Written> {
     crate::output::require_parent("-o", &out, "create it first")?;
     // a report is written into a run (its own `report/` or elsewhere in it) under the run's lock
     let _lock =
-        crate::output::lock::lock_for_output("-o", &out.join("report.html"), &["report"], None)?;
+        crate::output::lock::lock_outputs(&[("-o", &out.join("report.html"))], &["report"], None)?;
     if let [one] = dirs {
         if one.join("sweep.csv").is_file() && !one.join("manifest.json").is_file() {
             return analyze_sweep(one, &out);

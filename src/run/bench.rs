@@ -146,7 +146,7 @@ pub fn bench(o: &BenchOptions) -> Result<serde_json::Value> {
             o.out.join("bench.json").display()
         )));
     }
-    let _lock = crate::output::lock::lock_for_output("-o", &o.out, &[], None)?;
+    let _lock = crate::output::lock::lock_outputs(&[("-o", &o.out)], &[], None)?;
     let mut results = vec![];
     println!(
         "{:<12} {:>10} {:>8} {:>10} {:>12} {:>10}  stages (ms per step)",

@@ -104,7 +104,6 @@ pub fn step_estimate(scene: &Scene) -> (f64, f64, &'static str) {
     let vref = validation::of(scene.kind).reference_speed(scene);
     let (name, dt) = params
         .time_step_bounds(vref)
-        .into_iter()
         .fold(("", f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
     let dt = dt * scene.run.safety;
     let mut steps = scene.run.end_time / dt;
@@ -666,20 +665,27 @@ pub fn default_dir(name: &str) -> Result<PathBuf> {
     Ok(runs.join(name))
 }
 
+/// Why checkpoint header `h` cannot hold the particles of `scene`, the scene of run `dir` (a
+/// `scene.toml` edited after the run), if it cannot.
+fn scene_mismatch(dir: &Path, scene: &Scene, h: &checkpoint::Header) -> Option<String> {
+    let expected = scenes::particle_count(scene) as u64;
+    let precision = precision_name(scene);
+    (h.particles != expected || h.precision != precision).then(|| {
+        format!(
+            "holds {} {} particles, the run's scene ({}) has {expected} {precision}",
+            h.particles,
+            h.precision,
+            dir.join("scene.toml").display()
+        )
+    })
+}
+
 /// The newest valid checkpoint of a run, refused (exit 2) when it does not hold the particles of
-/// the run's scene (a `scene.toml` edited after the run).
+/// the run's scene.
 fn newest_checkpoint(dir: &Path, scene: &Scene) -> Result<(PathBuf, checkpoint::Header, Vec<u8>)> {
     let (path, header, payload) = checkpoint::newest_valid(dir)?;
-    let expected = scenes::particle_count(scene) as u64;
-    if header.particles != expected || header.precision != precision_name(scene) {
-        return Err(Error::Refused(format!(
-            "{}: holds {} {} particles, the run's scene ({}) has {expected} {}",
-            path.display(),
-            header.particles,
-            header.precision,
-            dir.join("scene.toml").display(),
-            precision_name(scene)
-        )));
+    if let Some(why) = scene_mismatch(dir, scene, &header) {
+        return Err(Error::Refused(format!("{}: {why}", path.display())));
     }
     Ok((path, header, payload))
 }
@@ -692,16 +698,9 @@ fn resumable_checkpoint(
     scene: &Scene,
     columns: &[&str],
 ) -> Result<(PathBuf, checkpoint::Header, Vec<u8>)> {
-    let expected = scenes::particle_count(scene) as u64;
-    let precision = precision_name(scene);
     checkpoint::newest_valid_where(dir, |h| {
-        if h.particles != expected || h.precision != precision {
-            return Err(format!(
-                "holds {} {} particles, the run's scene ({}) has {expected} {precision}",
-                h.particles,
-                h.precision,
-                dir.join("scene.toml").display()
-            ));
+        if let Some(why) = scene_mismatch(dir, scene, h) {
+            return Err(why);
         }
         let mut tables = vec![
             ("metrics.csv", columns, h.metrics_rows),

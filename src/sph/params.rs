@@ -125,15 +125,11 @@ impl SolverParams {
 
     /// The stable time step for the given largest speed and acceleration (SPEC §3).
     pub fn time_step(&self, vmax: f64, amax: f64) -> f64 {
-        let mut dt = 0.25 * self.h / (self.c_max + vmax);
-        if self.nu > 0.0 {
-            dt = dt.min(0.125 * self.h * self.h / self.nu);
-        }
+        let mut dt = self
+            .time_step_bounds(vmax)
+            .fold(f64::INFINITY, |dt, (_, b)| dt.min(b));
         if amax > 0.0 {
             dt = dt.min(0.25 * (self.h / amax).sqrt());
-        }
-        if let Some(b) = self.linear_bound() {
-            dt = dt.min(b.1);
         }
         self.safety * dt
     }
@@ -178,21 +174,23 @@ impl SolverParams {
         best
     }
 
-    /// Every bound of the time step at the largest speed `vmax` and no acceleration, before the
-    /// safety factor, each with its name (for the estimate of a run's length).
-    pub fn time_step_bounds(&self, vmax: f64) -> Vec<(&'static str, f64)> {
-        let mut v = vec![(
+    /// Every bound of the time step but the acceleration's, at the largest speed `vmax`, before
+    /// the safety factor, each with its name (the step takes their minimum; the estimate of a
+    /// run's length names the one that governs).
+    pub fn time_step_bounds(&self, vmax: f64) -> impl Iterator<Item = (&'static str, f64)> {
+        let sound = (
             "the sound speed, 0.25 h/(c0 + |v|)",
             0.25 * self.h / (self.c_max + vmax),
-        )];
-        if self.nu > 0.0 {
-            v.push((
+        );
+        let viscosity = (self.nu > 0.0).then(|| {
+            (
                 "the viscosity, 0.125 h²/ν",
                 0.125 * self.h * self.h / self.nu,
-            ));
-        }
-        v.extend(self.linear_bound());
-        v
+            )
+        });
+        std::iter::once(sound)
+            .chain(viscosity)
+            .chain(self.linear_bound())
     }
 }
 

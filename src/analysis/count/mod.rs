@@ -420,12 +420,10 @@ pub fn run_count(a: &CountArgs) -> Result<()> {
         .filter_map(|(f, p)| p.as_deref().map(|p| (f, p)))
         .collect();
     for (flag, out) in &outputs {
-        let same = |p: &Path| {
-            p == *out
-                || std::fs::canonicalize(p)
-                    .ok()
-                    .is_some_and(|c| std::fs::canonicalize(out).ok().is_some_and(|o| o == c))
-        };
+        // (an output that does not exist yet is no input; one that does is compared canonically)
+        let out_c = std::fs::canonicalize(out).ok();
+        let same =
+            |p: &Path| p == *out || out_c.is_some() && std::fs::canonicalize(p).ok() == out_c;
         if let Some(img) = a
             .images
             .iter()
@@ -447,7 +445,7 @@ pub fn run_count(a: &CountArgs) -> Result<()> {
             )));
         }
     }
-    let _locks = crate::output::lock::lock_outputs(&outputs, &[])?;
+    let _locks = crate::output::lock::lock_outputs(&outputs, &[], None)?;
     let circ = a
         .circulation
         .as_deref()
