@@ -5,7 +5,6 @@ use he4sph::sph::state::{Kind, Particles};
 use he4sph::vortex::detect::{detect, Detection, Input, Method};
 use he4sph::vortex::interaction_tsuzuki2021::Interaction;
 use he4sph::vortex::lattice;
-use he4sph::vortex::magnus_tsuzuki2021::magnus_force;
 use he4sph::vortex::sample::Sample;
 use he4sph::vortex::{detect::Bundle, Circulation, Dynamics, VortexParams, VortexState};
 
@@ -235,6 +234,7 @@ fn params(spin: f64) -> VortexParams {
         origin: (0.0, 0.0),
         extent: 128.0 * DP,
         method: Method::Mesh,
+        damping: None,
     }
 }
 
@@ -283,35 +283,9 @@ fn cluster_circulation_area_and_centre() {
     assert_eq!(ids, st.clusters.iter().map(|c| c.id).collect::<Vec<_>>());
 }
 
-/// Relaxes point vortices of Γ = κ under the Magnus force of the rigid rotation V = Ω × r and
-/// their repulsion, overdamped: each moves along its force, at most 2 % of a spacing `b` per
-/// step at first, 0.2 % at the end (20 000 steps).
-fn relax(
-    x: &mut [(f64, f64)],
-    inter: &Interaction,
-    (kappa, omega, rho_s): (f64, f64, f64),
-    b: f64,
-) {
-    let gammas = vec![kappa; x.len()];
-    let steps = 20000;
-    for step in 0..steps {
-        let rep = inter.forces(x, &gammas);
-        let f: Vec<(f64, f64)> = x
-            .iter()
-            .zip(&rep)
-            .map(|(&(px, py), r)| {
-                let m = magnus_force(rho_s, (-omega * py, omega * px), kappa, kappa);
-                (m.0 + r.0, m.1 + r.1)
-            })
-            .collect();
-        let fmax = f.iter().map(|f| f.0.hypot(f.1)).fold(0.0, f64::max);
-        let frac = 0.02 * (1.0 - 0.9 * step as f64 / steps as f64);
-        let s = frac * b / fmax.max(1e-300);
-        for (p, f) in x.iter_mut().zip(&f) {
-            p.0 += s * f.0;
-            p.1 += s * f.1;
-        }
-    }
+/// The library's overdamped relaxation, run long (20 000 steps).
+fn relax(x: &mut [(f64, f64)], inter: &Interaction, consts: (f64, f64, f64), b: f64) {
+    he4sph::vortex::equilibrium::relax(x, inter, consts, b, 20000);
 }
 
 /// N point vortices of Γ = κ under the Magnus force of a rigidly rotating superfluid and their

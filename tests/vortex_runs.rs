@@ -452,3 +452,183 @@ fn the_manifest_gives_particles_per_quantum() {
     );
     assert!(json(tmp.path().join("off/manifest.json"))["particles_per_quantum"].is_null());
 }
+
+/// Rows of a CSV as maps of column to cell.
+fn rows(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    lines
+        .map(|l| {
+            head.iter()
+                .cloned()
+                .zip(l.split(',').map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
+fn f(r: &std::collections::HashMap<String, String>, k: &str) -> f64 {
+    r[k].parse().unwrap_or(f64::NAN)
+}
+
+/// Issue 33's diagnostics, each against what vortices.csv says of the same row: ΣΓ/2ΩA is
+/// ΣΓ/κ of the row's vortices times one constant; the noise is the rms of their motion about the
+/// rotation fitted to it; Γ/κ at birth is at least one quantum and stays with its id;
+/// the events are rates ≥ 0 and some happen; the equilibrium's ψ6 is there where ψ6 is. The
+/// mutual-friction drag is zero unless asked for, and opposes the vortices' relative motion.
+#[test]
+fn the_diagnostics_agree_with_the_vortex_table() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    write_scene(d);
+    run(
+        d,
+        &["run", "v.toml", "-o", "v", "--steps", "250", "--quiet"],
+    );
+    let damped = [
+        "run",
+        "v.toml",
+        "-o",
+        "damped",
+        "--steps",
+        "250",
+        "--quiet",
+        "--set",
+        "vortex.damping=\"mutual_friction\"",
+    ];
+    run(d, &damped);
+    let m = rows(&d.join("v/metrics.csv"));
+    let v = rows(&d.join("v/vortices.csv"));
+    let mut ratio = vec![];
+    let mut events = 0.0;
+    for r in &m[1..] {
+        let t = &r["time"];
+        let here: Vec<_> = v
+            .iter()
+            .filter(|x| &x["time"] == t && x["vortex"] == "1")
+            .collect();
+        let sum: f64 = here.iter().map(|x| f(x, "gamma_over_kappa")).sum();
+        if sum > 0.0 {
+            ratio.push(f(r, "stokes_ratio") / sum);
+        }
+        for k in ["births", "deaths", "mergers", "splits"] {
+            assert!(f(r, k) >= 0.0, "{k} {}", r[k]);
+            events += f(r, k);
+        }
+        // the noise from the table's centres and motions
+        let (mut l, mut i2) = (0.0, 0.0);
+        for x in &here {
+            let (px, py, u, w) = (f(x, "x"), f(x, "y"), f(x, "motion_x"), f(x, "motion_y"));
+            l += px * w - py * u;
+            i2 += px * px + py * py;
+        }
+        if !here.is_empty() {
+            let om = l / i2;
+            let s: f64 = here
+                .iter()
+                .map(|x| {
+                    let (px, py, u, w) = (f(x, "x"), f(x, "y"), f(x, "motion_x"), f(x, "motion_y"));
+                    (u + om * py).powi(2) + (w - om * px).powi(2)
+                })
+                .sum();
+            let noise = (s / here.len() as f64).sqrt();
+            assert!(
+                (f(r, "vortex_noise") / noise - 1.0).abs() < 1e-4,
+                "{} against {noise}",
+                r["vortex_noise"]
+            );
+            assert!((f(r, "vortex_rotation") / om - 1.0).abs() < 1e-4);
+        }
+        // (a few points all lie on their hull: ψ6 0, as for the run's own centres)
+        let e = f(r, "psi6_equilibrium");
+        assert!((0.0..=1.0).contains(&e), "{e}");
+        if f(r, "n_vortices") >= 10.0 {
+            assert!(e > 0.0, "{e}");
+        }
+    }
+    assert!(ratio.len() > 3, "too few rows with vortices");
+    for q in &ratio {
+        assert!((q / ratio[0] - 1.0).abs() < 1e-5, "{ratio:?}");
+    }
+    assert!(events > 0.0, "no tracking event in 250 steps");
+    // Γ at birth: the first vortex row of each id, kept after
+    let mut born: std::collections::HashMap<String, String> = Default::default();
+    let mut checked = 0;
+    for x in &v {
+        if x["vortex"] == "1" {
+            let g = born
+                .entry(x["id"].clone())
+                .or_insert_with(|| x["gamma_at_birth"].clone());
+            assert_eq!(&x["gamma_at_birth"], g, "id {}", x["id"]);
+            assert!(f(x, "gamma_at_birth") >= 1.0);
+            checked += 1;
+        }
+        assert_eq!((f(x, "damping_x"), f(x, "damping_y")), (0.0, 0.0));
+    }
+    assert!(checked > 0);
+    // damped: a drag against each vortex's motion relative to the superfluid, and another state
+    let dv = rows(&d.join("damped/vortices.csv"));
+    let mut dragged = 0;
+    for x in dv.iter().filter(|x| x["vortex"] == "1") {
+        let (dx, dy) = (f(x, "damping_x"), f(x, "damping_y"));
+        let (wx, wy) = (f(x, "motion_x") - f(x, "vx"), f(x, "motion_y") - f(x, "vy"));
+        if wx.hypot(wy) > 0.0 {
+            assert!(dx * wx + dy * wy < 0.0, "drag {dx},{dy} along {wx},{wy}");
+            dragged += 1;
+        }
+    }
+    assert!(dragged > 0);
+    let (a, b) = (
+        json(d.join("v/manifest.json")),
+        json(d.join("damped/manifest.json")),
+    );
+    assert_ne!(a["final_state_sha256"], b["final_state_sha256"]);
+}
+
+/// A run whose tables an earlier version began (fewer columns: the diagnostics appended since)
+/// resumes with its own columns, and its rows are those of the uninterrupted run cut to them.
+#[test]
+fn a_run_begun_with_fewer_columns_resumes_with_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    write_scene(d);
+    run(
+        d,
+        &["run", "v.toml", "-o", "full", "--quiet", "--steps", "250"],
+    );
+    run(
+        d,
+        &["run", "v.toml", "-o", "part", "--quiet", "--steps", "200"],
+    );
+    let cut = |file: &str, drop: usize| {
+        let p = d.join("part").join(file);
+        let text = std::fs::read_to_string(&p).unwrap();
+        let out: String = text
+            .lines()
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                f[..f.len() - drop].join(",") + "\n"
+            })
+            .collect();
+        std::fs::write(&p, out).unwrap();
+    };
+    cut("metrics.csv", 8);
+    cut("vortices.csv", 5);
+    run(d, &["resume", "part", "--quiet", "--steps", "250"]);
+    for (file, drop) in [("metrics.csv", 8), ("vortices.csv", 5)] {
+        let full = std::fs::read_to_string(d.join("full").join(file)).unwrap();
+        let want: String = full
+            .lines()
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                f[..f.len() - drop].join(",") + "\n"
+            })
+            .collect();
+        assert_eq!(
+            std::fs::read_to_string(d.join("part").join(file)).unwrap(),
+            want,
+            "{file}"
+        );
+    }
+}

@@ -211,6 +211,9 @@ pub fn read(r: &mut Reader, rotating: bool) -> Result<CylinderConfig, ConfigErro
     if let Some(a) = r.opt_f64("helium.alpha", Range::closed(0.0, 10.0, ""))? {
         he.alpha = a;
     }
+    if let Some(a) = r.opt_f64("helium.alpha_prime", Range::closed(-10.0, 10.0, ""))? {
+        he.alpha_prime = a;
+    }
     if let Some(d) = r.opt_f64("helium.density", Range::left_open(0.0, 10.0, "g/cm³"))? {
         he.density = d;
     }

@@ -36,6 +36,13 @@ pub struct VortexConfig {
     /// repulsion for quantised vortices, Eqs. 21–23). Not SPEC's literal reading; the small vortex
     /// scene takes it (it reaches Feynman's count with it, BENCHMARKS.md).
     pub interaction_capped: bool,
+    /// `[vortex] damping`: `"none"` (the paper's forces alone; default) or `"mutual_friction"`:
+    /// the drag −α ρs κ w + α′ ρs κ ẑ×w on a cluster moving at w relative to the superfluid
+    /// around it (SPEC §4; α, α′ from the helium table at the scene's temperature).
+    pub damping: bool,
+    /// `[vortex] damping_factor`: a factor on α and α′ in that drag (default 1; for measuring
+    /// the trade, BENCHMARKS.md).
+    pub damping_factor: f64,
 }
 
 fn method_name<S: serde::Serializer>(m: &Method, s: S) -> Result<S::Ok, S::Error> {
@@ -73,6 +80,9 @@ pub fn read(r: &mut Reader) -> Result<VortexConfig, ConfigError> {
         "full",
         &["full", "capped"],
     )? == "capped";
+    let damping =
+        r.choice("vortex.damping", "none", &["none", "mutual_friction"])? == "mutual_friction";
+    let damping_factor = r.f64("vortex.damping_factor", 1.0, Range::closed(0.0, 1e4, ""))?;
     Ok(VortexConfig {
         enabled,
         detect_every,
@@ -83,5 +93,7 @@ pub fn read(r: &mut Reader) -> Result<VortexConfig, ConfigError> {
         magnus,
         interaction,
         interaction_capped,
+        damping,
+        damping_factor,
     })
 }

@@ -60,6 +60,9 @@ pub struct CsvWriter {
     len: u64,
     /// Data rows in the file.
     pub rows: u64,
+    /// Fields kept of each line: a table an earlier version began, whose header is a prefix of
+    /// this version's columns, goes on with its own columns (None: every field).
+    width: Option<usize>,
 }
 
 impl CsvWriter {
@@ -85,10 +88,11 @@ impl CsvWriter {
     ) -> Result<(&'a str, Vec<&'a str>)> {
         let mut lines = text.lines();
         let header = lines.next().unwrap_or_default();
-        if header != columns.join(",") {
+        if Self::width(header, columns).is_none() {
             return Err(Error::Refused(format!(
-                "{}: header `{header}` is not what this version writes",
-                path.display()
+                "{}: header `{header}` is neither what this version writes nor the start of it (`{}`)",
+                path.display(),
+                columns.join(",")
             )));
         }
         // a last line without its newline was cut by a crash mid-write: not a row
@@ -107,6 +111,15 @@ impl CsvWriter {
         Ok((header, kept))
     }
 
+    /// How many of `columns` a table with `header` goes on with: all when the header is
+    /// `columns`, the first k when it is their first k (the table of an earlier version, which
+    /// appended columns since); None otherwise.
+    fn width(header: &str, columns: &[&str]) -> Option<usize> {
+        let have: Vec<&str> = header.split(',').collect();
+        (!header.is_empty() && have.len() <= columns.len() && have[..] == columns[..have.len()])
+            .then_some(have.len())
+    }
+
     /// An existing table cut back to its header and first `rows` data rows (resume).
     pub fn resume(path: &Path, columns: &[&str], rows: u64) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
@@ -118,7 +131,9 @@ impl CsvWriter {
             out.push('\n');
         }
         write_atomic(path, out.as_bytes())?;
-        Self::open(path, rows)
+        let mut w = Self::open(path, rows)?;
+        w.width = Self::width(header, columns).filter(|&k| k < columns.len());
+        Ok(w)
     }
 
     fn open(path: &Path, rows: u64) -> Result<Self> {
@@ -132,11 +147,23 @@ impl CsvWriter {
             file,
             len,
             rows,
+            width: None,
         })
     }
 
     /// Appends one line or several (each ending in a newline), whole or not at all.
     pub fn write_line(&mut self, line: &str) -> Result<()> {
+        let cut;
+        let line = match self.width {
+            Some(k) => {
+                cut = line
+                    .lines()
+                    .map(|l| l.split(',').take(k).collect::<Vec<_>>().join(",") + "\n")
+                    .collect::<String>();
+                cut.as_str()
+            }
+            None => line,
+        };
         match guarded_write(&mut self.file, line.as_bytes()) {
             Ok(()) => {
                 self.len += line.len() as u64;
@@ -151,5 +178,40 @@ impl CsvWriter {
                 })
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::CsvWriter;
+
+    /// A table an earlier version wrote with fewer columns resumes with its own columns; one
+    /// whose header is not a start of this version's is refused and left as it was.
+    #[test]
+    fn an_older_table_goes_on_with_its_columns() {
+        let dir = std::env::temp_dir().join(format!("he4sph-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("metrics.csv");
+        std::fs::write(&p, "a,b\n1,2\n3,4\n5,").unwrap();
+        let mut w = CsvWriter::resume(&p, &["a", "b", "c"], 2).unwrap();
+        w.write_line("7,8,9\n10,11,12\n").unwrap();
+        assert_eq!(w.rows, 4);
+        assert_eq!(
+            std::fs::read_to_string(&p).unwrap(),
+            "a,b\n1,2\n3,4\n7,8\n10,11\n"
+        );
+        std::fs::write(&p, "a,x\n1,2\n").unwrap();
+        assert!(CsvWriter::check_resume(&p, &["a", "b", "c"], 1).is_err());
+        assert!(CsvWriter::resume(&p, &["a", "b", "c"], 1).is_err());
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "a,x\n1,2\n");
+        // the same header: every field
+        std::fs::write(&p, "a,b,c\n1,2,3\n").unwrap();
+        let mut w = CsvWriter::resume(&p, &["a", "b", "c"], 1).unwrap();
+        w.write_line("4,5,6\n").unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&p).unwrap(),
+            "a,b,c\n1,2,3\n4,5,6\n"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -33,14 +33,16 @@ pub struct Helium {
     pub eta_n: f64,
     /// Mutual-friction coefficient α.
     pub alpha: f64,
+    /// Mutual-friction coefficient α′ (the transverse one).
+    pub alpha_prime: f64,
 }
 
-fn rows() -> Vec<[f64; 6]> {
+fn rows() -> Vec<[f64; 7]> {
     DATA.lines()
         .filter(|l| !l.starts_with('#') && !l.starts_with("T_K"))
         .filter_map(|l| {
             let f: Vec<f64> = l.split(',').filter_map(|v| v.trim().parse().ok()).collect();
-            (f.len() >= 6).then(|| [f[0], f[1], f[2], f[3], f[4], f[5]])
+            (f.len() >= 7).then(|| [f[0], f[1], f[2], f[3], f[4], f[5], f[6]])
         })
         .collect()
 }
@@ -84,6 +86,7 @@ pub fn at(t: f64) -> Result<Helium, String> {
         rho_n_fraction: lerp(3),
         eta_n: lerp(4),
         alpha: lerp(5),
+        alpha_prime: lerp(6),
     })
 }
 
@@ -116,6 +119,7 @@ mod tests {
         let h = at(1.6).unwrap();
         assert_eq!(h.rho_s_fraction, 0.8376);
         assert_eq!(h.alpha, 0.0968);
+        assert_eq!(h.alpha_prime, 0.0161);
         let h = at(1.625).unwrap();
         assert!((h.rho_s_fraction - 0.5 * (0.8376 + 0.8066)).abs() < 1e-12);
         assert!(at(2.1768).unwrap_err().contains("lambda"));

@@ -294,11 +294,22 @@ fn rotating(runs: &[Run], labels: &[String], figs: &mut Vec<Figure>, nums: &mut 
             colour: GREY,
             style: Style::Dashed,
         });
+        if m.has("psi6_equilibrium") {
+            p6.series.push(Series {
+                label: "point-vortex equilibrium".into(),
+                points: m.xy("time", "psi6_equilibrium"),
+                colour: [120, 120, 120],
+                style: Style::Line,
+            });
+        }
         figs.push(Figure {
             stem: "psi6".into(),
-            caption: "Hexatic order of the vortex centres against time, beside uniformly random points of the same number (metrics.csv `psi6`, `psi6_random`).".into(),
+            caption: "Hexatic order of the vortex centres against time, beside uniformly random points of the same number and the relaxed point-vortex equilibrium of the same number at the scene's κ, Ω and ξh (metrics.csv `psi6`, `psi6_random`, `psi6_equilibrium`).".into(),
             chart: p6,
         });
+        if m.has("births") {
+            vortex_dynamics(m, figs, nums);
+        }
         let mut dc = Chart {
             title: "Lattice defects and spacing".into(),
             x_label: "t (s)".into(),
@@ -495,6 +506,119 @@ fn rotating(runs: &[Run], labels: &[String], figs: &mut Vec<Figure>, nums: &mut 
     }
 }
 
+/// The tracking events, the vortices' motion about the fitted rotation and their circulation
+/// against Stokes' (metrics.csv `births` … `psi6_equilibrium`).
+fn vortex_dynamics(m: &Table, figs: &mut Vec<Figure>, nums: &mut Vec<Number>) {
+    let mut ev = Chart {
+        title: "Tracking events".into(),
+        x_label: "t (s)".into(),
+        y_label: "events per second".into(),
+        ..Default::default()
+    };
+    for (k, col) in ["births", "deaths", "mergers", "splits"]
+        .into_iter()
+        .enumerate()
+    {
+        ev.series.push(line(col, m.xy("time", col), k, Style::Line));
+    }
+    figs.push(Figure {
+        stem: "tracking_events".into(),
+        caption: "Cluster births, deaths, mergers and splits per second between metrics rows, from the members two detections share (metrics.csv `births`, `deaths`, `mergers`, `splits`; src/vortex/track.rs).".into(),
+        chart: ev,
+    });
+    let mut nz = Chart {
+        title: "Vortex motion about the fitted rotation".into(),
+        x_label: "t (s)".into(),
+        y_label: "rms velocity (cm/s)".into(),
+        ..Default::default()
+    };
+    nz.series.push(line(
+        "vortex noise",
+        m.xy("time", "vortex_noise"),
+        3,
+        Style::Line,
+    ));
+    figs.push(Figure {
+        stem: "vortex_noise".into(),
+        caption: "The rms velocity of the vortices about the rigid rotation fitted to their own motion: the temperature of the vortex gas, which orders only when cold (SPEC §4) (metrics.csv `vortex_noise`, `vortex_rotation`).".into(),
+        chart: nz,
+    });
+    let mut st = Chart {
+        title: "Circulation of the vortices over 2ΩA".into(),
+        x_label: "t (s)".into(),
+        y_label: "ΣΓ / 2ΩA".into(),
+        ..Default::default()
+    };
+    st.series.push(line(
+        "vortices",
+        m.xy("time", "stokes_ratio"),
+        0,
+        Style::Line,
+    ));
+    let t_end = m.last("time").unwrap_or(0.0);
+    st.series.push(Series {
+        label: "Stokes (Eq. 15)".into(),
+        points: vec![(0.0, 1.0), (t_end, 1.0)],
+        colour: GREY,
+        style: Style::Dashed,
+    });
+    figs.push(Figure {
+        stem: "stokes_ratio".into(),
+        caption: "ΣΓ of the vortices over 2Ω × the fluid area, which rigid rotation asks of them (metrics.csv `stokes_ratio`).".into(),
+        chart: st,
+    });
+    for (what, col) in [
+        ("births per second (plateau mean)", "births"),
+        ("deaths per second (plateau mean)", "deaths"),
+        ("mergers per second (plateau mean)", "mergers"),
+        ("splits per second (plateau mean)", "splits"),
+        ("vortex noise, cm/s (plateau mean)", "vortex_noise"),
+        (
+            "fitted vortex rotation, rad/s (plateau mean)",
+            "vortex_rotation",
+        ),
+        ("ΣΓ of the vortices / 2ΩA (plateau mean)", "stokes_ratio"),
+        (
+            "ψ6 of the point-vortex equilibrium (plateau mean)",
+            "psi6_equilibrium",
+        ),
+    ] {
+        nums.push(num(
+            what,
+            fmt(plateau_mean(m, col).unwrap_or(f64::NAN)),
+            &format!("metrics.csv `{col}`, rows with t ≥ 0.75 t_end"),
+        ));
+    }
+    // the trend of the noise: the plateau's first and second halves
+    let t_end = m.last("time").unwrap_or(0.0);
+    let half = |lo: f64, hi: f64| {
+        let v: Vec<f64> = m
+            .xy("time", "vortex_noise")
+            .into_iter()
+            .filter(|&(t, _)| t >= lo * t_end && t <= hi * t_end)
+            .map(|(_, v)| v)
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    nums.push(num(
+        "vortex noise trend: t in [0.5, 0.75] t_end, then [0.75, 1] t_end (cm/s)",
+        format!("{} → {}", fmt(half(0.5, 0.75)), fmt(half(0.75, 1.0))),
+        "metrics.csv `vortex_noise`, means over those rows",
+    ));
+}
+
+/// Γ/κ at birth of every tracked vortex, once per id (vortices.csv `gamma_at_birth`).
+fn births(v: &Table) -> Vec<f64> {
+    let (id, g) = (v.col("id"), v.col("gamma_at_birth"));
+    let mut seen = std::collections::HashSet::new();
+    id.iter()
+        .zip(g)
+        .filter(|(_, g)| g.is_finite())
+        .filter(|(i, _)| seen.insert(i.to_bits()))
+        .map(|(_, g)| g)
+        .collect()
+}
+
 fn vortex_tables(
     first: &Run,
     m: &Table,
@@ -550,6 +674,37 @@ fn vortex_tables(
             caption: "Histogram of the vortices' areas (members × their particle area) over the same rows (vortices.csv `area`).".into(),
             chart: a,
         });
+    }
+    let born = births(v);
+    if !born.is_empty() {
+        let mut c = Chart {
+            title: "Circulation of the vortices at birth".into(),
+            x_label: "Γ/κ".into(),
+            y_label: "vortices".into(),
+            ..Default::default()
+        };
+        c.series
+            .push(line("", histogram(&born, 0.05), 1, Style::Bars(0.05)));
+        let near = born.iter().filter(|&&g| g < 1.15).count() as f64 / born.len() as f64;
+        c.notes.push(format!("{} vortices", born.len()));
+        c.notes.push(format!("{:.0} % below 1.15", 100.0 * near));
+        figs.push(Figure {
+            stem: "gamma_at_birth".into(),
+            caption: "Γ/κ of each tracked vortex at the first detection at which it had Γ ≥ qκ: near 1 when clusters grow into a quantum, above it when they are born by mergers (vortices.csv `gamma_at_birth`, once per id).".into(),
+            chart: c,
+        });
+        nums.push(num(
+            "vortices born below 1.15 κ",
+            fmt(near),
+            "vortices.csv `gamma_at_birth`, once per id",
+        ));
+        let mut sorted = born.clone();
+        sorted.sort_by(f64::total_cmp);
+        nums.push(num(
+            "median Γ/κ at birth",
+            fmt(sorted[sorted.len() / 2]),
+            "vortices.csv `gamma_at_birth`, once per id",
+        ));
     }
     // the last detection's lattice
     let t = v.col("time");

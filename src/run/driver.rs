@@ -37,6 +37,8 @@ pub struct Carried {
     /// stays the cost of a step after a resume.
     pub stages_before: serde_json::Map<String, serde_json::Value>,
     pub setup_before: f64,
+    /// The vortex tracking events at the last metrics row, for the next row's rates.
+    pub events_mark: Option<crate::vortex::report::EventMark>,
 }
 
 /// The step loop with its outputs.
@@ -169,7 +171,10 @@ impl Driver<'_> {
                 vp,
                 s,
                 self.scene.cylinder.omega,
+                row.time,
+                self.carried.events_mark,
             ));
+            self.carried.events_mark = Some((row.time, state.events.counts()));
             if let Some(w) = self.vortices.as_mut() {
                 w.write_line(&crate::vortex::report::table_lines(
                     state, vp, row.step, row.time,
@@ -218,6 +223,7 @@ impl Driver<'_> {
             next_output: c.next_output,
             last_row_step: c.last_row_step,
             history: c.history.clone(),
+            vortex_events: c.events_mark,
         };
         checkpoint::write(
             self.dir,

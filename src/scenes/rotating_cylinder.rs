@@ -162,6 +162,11 @@ pub fn build<T: Real>(scene: &Scene) -> Setup<T> {
             origin: (d.x0, d.y0),
             extent: d.width().max(d.height()),
             method: v.method,
+            damping: v.damping.then_some(crate::vortex::drag_hvbk::Drag {
+                alpha: c.helium.alpha,
+                alpha_prime: c.helium.alpha_prime,
+                factor: v.damping_factor,
+            }),
         });
     }
     let mut rng = SplitMix64::new(scene.seed);

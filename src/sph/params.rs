@@ -264,6 +264,9 @@ pub struct VortexParams {
     pub extent: f64,
     /// How the deepest leaves are found.
     pub method: LeafMethod,
+    /// The mutual-friction drag on a cluster's motion relative to the superfluid
+    /// (`vortex.damping = "mutual_friction"`); None: the paper's forces alone.
+    pub damping: Option<crate::vortex::drag_hvbk::Drag>,
 }
 
 impl VortexParams {

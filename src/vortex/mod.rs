@@ -12,6 +12,8 @@
 pub mod buckets;
 pub mod contour;
 pub mod detect;
+pub mod drag_hvbk;
+pub mod equilibrium;
 pub mod interaction_tsuzuki2021;
 pub mod lattice;
 pub mod magnus_tsuzuki2021;
@@ -59,6 +61,16 @@ pub struct Cluster {
     /// Magnus force and repulsion on the cluster (dyn/cm).
     pub magnus: (f64, f64),
     pub interaction: (f64, f64),
+    /// The mutual-friction drag on the cluster's motion relative to the superfluid around it
+    /// (dyn/cm; zero unless `vortex.damping = "mutual_friction"`).
+    #[serde(default)]
+    pub damping: (f64, f64),
+    /// The members' mass-weighted mean velocity (cm/s): the cluster's own motion.
+    #[serde(default)]
+    pub motion: (f64, f64),
+    /// Γ/κ at the first evaluation at which this tracked cluster was a vortex (None before).
+    #[serde(default)]
+    pub born_gamma: Option<f64>,
     /// How fast the members turn about the centre, relative to the cluster's mean motion:
     /// Σ m (r × (v − ū)) / Σ m r² (rad/s, counter-clockwise positive).
     #[serde(default)]
@@ -77,8 +89,8 @@ impl Cluster {
     pub fn acceleration(&self) -> (f64, f64) {
         if self.mass > 0.0 {
             (
-                (self.magnus.0 + self.interaction.0) / self.mass,
-                (self.magnus.1 + self.interaction.1) / self.mass,
+                (self.magnus.0 + self.interaction.0 + self.damping.0) / self.mass,
+                (self.magnus.1 + self.interaction.1 + self.damping.1) / self.mass,
             )
         } else {
             (0.0, 0.0)
@@ -99,6 +111,9 @@ pub struct VortexState {
     pub detections: u64,
     /// The next tracking id.
     pub next_id: u64,
+    /// Tracking events since the start of the run ([`track::Events`]).
+    #[serde(default)]
+    pub events: track::Events,
 }
 
 impl VortexState {
@@ -272,7 +287,11 @@ impl Dynamics<'_> {
             })
             .collect();
         let reach = vp.xi_h.max(3.0 * vp.dp);
-        track::assign(&state.clusters, &mut clusters, reach, &mut state.next_id);
+        let events = track::assign(&state.clusters, &mut clusters, reach, &mut state.next_id);
+        // the first detection has nothing to follow: its clusters are not births
+        if state.detections > 0 {
+            state.events.add(&events);
+        }
         state.clusters = clusters;
         state.detected_at = step;
         state.detections += 1;
@@ -354,6 +373,7 @@ impl Dynamics<'_> {
             } else {
                 (0.0, 0.0)
             };
+            c.motion = (ux, uy);
             let (mut l, mut i2) = (0.0, 0.0);
             for &i in &members.index[members.offset[k]..members.offset[k + 1]] {
                 let (rx, ry) = (p.x[i].f64() - c.centre.0, p.y[i].f64() - c.centre.1);
@@ -378,6 +398,15 @@ impl Dynamics<'_> {
             } else {
                 (0.0, 0.0)
             };
+            c.damping = match (&vp.damping, sampled > 0) {
+                (Some(d), true) => {
+                    d.force(vp.rho_s, c.motion, c.velocity, c.gamma.min(vp.q_kappa()))
+                }
+                _ => (0.0, 0.0),
+            };
+            if c.born_gamma.is_none() && c.is_vortex(vp.q_kappa()) {
+                c.born_gamma = Some(c.gamma / vp.kappa);
+            }
         }
         let f = if vp.interaction {
             let centres: Vec<(f64, f64)> = state.clusters.iter().map(|c| c.centre).collect();

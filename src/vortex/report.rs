@@ -34,6 +34,14 @@ pub const COLUMNS: &[&str] = &[
     "lattice_spacing",
     "vortex_spin_rate",
     "feynman_finite",
+    "births",
+    "deaths",
+    "mergers",
+    "splits",
+    "vortex_noise",
+    "vortex_rotation",
+    "stokes_ratio",
+    "psi6_equilibrium",
 ];
 
 /// Columns of `vortices.csv`.
@@ -54,6 +62,11 @@ pub const TABLE_COLUMNS: &[&str] = &[
     "interaction_x",
     "interaction_y",
     "spin_rate",
+    "gamma_at_birth",
+    "motion_x",
+    "motion_y",
+    "damping_x",
+    "damping_y",
 ];
 
 /// ΣΓ/κ over every normal (non-wall) particle under Eq. 18 (SPEC §2), from a snapshot.
@@ -97,28 +110,93 @@ pub fn mean_spin_rate(state: &VortexState, q_kappa: f64) -> f64 {
     }
 }
 
-/// The metrics values of [`COLUMNS`].
-pub fn values(state: &VortexState, vp: &VortexParams, s: &Snapshot, omega: f64) -> Vec<f64> {
+/// The rigid rotation that fits the vortices' own motion about the axis (the origin) and the
+/// rms of their motion about it: (Ω_fit = Σ r × u / Σ r², √⟨|u − Ω_fit ẑ × r|²⟩), in rad/s and
+/// cm/s; (0, 0) without vortices.
+pub fn vortex_motion(state: &VortexState, q_kappa: f64) -> (f64, f64) {
+    let v: Vec<&super::Cluster> = state
+        .clusters
+        .iter()
+        .filter(|c| c.is_vortex(q_kappa))
+        .collect();
+    let (mut l, mut i2) = (0.0, 0.0);
+    for c in &v {
+        let ((x, y), (u, w)) = (c.centre, c.motion);
+        l += x * w - y * u;
+        i2 += x * x + y * y;
+    }
+    if v.is_empty() || i2 <= 0.0 {
+        return (0.0, 0.0);
+    }
+    let om = l / i2;
+    let s: f64 = v
+        .iter()
+        .map(|c| {
+            let ((x, y), (u, w)) = (c.centre, c.motion);
+            (u + om * y).powi(2) + (w - om * x).powi(2)
+        })
+        .sum();
+    (om, (s / v.len() as f64).sqrt())
+}
+
+/// ΣΓ of the vortices over 2Ω A, the circulation Stokes' theorem asks of a fluid in rigid
+/// rotation (Eq. 15): 1 when the vortices carry it all; NaN without rotation.
+pub fn stokes_ratio(state: &VortexState, q_kappa: f64, omega: f64, area: f64) -> f64 {
+    let g: f64 = state
+        .clusters
+        .iter()
+        .filter(|c| c.is_vortex(q_kappa))
+        .map(|c| c.gamma)
+        .sum();
+    g / (2.0 * omega.abs() * area)
+}
+
+/// The tracking events at the last metrics row: (time, counts), so that a row gives the events
+/// per second since the one before (carried into checkpoints).
+pub type EventMark = (f64, [u64; 4]);
+
+/// The metrics values of [`COLUMNS`] at `time`, with the events per second since `mark`.
+pub fn values(
+    state: &VortexState,
+    vp: &VortexParams,
+    s: &Snapshot,
+    omega: f64,
+    time: f64,
+    mark: Option<EventMark>,
+) -> Vec<f64> {
     let qk = vp.q_kappa();
     let l = vortex_lattice(state, qk);
-    vec![
-        state.vortex_count(qk) as f64,
+    let n = state.vortex_count(qk);
+    let area = fluid_area(s, vp.dp);
+    let counts = state.events.counts();
+    let rates = match mark {
+        Some((t0, c0)) if time > t0 => {
+            [0, 1, 2, 3].map(|k| counts[k].saturating_sub(c0[k]) as f64 / (time - t0))
+        }
+        _ => [0.0; 4],
+    };
+    let (rotation, noise) = vortex_motion(state, qk);
+    let mut v = vec![
+        n as f64,
         state.clusters.len() as f64,
         budget(s, vp.spin, vp.kappa),
-        super::feynman_target(omega, vp.kappa, fluid_area(s, vp.dp)),
+        super::feynman_target(omega, vp.kappa, area),
         l.psi6,
         // the baseline: as many uniformly random points in a disc of the fluid's area
-        lattice::random_reference(
-            state.vortex_count(qk),
-            (fluid_area(s, vp.dp) / std::f64::consts::PI).sqrt(),
-            state.detections,
-        )
-        .psi6,
+        lattice::random_reference(n, (area / std::f64::consts::PI).sqrt(), state.detections).psi6,
         l.defects as f64,
         l.spacing,
         mean_spin_rate(state, qk),
-        super::feynman_finite(omega, vp.kappa, fluid_area(s, vp.dp)),
-    ]
+        super::feynman_finite(omega, vp.kappa, area),
+    ];
+    v.extend(rates);
+    v.extend([
+        noise,
+        rotation,
+        stokes_ratio(state, qk, omega, area),
+        super::equilibrium::psi6(n, qk, omega, vp.rho_s, vp.xi_h, vp.dp),
+    ]);
+    v
 }
 
 /// The `vortices.csv` lines of one step.
@@ -127,7 +205,7 @@ pub fn table_lines(state: &VortexState, vp: &VortexParams, step: u64, time: f64)
     let mut s = String::new();
     for c in &state.clusters {
         s.push_str(&format!(
-            "{step},{time:.9e},{},{:.9e},{:.9e},{:.6e},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e}\n",
+            "{step},{time:.9e},{},{:.9e},{:.9e},{:.6e},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{},{:.6e},{:.6e},{:.6e},{:.6e}\n",
             c.id,
             c.centre.0,
             c.centre.1,
@@ -142,6 +220,11 @@ pub fn table_lines(state: &VortexState, vp: &VortexParams, step: u64, time: f64)
             c.interaction.0,
             c.interaction.1,
             c.spin_rate,
+            c.born_gamma.map_or(String::new(), |g| format!("{g:.6e}")),
+            c.motion.0,
+            c.motion.1,
+            c.damping.0,
+            c.damping.1,
         ));
     }
     s
