@@ -502,6 +502,7 @@ fn the_diagnostics_agree_with_the_vortex_table() {
     let v = rows(&d.join("v/vortices.csv"));
     let mut ratio = vec![];
     let mut events = 0.0;
+    let (mut flicker, mut row_sum) = (0.0, 0.0);
     for r in &m[1..] {
         let t = &r["time"];
         let here: Vec<_> = v
@@ -516,6 +517,13 @@ fn the_diagnostics_agree_with_the_vortex_table() {
             assert!(f(r, k) >= 0.0, "{k} {}", r[k]);
             events += f(r, k);
         }
+        let rows_events: f64 = ["births", "deaths", "mergers", "splits"]
+            .iter()
+            .map(|k| f(r, k))
+            .sum();
+        assert!(f(r, "detection_events") >= 0.0);
+        flicker += f(r, "detection_events");
+        row_sum += rows_events;
         // the noise from the table's centres and motions
         let (mut l, mut i2) = (0.0, 0.0);
         for x in &here {
@@ -552,6 +560,9 @@ fn the_diagnostics_agree_with_the_vortex_table() {
         assert!((q / ratio[0] - 1.0).abs() < 1e-5, "{ratio:?}");
     }
     assert!(events > 0.0, "no tracking event in 250 steps");
+    // (a cluster whose members all change slowly is one id at every detection and a birth and
+    // a death between rows far apart, so neither sum bounds the other)
+    assert!(flicker > 0.0 && row_sum > 0.0, "{flicker} {row_sum}");
     // Γ at birth: the first vortex row of each id, kept after
     let mut born: std::collections::HashMap<String, String> = Default::default();
     let mut checked = 0;
@@ -613,10 +624,10 @@ fn a_run_begun_with_fewer_columns_resumes_with_them() {
             .collect();
         std::fs::write(&p, out).unwrap();
     };
-    cut("metrics.csv", 8);
+    cut("metrics.csv", 9);
     cut("vortices.csv", 5);
     run(d, &["resume", "part", "--quiet", "--steps", "250"]);
-    for (file, drop) in [("metrics.csv", 8), ("vortices.csv", 5)] {
+    for (file, drop) in [("metrics.csv", 9), ("vortices.csv", 5)] {
         let full = std::fs::read_to_string(d.join("full").join(file)).unwrap();
         let want: String = full
             .lines()

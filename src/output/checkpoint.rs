@@ -49,10 +49,9 @@ pub struct Header {
     pub next_output: f64,
     pub last_row_step: u64,
     pub history: Vec<(f64, f64)>,
-    /// The vortex tracking events at the last metrics row (time, births, deaths, mergers,
-    /// splits), from which the next row's rates start.
+    /// What the last metrics row saw of the clusters, from which the next row's events start.
     #[serde(default)]
-    pub vortex_events: Option<(f64, [u64; 4])>,
+    pub vortex_row: Option<crate::vortex::report::RowMark>,
 }
 
 /// Directory of a run's checkpoints.
@@ -344,7 +343,7 @@ mod tests {
             next_output: 0.6,
             last_row_step: 5,
             history: vec![(0.0, 0.25), (0.1, 0.2)],
-            vortex_events: None,
+            vortex_row: None,
         };
         let path = write(dir.path(), &h, &bytes, 2).unwrap();
         let (h2, b2) = read(&path).unwrap();
@@ -397,7 +396,7 @@ mod tests {
             next_output: 0.0,
             last_row_step: 0,
             history: vec![],
-            vortex_events: None,
+            vortex_row: None,
         };
         let path = write(dir.path(), &h, &[], 2).unwrap();
         let mut raw = std::fs::read(&path).unwrap();
@@ -450,7 +449,7 @@ mod tests {
             next_output: 0.0,
             last_row_step: 0,
             history: vec![],
-            vortex_events: None,
+            vortex_row: None,
         };
         for step in [10, 20, 30, 40] {
             h.step = step;

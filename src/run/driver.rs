@@ -38,7 +38,7 @@ pub struct Carried {
     pub stages_before: serde_json::Map<String, serde_json::Value>,
     pub setup_before: f64,
     /// The vortex tracking events at the last metrics row, for the next row's rates.
-    pub events_mark: Option<crate::vortex::report::EventMark>,
+    pub events_mark: Option<crate::vortex::report::RowMark>,
 }
 
 /// The step loop with its outputs.
@@ -172,9 +172,9 @@ impl Driver<'_> {
                 s,
                 self.scene.cylinder.omega,
                 row.time,
-                self.carried.events_mark,
+                self.carried.events_mark.as_ref(),
             ));
-            self.carried.events_mark = Some((row.time, state.events.counts()));
+            self.carried.events_mark = Some(crate::vortex::report::RowMark::of(state, row.time));
             if let Some(w) = self.vortices.as_mut() {
                 w.write_line(&crate::vortex::report::table_lines(
                     state, vp, row.step, row.time,
@@ -223,7 +223,7 @@ impl Driver<'_> {
             next_output: c.next_output,
             last_row_step: c.last_row_step,
             history: c.history.clone(),
-            vortex_events: c.events_mark,
+            vortex_row: c.events_mark.clone(),
         };
         checkpoint::write(
             self.dir,

@@ -618,7 +618,7 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
                 next_output: header.next_output,
                 last_row_step: header.last_row_step,
                 history: header.history.clone(),
-                events_mark: header.vortex_events,
+                events_mark: header.vortex_row.clone(),
                 wall_before,
                 stages_before,
                 setup_before,

@@ -42,6 +42,7 @@ pub const COLUMNS: &[&str] = &[
     "vortex_rotation",
     "stokes_ratio",
     "psi6_equilibrium",
+    "detection_events",
 ];
 
 /// Columns of `vortices.csv`.
@@ -151,9 +152,24 @@ pub fn stokes_ratio(state: &VortexState, q_kappa: f64, omega: f64, area: f64) ->
     g / (2.0 * omega.abs() * area)
 }
 
-/// The tracking events at the last metrics row: (time, counts), so that a row gives the events
-/// per second since the one before (carried into checkpoints).
-pub type EventMark = (f64, [u64; 4]);
+/// What the last metrics row saw of the clusters, for the next row's events (carried into
+/// checkpoints): its time, the detections' event counts then, and every cluster's members.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RowMark {
+    pub time: f64,
+    pub counts: [u64; 4],
+    pub members: Vec<Vec<u32>>,
+}
+
+impl RowMark {
+    pub fn of(state: &VortexState, time: f64) -> RowMark {
+        RowMark {
+            time,
+            counts: state.events.counts(),
+            members: state.clusters.iter().map(|c| c.ids.clone()).collect(),
+        }
+    }
+}
 
 /// The metrics values of [`COLUMNS`] at `time`, with the events per second since `mark`.
 pub fn values(
@@ -162,18 +178,24 @@ pub fn values(
     s: &Snapshot,
     omega: f64,
     time: f64,
-    mark: Option<EventMark>,
+    mark: Option<&RowMark>,
 ) -> Vec<f64> {
     let qk = vp.q_kappa();
     let l = vortex_lattice(state, qk);
     let n = state.vortex_count(qk);
     let area = fluid_area(s, vp.dp);
+    // events between this row's clusters and the last row's (what came and went between two
+    // rows is left out), and every detection's events together
     let counts = state.events.counts();
-    let rates = match mark {
-        Some((t0, c0)) if time > t0 => {
-            [0, 1, 2, 3].map(|k| counts[k].saturating_sub(c0[k]) as f64 / (time - t0))
+    let (rates, flicker) = match mark {
+        Some(m) if time > m.time => {
+            let now: Vec<&[u32]> = state.clusters.iter().map(|c| c.ids.as_slice()).collect();
+            let ev = super::track::between(&m.members, &now).counts();
+            let dt = time - m.time;
+            let all: u64 = (0..4).map(|k| counts[k].saturating_sub(m.counts[k])).sum();
+            (ev.map(|e| e as f64 / dt), all as f64 / dt)
         }
-        _ => [0.0; 4],
+        _ => ([0.0; 4], 0.0),
     };
     let (rotation, noise) = vortex_motion(state, qk);
     let mut v = vec![
@@ -195,6 +217,7 @@ pub fn values(
         rotation,
         stokes_ratio(state, qk, omega, area),
         super::equilibrium::psi6(n, qk, omega, vp.rho_s, vp.xi_h, vp.dp),
+        flicker,
     ]);
     v
 }

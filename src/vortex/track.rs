@@ -45,35 +45,44 @@ fn linked(shared: usize, a: usize, b: usize) -> bool {
     shared >= 2 && 2 * shared >= a.min(b)
 }
 
-/// Sets `new[k].id` from `prev`, drawing fresh ids from `next_id`, and returns the events
-/// between the two detections. A matched cluster keeps its Γ at birth.
-pub fn assign(prev: &[Cluster], new: &mut [Cluster], reach: f64, next_id: &mut u64) -> Events {
+/// Every linked pair (shared members, index in `prev`, index in `new`), each new cluster's in
+/// ascending order.
+fn links(prev: &[&[u32]], new: &[&[u32]]) -> Vec<(usize, usize, usize)> {
     let mut owner: HashMap<u32, usize> = HashMap::new();
     for (a, p) in prev.iter().enumerate() {
-        for &id in &p.ids {
+        for &id in p.iter() {
             owner.insert(id, a);
         }
     }
-    // (shared, earlier, new) for every linked pair
-    let mut links: Vec<(usize, usize, usize)> = vec![];
+    let mut links = vec![];
     for (b, n) in new.iter().enumerate() {
         let mut shared: HashMap<usize, usize> = HashMap::new();
-        for id in &n.ids {
+        for id in n.iter() {
             if let Some(&a) = owner.get(id) {
                 *shared.entry(a).or_default() += 1;
             }
         }
         let mut row: Vec<(usize, usize, usize)> = shared
             .into_iter()
-            .filter(|&(a, s)| linked(s, prev[a].ids.len(), n.ids.len()))
+            .filter(|&(a, s)| linked(s, prev[a].len(), n.len()))
             .map(|(a, s)| (s, a, b))
             .collect();
         row.sort_unstable();
         links.extend(row);
     }
+    links
+}
+
+/// The events the links between `n_prev` and `n_new` clusters make, and how many links each
+/// earlier and each new cluster has.
+fn events_of(
+    links: &[(usize, usize, usize)],
+    n_prev: usize,
+    n_new: usize,
+) -> (Events, Vec<u64>, Vec<u64>) {
     let mut ev = Events::default();
-    let (mut out_links, mut in_links) = (vec![0u64; prev.len()], vec![0u64; new.len()]);
-    for &(_, a, b) in &links {
+    let (mut out_links, mut in_links) = (vec![0u64; n_prev], vec![0u64; n_new]);
+    for &(_, a, b) in links {
         out_links[a] += 1;
         in_links[b] += 1;
     }
@@ -85,6 +94,23 @@ pub fn assign(prev: &[Cluster], new: &mut [Cluster], reach: f64, next_id: &mut u
         ev.births += u64::from(k == 0);
         ev.mergers += k.saturating_sub(1);
     }
+    (ev, out_links, in_links)
+}
+
+/// The events between two sets of clusters given by their members (particle ids), however far
+/// apart in time: the metrics rows' events, which leave out what came and went between them.
+pub fn between(prev: &[Vec<u32>], new: &[&[u32]]) -> Events {
+    let p: Vec<&[u32]> = prev.iter().map(|v| v.as_slice()).collect();
+    events_of(&links(&p, new), prev.len(), new.len()).0
+}
+
+/// Sets `new[k].id` from `prev`, drawing fresh ids from `next_id`, and returns the events
+/// between the two detections. A matched cluster keeps its Γ at birth.
+pub fn assign(prev: &[Cluster], new: &mut [Cluster], reach: f64, next_id: &mut u64) -> Events {
+    let p: Vec<&[u32]> = prev.iter().map(|c| c.ids.as_slice()).collect();
+    let n: Vec<&[u32]> = new.iter().map(|c| c.ids.as_slice()).collect();
+    let mut links = links(&p, &n);
+    let (ev, out_links, in_links) = events_of(&links, prev.len(), new.len());
     // ids: the largest overlaps first, then the nearest within the reach for the unlinked
     links.sort_by(|x, y| y.0.cmp(&x.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2)));
     let mut used_prev = vec![false; prev.len()];
