@@ -207,13 +207,16 @@ fn surface_stress_matches_the_cpu_backend() {
 #[test]
 fn vortex_dynamics_match_the_cpu_backend() {
     for circulation in ["spin", "vorticity", "contour"] {
-        vortex_parity(circulation);
+        vortex_parity(circulation, false);
     }
+    // the mutual-friction drag on the clusters (host-side, from the members' velocities)
+    vortex_parity("spin", true);
 }
 
 /// The small vortex scene at 60 across from rigid rotation with four discs of normal fluid in
 /// the superfluid.
-fn four_discs(circulation: &str) -> he4sph::scenes::Setup<f32> {
+fn four_discs(circulation: &str, damping: bool) -> he4sph::scenes::Setup<f32> {
+    let damping = if damping { "mutual_friction" } else { "none" };
     let sc = Scene::load(
         &root("configs/vortex_lattice_small.toml"),
         &[
@@ -221,6 +224,7 @@ fn four_discs(circulation: &str) -> he4sph::scenes::Setup<f32> {
             "vortex.detect_every=5".into(),
             "cylinder.initial_state=\"rigid\"".into(),
             format!("vortex.circulation=\"{circulation}\""),
+            format!("vortex.damping=\"{damping}\""),
         ],
     )
     .expect("scene");
@@ -245,8 +249,8 @@ fn four_discs(circulation: &str) -> he4sph::scenes::Setup<f32> {
     setup
 }
 
-fn vortex_parity(circulation: &str) {
-    let setup = four_discs(circulation);
+fn vortex_parity(circulation: &str, damping: bool) {
+    let setup = four_discs(circulation, damping);
     let dp = setup.params.dp;
     let mut c = CpuBackend::new(setup.params.clone(), setup.particles.clone()).unwrap();
     let Some(mut g) = gpu_of(setup) else {
@@ -276,9 +280,18 @@ fn vortex_parity(circulation: &str) {
     assert_eq!(vc.detections, vg.detections);
     assert_eq!(vc.clusters.len(), vg.clusters.len());
     let force = |c: &he4sph::vortex::Cluster| {
-        (c.magnus.0 + c.interaction.0).hypot(c.magnus.1 + c.interaction.1)
+        (c.magnus.0 + c.interaction.0 + c.damping.0)
+            .hypot(c.magnus.1 + c.interaction.1 + c.damping.1)
     };
     for (a, b) in vc.clusters.iter().zip(&vg.clusters) {
+        if damping {
+            let (da, db) = (
+                a.damping.0.hypot(a.damping.1),
+                b.damping.0.hypot(b.damping.1),
+            );
+            assert!(da > 0.0, "no drag on {a:?}");
+            assert!((da - db).abs() <= 1e-2 * da, "drag {da} against {db}");
+        }
         assert_eq!(a.ids, b.ids, "cluster {} members", a.id);
         assert!(a.gamma > 0.0 && force(a) > 0.0, "{a:?}");
         // the `spin` reading is exact; the curl and the contour sum f32 velocities
@@ -600,7 +613,7 @@ fn split_neighbour_lists_give_the_same_state() {
 #[test]
 fn frames_from_the_device_match_frames_from_the_snapshot() {
     use he4sph::render::frame::{self, Field, FrameContext, FrameSettings, Image, View};
-    let setup = four_discs("spin");
+    let setup = four_discs("spin", false);
     let (dp, h) = (setup.params.dp, setup.params.h);
     let spin = setup.params.two_fluid.as_ref().map(|t| t.spin).unwrap();
     let Some(mut g) = gpu_of(setup) else {

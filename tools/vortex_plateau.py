@@ -39,6 +39,22 @@ def figures(d):
         out["gamma_mode"] = bins.most_common(1)[0][0] * 0.05
         out["gamma>=2"] = sum(x >= 2 for x in g) / len(g)
         out["gamma_median"] = sorted(g)[len(g) // 2]
+    # how many of them sit within half a triangular spacing of the wall (the point-vortex
+    # equilibrium of N_F vortices keeps its outer ring 0.9 R out: SPEC §4's test)
+    sc = {}
+    try:
+        import tomllib
+        sc = tomllib.load(open(os.path.join(d, "scene.toml"), "rb"))
+    except (OSError, ValueError, ImportError):
+        pass
+    cyl = sc.get("cylinder", {})
+    R = 0.5 * cyl.get("diameter", 0.2)
+    kappa, om = sc.get("helium", {}).get("kappa", 1e-3), cyl.get("omega", 5.0)
+    b = (kappa / (3 ** 0.5 * om)) ** 0.5
+    rs = [(float(r["x"]) ** 2 + float(r["y"]) ** 2) ** 0.5 for r in v
+          if float(r["time"]) >= 0.75 * t_end and r["vortex"] == "1"]
+    if rs:
+        out["at_wall"] = sum(x > R - 0.5 * b for x in rs) / len(rs)
     # how many plateau vortices were vortices of the same id one row before
     by = collections.defaultdict(set)
     for r in v:

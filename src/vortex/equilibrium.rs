@@ -59,8 +59,13 @@ pub fn start(n: usize, kappa: f64, omega: f64, seed: u64) -> Vec<(f64, f64)> {
 /// Relaxation steps for the metrics' reference (the tests relax longer, 20 000).
 pub const STEPS: usize = 6000;
 
-/// ψ6 of the relaxed equilibrium of `n` vortices (seed 11, [`STEPS`]), measured as the runs
-/// measure their centres ([`lattice::measure`]); 0 below 3 vortices or without rotation.
+/// The random starts the reference averages over: a few dozen vortices relax into one of several
+/// ring arrangements, whose ψ6 differ by ±0.1.
+pub const SEEDS: [u64; 3] = [11, 12, 13];
+
+/// ψ6 of the relaxed equilibrium of `n` vortices (the mean over [`SEEDS`], [`STEPS`] each),
+/// measured as the runs measure their centres ([`lattice::measure`]); 0 below 3 vortices or
+/// without rotation.
 /// Remembered per (n, κ, Ω, ρs, ξh, guard) for the process: a run meets each N many times.
 pub fn psi6(n: usize, kappa: f64, omega: f64, rho_s: f64, xi_h: f64, min_gap: f64) -> f64 {
     if n < 3 || omega == 0.0 || kappa <= 0.0 {
@@ -80,10 +85,16 @@ pub fn psi6(n: usize, kappa: f64, omega: f64, rho_s: f64, xi_h: f64, min_gap: f6
         min_gap,
         capped: true,
     };
-    let mut x = start(n, kappa, omega.abs(), 11);
     let b = lattice::triangular_spacing(omega, kappa);
-    relax(&mut x, &inter, (kappa, omega.abs(), rho_s), b, STEPS);
-    let v = lattice::measure(&x).psi6;
+    let v = SEEDS
+        .iter()
+        .map(|&seed| {
+            let mut x = start(n, kappa, omega.abs(), seed);
+            relax(&mut x, &inter, (kappa, omega.abs(), rho_s), b, STEPS);
+            lattice::measure(&x).psi6
+        })
+        .sum::<f64>()
+        / SEEDS.len() as f64;
     if let Ok(mut m) = seen.lock() {
         m.insert(key, v);
     }
