@@ -119,7 +119,11 @@ impl Validation for RotatingCylinder {
         };
         let cl = clustering::clustering(s, c.dp(), 3.0 * c.dp(), 5, scene.seed);
         let val = json!({
-            "benchmark": "rotating cylinder, two-fluid model (Tsuzuki 2021, previous model without vortex dynamics)",
+            "benchmark": if scene.vortex.enabled {
+                "rotating cylinder, two-fluid model with vortex dynamics (Tsuzuki 2021 §3–4)"
+            } else {
+                "rotating cylinder, two-fluid model (Tsuzuki 2021, previous model without vortex dynamics)"
+            },
             "omega": c.omega,
             "omega_fit_superfluid": ws,
             "omega_fit_normal": wn,
