@@ -60,10 +60,13 @@ pub fn start(n: usize, kappa: f64, omega: f64, seed: u64) -> Vec<(f64, f64)> {
 pub const STEPS: usize = 6000;
 
 /// The random starts the reference averages over: a few dozen vortices relax into one of several
-/// ring arrangements, whose ψ6 differ by ±0.1.
+/// ring arrangements, whose ψ6 differ by ±0.1. Above [`ONE_START_ABOVE`] vortices one start
+/// serves (the arrangements differ less, and a start costs N² per step: ≈ 5 s at N = 300 here).
 pub const SEEDS: [u64; 3] = [11, 12, 13];
+pub const ONE_START_ABOVE: usize = 100;
 
-/// ψ6 of the relaxed equilibrium of `n` vortices (the mean over [`SEEDS`], [`STEPS`] each),
+/// ψ6 of the relaxed equilibrium of `n` vortices (the mean over [`SEEDS`], [`STEPS`] each; the
+/// first start alone above [`ONE_START_ABOVE`]),
 /// measured as the runs measure their centres ([`lattice::measure`]); 0 below 3 vortices or
 /// without rotation.
 /// Remembered per (n, κ, Ω, ρs, ξh, guard) for the process: a run meets each N many times.
@@ -86,7 +89,12 @@ pub fn psi6(n: usize, kappa: f64, omega: f64, rho_s: f64, xi_h: f64, min_gap: f6
         capped: true,
     };
     let b = lattice::triangular_spacing(omega, kappa);
-    let v = SEEDS
+    let seeds = if n > ONE_START_ABOVE {
+        &SEEDS[..1]
+    } else {
+        &SEEDS[..]
+    };
+    let v = seeds
         .iter()
         .map(|&seed| {
             let mut x = start(n, kappa, omega.abs(), seed);
@@ -94,7 +102,7 @@ pub fn psi6(n: usize, kappa: f64, omega: f64, rho_s: f64, xi_h: f64, min_gap: f6
             lattice::measure(&x).psi6
         })
         .sum::<f64>()
-        / SEEDS.len() as f64;
+        / seeds.len() as f64;
     if let Ok(mut m) = seen.lock() {
         m.insert(key, v);
     }
