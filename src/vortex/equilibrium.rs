@@ -61,7 +61,7 @@ pub const STEPS: usize = 6000;
 
 /// The random starts the reference averages over: a few dozen vortices relax into one of several
 /// ring arrangements, whose ψ6 differ by ±0.1. Above [`ONE_START_ABOVE`] vortices one start
-/// serves (the arrangements differ less, and a start costs N² per step: ≈ 5 s at N = 300 here).
+/// serves (the arrangements differ less, and three starts cost 14.8 s at N = 300 here).
 pub const SEEDS: [u64; 3] = [11, 12, 13];
 pub const ONE_START_ABOVE: usize = 100;
 
