@@ -612,30 +612,26 @@ fn a_run_begun_with_fewer_columns_resumes_with_them() {
         d,
         &["run", "v.toml", "-o", "part", "--quiet", "--steps", "200"],
     );
-    let cut = |file: &str, drop: usize| {
-        let p = d.join("part").join(file);
-        let text = std::fs::read_to_string(&p).unwrap();
-        let out: String = text
-            .lines()
+    // every line of a table less its last `drop` fields
+    let less = |text: &str, drop: usize| -> String {
+        text.lines()
             .map(|l| {
                 let f: Vec<&str> = l.split(',').collect();
                 f[..f.len() - drop].join(",") + "\n"
             })
-            .collect();
-        std::fs::write(&p, out).unwrap();
+            .collect()
+    };
+    let cut = |file: &str, drop: usize| {
+        let p = d.join("part").join(file);
+        let text = std::fs::read_to_string(&p).unwrap();
+        std::fs::write(&p, less(&text, drop)).unwrap();
     };
     cut("metrics.csv", 9);
     cut("vortices.csv", 5);
     run(d, &["resume", "part", "--quiet", "--steps", "250"]);
     for (file, drop) in [("metrics.csv", 9), ("vortices.csv", 5)] {
         let full = std::fs::read_to_string(d.join("full").join(file)).unwrap();
-        let want: String = full
-            .lines()
-            .map(|l| {
-                let f: Vec<&str> = l.split(',').collect();
-                f[..f.len() - drop].join(",") + "\n"
-            })
-            .collect();
+        let want = less(&full, drop);
         assert_eq!(
             std::fs::read_to_string(d.join("part").join(file)).unwrap(),
             want,

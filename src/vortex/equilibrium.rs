@@ -46,14 +46,7 @@ pub fn relax(
 /// (seeded): the start of a relaxation.
 pub fn start(n: usize, kappa: f64, omega: f64, seed: u64) -> Vec<(f64, f64)> {
     let radius = (n as f64 * kappa / (2.0 * omega.abs() * std::f64::consts::PI)).sqrt();
-    let mut rng = crate::sph::rng::SplitMix64::new(seed);
-    (0..n)
-        .map(|_| {
-            let (a, c) = (rng.next_f64(), rng.next_f64());
-            let (r, t) = (0.8 * radius * a.sqrt(), 2.0 * std::f64::consts::PI * c);
-            (r * t.cos(), r * t.sin())
-        })
-        .collect()
+    lattice::random_disc(n, 0.8 * radius, seed)
 }
 
 /// Relaxation steps for the metrics' reference (the tests relax longer, 20 000).

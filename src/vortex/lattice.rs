@@ -105,18 +105,22 @@ pub fn triangular_spacing(omega: f64, kappa: f64) -> f64 {
     (kappa / (3f64.sqrt() * omega.abs())).sqrt()
 }
 
-/// The measures of `n` uniformly random points in a disc of radius `r` (seeded), the baseline
-/// that no order gives.
-pub fn random_reference(n: usize, r: f64, seed: u64) -> Lattice {
+/// `n` points uniformly random in a disc of radius `r` about the origin (seeded).
+pub fn random_disc(n: usize, r: f64, seed: u64) -> Vec<(f64, f64)> {
     let mut rng = crate::sph::rng::SplitMix64::new(seed);
-    let pts: Vec<(f64, f64)> = (0..n)
+    (0..n)
         .map(|_| {
             let (a, b) = (rng.next_f64(), rng.next_f64());
             let (rr, th) = (r * a.sqrt(), 2.0 * std::f64::consts::PI * b);
             (rr * th.cos(), rr * th.sin())
         })
-        .collect();
-    measure(&pts)
+        .collect()
+}
+
+/// The measures of `n` uniformly random points in a disc of radius `r` (seeded), the baseline
+/// that no order gives.
+pub fn random_reference(n: usize, r: f64, seed: u64) -> Lattice {
+    measure(&random_disc(n, r, seed))
 }
 
 #[cfg(test)]
