@@ -227,6 +227,8 @@ fn params(spin: f64) -> VortexParams {
         magnus: true,
         interaction: true,
         interaction_capped: false,
+        gate: he4sph::sph::params::Gate::Pair,
+        capture: 0.0,
         rho_s: 0.12,
         spin,
         dp: DP,
@@ -301,6 +303,7 @@ fn point_vortices_relax_to_a_feynman_lattice() {
         xi_h: 0.0,
         min_gap: 1e-6,
         capped: false,
+        gate: he4sph::sph::params::Gate::Pair,
     };
     let mut rng = he4sph::sph::rng::SplitMix64::new(11);
     let r0 = 1.3 * (n as f64 / (std::f64::consts::PI * feynman)).sqrt();
@@ -347,6 +350,7 @@ fn a_feynman_count_of_point_vortices_fills_the_small_vessel() {
         xi_h: 0.0051,
         min_gap: 1e-6,
         capped: true,
+        gate: he4sph::sph::params::Gate::Pair,
     };
     let b = lattice::triangular_spacing(omega, kappa);
     let mut outer = vec![];
@@ -423,6 +427,120 @@ fn voronoi_regions_match_brute_force() {
                     "cell ({cx}, {cy}) with {n} sites"
                 );
             }
+        }
+    }
+}
+
+/// `vortex.capture`: loose normal particles (held by no cluster) within the capture radius of a
+/// vortex's centre join it at the next detection; a cluster without a Γ yet (just born) and a
+/// loose particle beyond the radius are left alone; with capture off the membership is the
+/// paper's.
+#[test]
+fn capture_takes_loose_normal_particles_next_to_a_vortex() {
+    let mut p = disc_state();
+    // three isolated normal particles: two 9 dp from disc 0's centre, one far from every disc
+    let loose_at = [(0.030 + 9.0 * DP, 0.030), (0.030, 0.030 - 9.0 * DP), (0.060, 0.060)];
+    let mut loose = vec![];
+    for &(x, y) in &loose_at {
+        let i = (0..p.len())
+            .min_by(|&a, &b| {
+                let d = |k: usize| (p.x[k] - x).powi(2) + (p.y[k] - y).powi(2);
+                d(a).total_cmp(&d(b))
+            })
+            .expect("a particle");
+        p.kind[i] = Kind::Normal;
+        loose.push(p.id[i]);
+    }
+    let index: Vec<u32> = (0..p.len() as u32).collect();
+    let step = |vp: &VortexParams, st: &mut VortexState, n: u64| {
+        let d = Dynamics { params: vp };
+        d.detect(&p, n, st);
+        let m = d.members(st, &index);
+        let samples = vec![Sample::default(); m.index.len()];
+        d.forces(&p, &m, &samples, st);
+    };
+    let holder = |st: &VortexState, id: u32| st.clusters.iter().position(|c| c.ids.contains(&id));
+    let off = params(20.0);
+    let on = VortexParams {
+        capture: 4.0 * off.xi_h,
+        ..off.clone()
+    };
+    assert!(9.0 * DP < on.capture && on.capture < 20.0 * DP);
+    let mut st = VortexState::default();
+    step(&on, &mut st, 0);
+    // just born: nothing captured
+    assert!(loose.iter().all(|&id| holder(&st, id).is_none()));
+    let disc0 = st
+        .clusters
+        .iter()
+        .position(|c| (c.centre.0 - 0.030).abs() < DP && (c.centre.1 - 0.030).abs() < DP)
+        .expect("disc 0's cluster");
+    assert!(st.clusters[disc0].gamma >= on.q_kappa());
+    let (n0, m0) = (st.clusters[disc0].ids.len(), st.clusters[disc0].mass);
+    let mut plain = st.clone();
+    step(&on, &mut st, 1);
+    assert_eq!(holder(&st, loose[0]), Some(disc0));
+    assert_eq!(holder(&st, loose[1]), Some(disc0));
+    assert_eq!(holder(&st, loose[2]), None, "beyond the radius");
+    let c = &st.clusters[disc0];
+    assert_eq!(c.ids.len(), n0 + 2);
+    assert!(c.ids.windows(2).all(|w| w[0] < w[1]));
+    assert!((c.mass - m0 - 2.0 * p.mass[0]).abs() < 1e-12 * c.mass);
+    // Γ counts the captured members (Eq. 18 over the members' area)
+    assert!((c.gamma - 2.0 * 20.0 * (n0 + 2) as f64 * DP * DP).abs() < 1e-12 * c.gamma);
+    // capture off: the paper's membership
+    step(&off, &mut plain, 1);
+    assert!(loose.iter().all(|&id| holder(&plain, id).is_none()));
+    assert_eq!(plain.clusters[disc0].ids.len(), n0);
+}
+
+/// `vortex.gate = "vortices"`: a cluster below qκ feels no Magnus force and no repulsion; the
+/// paper's gate gives it both (with a superfluid around it, Magnus needs V).
+#[test]
+fn the_vortices_gate_leaves_sub_quantum_clusters_as_plain_normal_fluid() {
+    let mut p = disc_state();
+    // a rigidly rotating superfluid about (0.064, 0.064), so that V ≠ 0 around every cluster
+    for i in 0..p.len() {
+        let (x, y) = (p.x[i] - 0.064, p.y[i] - 0.064);
+        p.vx[i] = -5.0 * y;
+        p.vy[i] = 5.0 * x;
+    }
+    let index: Vec<u32> = (0..p.len() as u32).collect();
+    let run = |vp: &VortexParams| {
+        let d = Dynamics { params: vp };
+        let mut st = VortexState::default();
+        d.detect(&p, 0, &mut st);
+        let m = d.members(&st, &index);
+        let samples: Vec<Sample> = m
+            .index
+            .iter()
+            .map(|&i| Sample {
+                svx: p.vx[i],
+                svy: p.vy[i],
+                count: 1,
+                curl: 0.0,
+            })
+            .collect();
+        d.forces(&p, &m, &samples, &mut st);
+        st
+    };
+    // spin 8: the smallest disc (≈ 50 particles, Γ ≈ 0.8e-3) is below qκ, the others above
+    let paper = run(&params(8.0));
+    let vortices_only = run(&VortexParams {
+        gate: he4sph::sph::params::Gate::Vortices,
+        ..params(8.0)
+    });
+    let q = paper.clusters.iter().filter(|c| !c.is_vortex(1e-3)).count();
+    assert!(q >= 1 && q < paper.clusters.len(), "{q} sub-quantum clusters");
+    for (a, b) in paper.clusters.iter().zip(&vortices_only.clusters) {
+        if a.is_vortex(1e-3) {
+            assert_ne!(b.magnus, (0.0, 0.0));
+            assert_eq!(a.magnus, b.magnus);
+        } else {
+            assert_ne!(a.magnus, (0.0, 0.0));
+            assert_ne!(a.interaction, (0.0, 0.0), "a vortex repels it in the paper's gate");
+            assert_eq!(b.magnus, (0.0, 0.0));
+            assert_eq!(b.interaction, (0.0, 0.0));
         }
     }
 }

@@ -5,6 +5,7 @@ use serde::Serialize;
 
 use super::reader::{ConfigError, Range, Reader};
 use crate::vortex::detect::Method;
+use crate::sph::params::Gate;
 use crate::vortex::Circulation;
 
 /// What a scene asks of the vortex dynamics.
@@ -43,6 +44,18 @@ pub struct VortexConfig {
     /// `[vortex] damping_factor`: a factor on α and α′ in that drag (default 1; for measuring
     /// the trade, BENCHMARKS.md).
     pub damping_factor: f64,
+    /// `[vortex] gate`: how clusters below qκ take part in the vortex forces: `"pair"` (Eq. 25
+    /// as printed, default), `"vortices"` (only vortices feel and exert them) or `"none"`
+    /// (every pair repels).
+    #[serde(serialize_with = "gate_name")]
+    pub gate: Gate,
+    /// `[vortex] capture`: normal particles that no cluster holds, within this many ξh of a
+    /// vortex's centre, join that vortex at each detection (default 0: the paper's membership).
+    pub capture: f64,
+}
+
+fn gate_name<S: serde::Serializer>(g: &Gate, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(g.name())
 }
 
 fn method_name<S: serde::Serializer>(m: &Method, s: S) -> Result<S::Ok, S::Error> {
@@ -83,6 +96,12 @@ pub fn read(r: &mut Reader) -> Result<VortexConfig, ConfigError> {
     let damping =
         r.choice("vortex.damping", "none", &["none", "mutual_friction"])? == "mutual_friction";
     let damping_factor = r.f64("vortex.damping_factor", 1.0, Range::closed(0.0, 1e4, ""))?;
+    let gate = match r.choice("vortex.gate", "pair", Gate::NAMES)?.as_str() {
+        "vortices" => Gate::Vortices,
+        "none" => Gate::None,
+        _ => Gate::Pair,
+    };
+    let capture = r.f64("vortex.capture", 0.0, Range::closed(0.0, 10.0, "ξh"))?;
     Ok(VortexConfig {
         enabled,
         detect_every,
@@ -95,5 +114,7 @@ pub fn read(r: &mut Reader) -> Result<VortexConfig, ConfigError> {
         interaction_capped,
         damping,
         damping_factor,
+        gate,
+        capture,
     })
 }

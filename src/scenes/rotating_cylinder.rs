@@ -144,17 +144,20 @@ pub fn build<T: Real>(scene: &Scene) -> Setup<T> {
     if v.enabled {
         let spin = c.spin();
         let d = params.domain;
+        let xi_h = v
+            .xi_h
+            .unwrap_or_else(|| VortexParams::default_xi_h(v.q, c.kappa, spin));
         params.vortex = Some(VortexParams {
             q: v.q,
             kappa: c.kappa,
-            xi_h: v
-                .xi_h
-                .unwrap_or_else(|| VortexParams::default_xi_h(v.q, c.kappa, spin)),
+            xi_h,
             detect_every: v.detect_every,
             circulation: v.circulation,
             magnus: v.magnus,
             interaction: v.interaction,
             interaction_capped: v.interaction_capped,
+            gate: v.gate,
+            capture: v.capture * xi_h,
             rho_s: c.rho_s(),
             spin,
             dp,

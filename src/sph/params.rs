@@ -210,6 +210,32 @@ pub enum LeafMethod {
     Mesh,
 }
 
+/// How clusters below qκ (sub-quantum) take part in the vortex forces (`vortex.gate`, SPEC §4).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Gate {
+    /// Eq. 25 as printed: the repulsion between two clusters is zero when both are below qκ; a
+    /// sub-quantum cluster feels the Magnus force (with its own Γ) and a vortex's repulsion.
+    Pair,
+    /// Only vortices feel and exert vortex forces: a cluster below qκ is plain normal fluid (no
+    /// Magnus force, no repulsion, no drag).
+    Vortices,
+    /// No gate: every pair of clusters repels, whatever their Γ.
+    None,
+}
+
+impl Gate {
+    pub const NAMES: &'static [&'static str] = &["pair", "vortices", "none"];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Gate::Pair => "pair",
+            Gate::Vortices => "vortices",
+            Gate::None => "none",
+        }
+    }
+}
+
 /// Which reading of Γ (SPEC §2 `vortex.circulation`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -251,6 +277,11 @@ pub struct VortexParams {
     pub interaction: bool,
     /// Cap each circulation at qκ in the repulsion (`vortex.interaction_circulation = "capped"`).
     pub interaction_capped: bool,
+    /// Which clusters below qκ take part in the vortex forces (`vortex.gate`).
+    pub gate: Gate,
+    /// Loose normal particles within this distance of a vortex's centre join it at each
+    /// detection (`vortex.capture` × ξh, cm); 0: the paper's membership alone.
+    pub capture: f64,
     /// ρs (g/cm³).
     pub rho_s: f64,
     /// Spin ω0 of normal particles (rad/s).

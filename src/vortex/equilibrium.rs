@@ -80,6 +80,7 @@ pub fn psi6(n: usize, kappa: f64, omega: f64, rho_s: f64, xi_h: f64, min_gap: f6
         xi_h,
         min_gap,
         capped: true,
+        gate: crate::vortex::interaction_tsuzuki2021::Gate::Pair,
     };
     let b = lattice::triangular_spacing(omega, kappa);
     let seeds = if n > ONE_START_ABOVE {
@@ -116,6 +117,7 @@ mod tests {
             xi_h,
             min_gap: 1e-4,
             capped: true,
+            gate: crate::vortex::interaction_tsuzuki2021::Gate::Pair,
         };
         let mut x = super::start(100, kappa, omega, 11);
         let b = super::lattice::triangular_spacing(omega, kappa);

@@ -1,6 +1,9 @@
 //! The repulsion between clusters (Tsuzuki 2021 Eqs. 24–26, SPEC §4): f = Γk Γl ρs / (2π (d − ξh))
 //! along the line between the real centres, equal and opposite, zero where both circulations are
 //! below qκ (the quantisation gate, Eq. 25), with no cut-off; the guard keeps d − ξh ≥ dp.
+//! `vortex.gate` selects other readings of the gate ([`Gate`]).
+
+pub use crate::sph::params::Gate;
 
 /// The constants of the repulsion.
 #[derive(Clone, Copy, Debug)]
@@ -16,13 +19,22 @@ pub struct Interaction {
     /// `vortex.interaction_circulation = "capped"`: min(Γ, qκ) in the force, as Eq. 20 caps the
     /// Magnus force (the gate still reads the full Γ). Off: Γk Γl as Eq. 24 prints it.
     pub capped: bool,
+    /// Which pairs the gate lets interact.
+    pub gate: Gate,
 }
 
 impl Interaction {
     /// The force per unit length (dyn/cm) on cluster k at `ck` from cluster l at `cl`, with
-    /// circulations `gk`, `gl` (cm²/s): repulsive, zero when both are below qκ.
+    /// circulations `gk`, `gl` (cm²/s): repulsive; zero when both are below qκ (the paper's
+    /// gate), when either is (`Gate::Vortices`), never (`Gate::None`).
     pub fn pair(&self, ck: (f64, f64), gk: f64, cl: (f64, f64), gl: f64) -> (f64, f64) {
-        if gk < self.q_kappa && gl < self.q_kappa {
+        let (vk, vl) = (gk >= self.q_kappa, gl >= self.q_kappa);
+        let gated = match self.gate {
+            Gate::Pair => !vk && !vl,
+            Gate::Vortices => !vk || !vl,
+            Gate::None => false,
+        };
+        if gated {
             return (0.0, 0.0);
         }
         let (dx, dy) = (ck.0 - cl.0, ck.1 - cl.1);
@@ -70,7 +82,26 @@ mod tests {
             xi_h: 0.004,
             min_gap: 0.0004,
             capped: false,
+            gate: Gate::Pair,
         }
+    }
+
+    #[test]
+    fn the_gate_readings() {
+        let (a, b) = ((0.0, 0.0), (0.01, 0.0));
+        let with = |gate| Interaction { gate, ..model() };
+        let (v, s) = (1.5e-3, 0.6e-3); // a vortex and a sub-quantum cluster
+        // the paper's: vortex–sub interacts, sub–sub does not
+        assert_ne!(with(Gate::Pair).pair(a, v, b, s), (0.0, 0.0));
+        assert_eq!(with(Gate::Pair).pair(a, s, b, s), (0.0, 0.0));
+        // only vortices: vortex–sub does not
+        assert_eq!(with(Gate::Vortices).pair(a, v, b, s), (0.0, 0.0));
+        assert_ne!(with(Gate::Vortices).pair(a, v, b, v), (0.0, 0.0));
+        // no gate: sub–sub repels with the product of its circulations
+        let f = with(Gate::None).pair(a, s, b, s);
+        let g = with(Gate::None).pair(a, v, b, v);
+        assert!((f.0 / g.0 - (s * s) / (v * v)).abs() < 1e-12);
+        assert!(f.0 < 0.0, "a at the origin is pushed away from b at +x");
     }
 
     #[test]

@@ -23,7 +23,7 @@ pub mod track;
 
 use serde::{Deserialize, Serialize};
 
-pub use crate::sph::params::{Circulation, VortexParams};
+pub use crate::sph::params::{Circulation, Gate, VortexParams};
 use crate::sph::real::Real;
 use crate::sph::state::{Kind, Particles};
 use interaction_tsuzuki2021::Interaction;
@@ -37,6 +37,7 @@ fn interaction(vp: &VortexParams) -> Interaction {
         xi_h: vp.xi_h,
         min_gap: vp.dp,
         capped: vp.interaction_capped,
+        gate: vp.gate,
     }
 }
 
@@ -288,6 +289,16 @@ impl Dynamics<'_> {
             .collect();
         let reach = vp.xi_h.max(3.0 * vp.dp);
         let events = track::assign(&state.clusters, &mut clusters, reach, &mut state.next_id);
+        if vp.capture > 0.0 {
+            let mut held = vec![false; normal.len()];
+            for b in det.bundles.iter() {
+                for &m in &b.members {
+                    held[m] = true;
+                }
+            }
+            let loose: Vec<usize> = (0..normal.len()).filter(|&k| !held[k]).collect();
+            capture(vp, p, &normal, &loose, &state.clusters, &mut clusters);
+        }
         // the first detection has nothing to follow: its clusters are not births
         if state.detections > 0 {
             state.events.add(&events);
@@ -393,12 +404,14 @@ impl Dynamics<'_> {
             } else {
                 (0.0, 0.0)
             };
-            c.magnus = if vp.magnus {
+            // `vortex.gate = "vortices"`: a cluster below qκ is plain normal fluid
+            let acts = vp.gate != Gate::Vortices || c.is_vortex(vp.q_kappa());
+            c.magnus = if vp.magnus && acts {
                 magnus_tsuzuki2021::magnus_force(vp.rho_s, c.velocity, c.gamma, vp.q_kappa())
             } else {
                 (0.0, 0.0)
             };
-            c.damping = match (&vp.damping, sampled > 0) {
+            c.damping = match (&vp.damping, sampled > 0 && acts) {
                 (Some(d), true) => {
                     d.force(vp.rho_s, c.motion, c.velocity, c.gamma.min(vp.q_kappa()))
                 }
@@ -418,6 +431,76 @@ impl Dynamics<'_> {
         for (c, f) in state.clusters.iter_mut().zip(f) {
             c.interaction = f;
         }
+    }
+}
+
+/// `vortex.capture`: every loose normal particle (`loose`, indices into `normal`, held by no
+/// cluster) within `vp.capture` of the centre of a cluster that was a vortex at the last
+/// evaluation (by tracking id) joins the nearest such cluster (lowest index on ties); the
+/// clusters' ids, masses and centres are updated. A cluster born at this detection has no Γ yet
+/// and captures nothing.
+fn capture<T: Real>(
+    vp: &VortexParams,
+    p: &Particles<T>,
+    normal: &[usize],
+    loose: &[usize],
+    previous: &[Cluster],
+    clusters: &mut [Cluster],
+) {
+    let was_vortex: std::collections::HashMap<u64, bool> = previous
+        .iter()
+        .map(|c| (c.id, c.is_vortex(vp.q_kappa())))
+        .collect();
+    let vortices: Vec<usize> = (0..clusters.len())
+        .filter(|&k| was_vortex.get(&clusters[k].id) == Some(&true))
+        .collect();
+    if vortices.is_empty() || loose.is_empty() {
+        return;
+    }
+    let r = vp.capture;
+    let centres: Vec<(f64, f64)> = vortices.iter().map(|&k| clusters[k].centre).collect();
+    let grid = buckets::Buckets::new(centres.len(), |k| centres[k], |_| r);
+    let mut joined = false;
+    for &k in loose {
+        let i = normal[k];
+        let (x, y) = (p.x[i].f64(), p.y[i].f64());
+        let (bx, by) = grid.of(x, y);
+        let mut best = (r * r, usize::MAX);
+        for cy in (by - 1).max(0)..=(by + 1).min(grid.ny - 1) {
+            for cx in (bx - 1).max(0)..=(bx + 1).min(grid.nx - 1) {
+                for &v in grid.items(cx, cy) {
+                    let (vx, vy) = centres[v as usize];
+                    let d = (x - vx).powi(2) + (y - vy).powi(2);
+                    let v = v as usize;
+                    if d < best.0 || (d == best.0 && v < best.1) {
+                        best = (d, v);
+                    }
+                }
+            }
+        }
+        if best.1 != usize::MAX {
+            clusters[vortices[best.1]].ids.push(p.id[i]);
+            joined = true;
+        }
+    }
+    if !joined {
+        return;
+    }
+    let index_of: std::collections::HashMap<u32, usize> =
+        normal.iter().map(|&i| (p.id[i], i)).collect();
+    for &k in &vortices {
+        let c = &mut clusters[k];
+        c.ids.sort_unstable();
+        let (mut m, mut sx, mut sy) = (0.0, 0.0, 0.0);
+        for id in &c.ids {
+            let i = index_of[id];
+            let mi = p.mass[i].f64();
+            m += mi;
+            sx += mi * p.x[i].f64();
+            sy += mi * p.y[i].f64();
+        }
+        c.mass = m;
+        c.centre = (sx / m, sy / m);
     }
 }
 
