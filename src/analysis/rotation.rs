@@ -32,18 +32,11 @@ pub fn angular_momentum_of(s: &Snapshot, kind: Kind) -> f64 {
 /// signed azimuthal velocity (positive counter-clockwise), so r v_θ = x v_y − y v_x: a fluid
 /// turning the wrong way fits a negative ω and a radial flow none (a fit of |v| would pass both).
 pub fn omega_fit(s: &Snapshot, kind: Kind) -> f64 {
-    let (mut num, mut den) = (0.0, 0.0);
-    for k in 0..s.x.len() {
-        if s.kind[k] == kind {
-            num += s.x[k] * s.vy[k] - s.y[k] * s.vx[k];
-            den += s.x[k] * s.x[k] + s.y[k] * s.y[k];
-        }
-    }
-    if den > 0.0 {
-        num / den
-    } else {
-        0.0
-    }
+    crate::sph::rotation::omega_fit(
+        (0..s.x.len())
+            .filter(|&k| s.kind[k] == kind)
+            .map(|k| ((s.x[k], s.y[k]), (s.vx[k], s.vy[k]))),
+    )
 }
 
 /// profile.csv: `bins` radius bins over [0, R] with the mean speed of each species.

@@ -7,6 +7,7 @@ pub mod params;
 pub mod passes;
 pub mod real;
 pub mod rng;
+pub mod rotation;
 pub mod share;
 pub mod state;
 pub mod terms;

@@ -120,16 +120,10 @@ pub fn vortex_motion(state: &VortexState, q_kappa: f64) -> (f64, f64) {
         .iter()
         .filter(|c| c.is_vortex(q_kappa))
         .collect();
-    let (mut l, mut i2) = (0.0, 0.0);
-    for c in &v {
-        let ((x, y), (u, w)) = (c.centre, c.motion);
-        l += x * w - y * u;
-        i2 += x * x + y * y;
-    }
-    if v.is_empty() || i2 <= 0.0 {
+    if v.iter().all(|c| c.centre == (0.0, 0.0)) {
         return (0.0, 0.0);
     }
-    let om = l / i2;
+    let om = crate::sph::rotation::omega_fit(v.iter().map(|c| (c.centre, c.motion)));
     let s: f64 = v
         .iter()
         .map(|c| {
