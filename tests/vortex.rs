@@ -439,7 +439,11 @@ fn voronoi_regions_match_brute_force() {
 fn capture_takes_loose_normal_particles_next_to_a_vortex() {
     let mut p = disc_state();
     // three isolated normal particles: two 9 dp from disc 0's centre, one far from every disc
-    let loose_at = [(0.030 + 9.0 * DP, 0.030), (0.030, 0.030 - 9.0 * DP), (0.060, 0.060)];
+    let loose_at = [
+        (0.030 + 9.0 * DP, 0.030),
+        (0.030, 0.030 - 9.0 * DP),
+        (0.060, 0.060),
+    ];
     let mut loose = vec![];
     for &(x, y) in &loose_at {
         let i = (0..p.len())
@@ -531,14 +535,21 @@ fn the_vortices_gate_leaves_sub_quantum_clusters_as_plain_normal_fluid() {
         ..params(8.0)
     });
     let q = paper.clusters.iter().filter(|c| !c.is_vortex(1e-3)).count();
-    assert!(q >= 1 && q < paper.clusters.len(), "{q} sub-quantum clusters");
+    assert!(
+        q >= 1 && q < paper.clusters.len(),
+        "{q} sub-quantum clusters"
+    );
     for (a, b) in paper.clusters.iter().zip(&vortices_only.clusters) {
         if a.is_vortex(1e-3) {
             assert_ne!(b.magnus, (0.0, 0.0));
             assert_eq!(a.magnus, b.magnus);
         } else {
             assert_ne!(a.magnus, (0.0, 0.0));
-            assert_ne!(a.interaction, (0.0, 0.0), "a vortex repels it in the paper's gate");
+            assert_ne!(
+                a.interaction,
+                (0.0, 0.0),
+                "a vortex repels it in the paper's gate"
+            );
             assert_eq!(b.magnus, (0.0, 0.0));
             assert_eq!(b.interaction, (0.0, 0.0));
         }

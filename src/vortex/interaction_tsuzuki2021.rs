@@ -90,7 +90,8 @@ mod tests {
     fn the_gate_readings() {
         let (a, b) = ((0.0, 0.0), (0.01, 0.0));
         let with = |gate| Interaction { gate, ..model() };
-        let (v, s) = (1.5e-3, 0.6e-3); // a vortex and a sub-quantum cluster
+        // a vortex and a sub-quantum cluster
+        let (v, s) = (1.5e-3, 0.6e-3);
         // the paper's: vortex–sub interacts, sub–sub does not
         assert_ne!(with(Gate::Pair).pair(a, v, b, s), (0.0, 0.0));
         assert_eq!(with(Gate::Pair).pair(a, s, b, s), (0.0, 0.0));
