@@ -4,8 +4,8 @@
 use serde::Serialize;
 
 use super::reader::{ConfigError, Range, Reader};
-use crate::vortex::detect::Method;
 use crate::sph::params::Gate;
+use crate::vortex::detect::Method;
 use crate::vortex::Circulation;
 
 /// What a scene asks of the vortex dynamics.
@@ -47,15 +47,10 @@ pub struct VortexConfig {
     /// `[vortex] gate`: how clusters below qκ take part in the vortex forces: `"pair"` (Eq. 25
     /// as printed, default), `"vortices"` (only vortices feel and exert them) or `"none"`
     /// (every pair repels).
-    #[serde(serialize_with = "gate_name")]
     pub gate: Gate,
     /// `[vortex] capture`: normal particles that no cluster holds, within this many ξh of a
     /// vortex's centre, join that vortex at each detection (default 0: the paper's membership).
     pub capture: f64,
-}
-
-fn gate_name<S: serde::Serializer>(g: &Gate, s: S) -> Result<S::Ok, S::Error> {
-    s.serialize_str(g.name())
 }
 
 fn method_name<S: serde::Serializer>(m: &Method, s: S) -> Result<S::Ok, S::Error> {

@@ -225,15 +225,8 @@ pub enum Gate {
 }
 
 impl Gate {
+    /// The scene's names, as serde writes them.
     pub const NAMES: &'static [&'static str] = &["pair", "vortices", "none"];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Gate::Pair => "pair",
-            Gate::Vortices => "vortices",
-            Gate::None => "none",
-        }
-    }
 }
 
 /// Which reading of Γ (SPEC §2 `vortex.circulation`).

@@ -436,9 +436,9 @@ impl Dynamics<'_> {
 
 /// `vortex.capture`: every loose normal particle (`loose`, indices into `normal`, held by no
 /// cluster) within `vp.capture` of the centre of a cluster that was a vortex at the last
-/// evaluation (by tracking id) joins the nearest such cluster (lowest index on ties); the
-/// clusters' ids, masses and centres are updated. A cluster born at this detection has no Γ yet
-/// and captures nothing.
+/// evaluation (by tracking id) joins the nearest such cluster (lowest index on ties). A cluster
+/// born at this detection has no Γ yet and captures nothing. Only the member ids change here
+/// (kept ascending): [`Dynamics::forces`] takes the mass and the centre from the members.
 fn capture<T: Real>(
     vp: &VortexParams,
     p: &Particles<T>,
@@ -460,7 +460,7 @@ fn capture<T: Real>(
     let r = vp.capture;
     let centres: Vec<(f64, f64)> = vortices.iter().map(|&k| clusters[k].centre).collect();
     let grid = buckets::Buckets::new(centres.len(), |k| centres[k], |_| r);
-    let mut joined = false;
+    let mut grew = vec![false; vortices.len()];
     for &k in loose {
         let i = normal[k];
         let (x, y) = (p.x[i].f64(), p.y[i].f64());
@@ -480,27 +480,13 @@ fn capture<T: Real>(
         }
         if best.1 != usize::MAX {
             clusters[vortices[best.1]].ids.push(p.id[i]);
-            joined = true;
+            grew[best.1] = true;
         }
     }
-    if !joined {
-        return;
-    }
-    let index_of: std::collections::HashMap<u32, usize> =
-        normal.iter().map(|&i| (p.id[i], i)).collect();
-    for &k in &vortices {
-        let c = &mut clusters[k];
-        c.ids.sort_unstable();
-        let (mut m, mut sx, mut sy) = (0.0, 0.0, 0.0);
-        for id in &c.ids {
-            let i = index_of[id];
-            let mi = p.mass[i].f64();
-            m += mi;
-            sx += mi * p.x[i].f64();
-            sy += mi * p.y[i].f64();
+    for (v, &k) in vortices.iter().enumerate() {
+        if grew[v] {
+            clusters[k].ids.sort_unstable();
         }
-        c.mass = m;
-        c.centre = (sx / m, sy / m);
     }
 }
 
