@@ -282,13 +282,14 @@ impl<T: Real> CpuBackend<T> {
             xi_h: v.xi_h,
             ..Default::default()
         });
+        let nb = Neighbours::following(&params.wall_motion);
         let mut b = CpuBackend {
             params,
             kernel,
             eos,
             grid,
             particles,
-            nb: Neighbours::default(),
+            nb,
             wall_origin,
             buf: Buffers::default(),
             vortex,
@@ -331,12 +332,12 @@ impl<T: Real> CpuBackend<T> {
             origin[initial.id[k] as usize] = (initial.x[k].f64(), initial.y[k].f64());
         }
         CpuBackend {
+            nb: Neighbours::following(&params.wall_motion),
             kernel: CubicSpline::new(params.h),
             eos: Tait::new(params.rho0, params.c0, params.pb),
             grid: Grid::new(params.domain, (2.0 + params.neighbour_skin) * params.h),
             params,
             particles: saved,
-            nb: Neighbours::default(),
             vortex,
             wall_origin: origin,
             buf: Buffers::default(),

@@ -385,9 +385,27 @@ pub struct Neighbours<T> {
     /// Scan the cells one candidate at a time even where the CPU has AVX-512 (the two scans
     /// give the same lists; the tests compare them).
     pub scalar_scan: bool,
+    /// The centre of the rotation that the particles follow as a whole (the rotating cylinder's
+    /// axis), if any: [`Neighbours::refresh`] then measures each particle's displacement from
+    /// the best-fitting rigid rotation of the positions of the last build about it, not from
+    /// those positions themselves, so that turning with the wall does not wear the skin out.
+    pub pivot: Option<(f64, f64)>,
 }
 
 impl<T: Real> Neighbours<T> {
+    /// Empty lists whose refresh follows the rotation of a rotating wall's scene
+    /// ([`Neighbours::pivot`]).
+    pub fn following(wall: &super::params::WallMotion) -> Self {
+        let pivot = match *wall {
+            super::params::WallMotion::Rotating { cx, cy, .. } => Some((cx, cy)),
+            super::params::WallMotion::Fixed => None,
+        };
+        Neighbours {
+            pivot,
+            ..Default::default()
+        }
+    }
+
     /// Calls `f` for every neighbour j of particle i within the kernel support, in ascending j:
     /// the order of every sum depends on the positions only, not on when the lists were built
     /// (a resumed run matches bit for bit).
@@ -613,13 +631,72 @@ impl<T: Real> Neighbours<T> {
         self.y_ref.clear();
     }
 
+    /// The angle θ of the rigid rotation about `(cx, cy)` that takes the positions of the last
+    /// build closest to `x, y` in the least-squares sense (2-D Procrustes:
+    /// tan θ = Σ r_ref × r / Σ r_ref · r). Summed in fixed shares, then in order, so that θ does
+    /// not depend on the thread count.
+    fn fitted_angle(&self, x: &[T], y: &[T], (cx, cy): (f64, f64)) -> f64 {
+        const SHARE: usize = 4096;
+        let n = x.len();
+        let parts: Vec<(f64, f64)> = (0..n.div_ceil(SHARE))
+            .into_par_iter()
+            .map(|k| {
+                (k * SHARE..n.min((k + 1) * SHARE)).fold((0.0, 0.0), |(cross, dot), i| {
+                    let (ax, ay) = (self.x_ref[i].f64() - cx, self.y_ref[i].f64() - cy);
+                    let (bx, by) = (x[i].f64() - cx, y[i].f64() - cy);
+                    (cross + (ax * by - ay * bx), dot + (ax * bx + ay * by))
+                })
+            })
+            .collect();
+        let (cross, dot) = parts
+            .iter()
+            .fold((0.0, 0.0), |(c, d), &(a, b)| (c + a, d + b));
+        if dot > 0.0 {
+            cross.atan2(dot)
+        } else {
+            0.0
+        }
+    }
+
+    /// Largest distance from a position to its position of the last build turned by θ about
+    /// `(cx, cy)`, in f64.
+    fn max_displacement_turned(&self, x: &[T], y: &[T], (cx, cy): (f64, f64), theta: f64) -> f64 {
+        let (s, c) = theta.sin_cos();
+        (0..x.len())
+            .into_par_iter()
+            .with_min_len(crate::sph::task_grain(x.len()))
+            .map(|i| {
+                let (ax, ay) = (self.x_ref[i].f64() - cx, self.y_ref[i].f64() - cy);
+                let dx = x[i].f64() - cx - (c * ax - s * ay);
+                let dy = y[i].f64() - cy - (s * ax + c * ay);
+                dx * dx + dy * dy
+            })
+            .reduce(|| 0.0, f64::max)
+            .sqrt()
+    }
+
     /// True when the candidate lists still hold every neighbour at the new positions; false when
     /// some particle moved more than half the skin since the last build (the lists must then be
     /// rebuilt).
+    ///
+    /// With a [`pivot`](Neighbours::pivot) the displacement is measured from the last build's
+    /// positions turned by the fitted angle θ. The test stays exact: a rotation keeps every
+    /// distance, so |r_ij| at the build is at most |r_ij| now plus the two displacements, and
+    /// a pair within 2h now was within 2h + skin at the build. The lists are the same sets in
+    /// the same ascending order whenever they were built, so the sums, and the run, are the same
+    /// bit for bit; only the rebuilds are fewer.
     pub fn refresh(&mut self, x: &[T], y: &[T]) -> bool {
-        self.x_ref.len() == x.len()
-            && self.skin > T::zero()
-            && self.max_displacement(x, y) * T::c(2.0) < self.skin
+        if self.x_ref.len() != x.len() || self.skin <= T::zero() {
+            return false;
+        }
+        match self.pivot {
+            None => self.max_displacement(x, y) * T::c(2.0) < self.skin,
+            Some(pivot) => {
+                let theta = self.fitted_angle(x, y, pivot);
+                // the rounding of the turned positions, far below the skin, kept on the safe side
+                2.0 * self.max_displacement_turned(x, y, pivot, theta) < 0.999 * self.skin.f64()
+            }
+        }
     }
 
     /// Bytes held for `n` particles with about `per` candidates each (lists, counts, reference
@@ -814,6 +891,75 @@ mod tests {
         assert!(
             refreshed > 3 * rebuilt && rebuilt > 5,
             "{refreshed} refreshes, {rebuilt} builds"
+        );
+    }
+
+    /// A disc turning nearly rigidly (a slight shear and a jitter on top): with the pivot the
+    /// lists are rebuilt far less often than without, and at every step both hold exactly the
+    /// brute-force neighbours, in ascending j.
+    #[test]
+    fn lists_that_follow_a_rotation_stay_exact_and_last() {
+        let domain = Domain {
+            x0: 0.0,
+            y0: 0.0,
+            x1: 1.0,
+            y1: 1.0,
+            periodic_x: false,
+            periodic_y: false,
+        };
+        let h = 0.03;
+        let skin = 0.3 * h;
+        let kernel = CubicSpline::<f64>::new(h);
+        let grid = Grid::new(domain, 2.0 * h + skin);
+        let mut rng = crate::sph::rng::SplitMix64::new(31);
+        let (mut x0, mut y0) = (vec![], vec![]);
+        while x0.len() < 700 {
+            let (a, b) = (rng.next_f64() - 0.5, rng.next_f64() - 0.5);
+            if a * a + b * b < 0.16 {
+                x0.push(0.5 + a);
+                y0.push(0.5 + b);
+            }
+        }
+        let brute = |x: &[f64], y: &[f64], i: usize| -> Vec<u32> {
+            (0..x.len())
+                .filter(|&j| j != i && (x[i] - x[j]).powi(2) + (y[i] - y[j]).powi(2) < 4.0 * h * h)
+                .map(|j| j as u32)
+                .collect()
+        };
+        let mut builds = [0; 2];
+        for (run, pivot) in [None, Some((0.5, 0.5))].into_iter().enumerate() {
+            let (mut x, mut y) = (x0.clone(), y0.clone());
+            let mut jitter = crate::sph::rng::SplitMix64::new(77);
+            let mut nb = Neighbours::<f64> {
+                pivot,
+                ..Default::default()
+            };
+            nb.bin(&grid, &x, &y);
+            nb.build_with_skin(&grid, &kernel, &x, &y, skin);
+            for _ in 0..150 {
+                for i in 0..x.len() {
+                    let (a, b) = (x[i] - 0.5, y[i] - 0.5);
+                    // 0.02 rad a step, 2 % faster at the rim than at the centre
+                    let turn = 0.02 * (1.0 + 0.05 * (a * a + b * b).sqrt() / 0.4);
+                    let (s, c) = f64::sin_cos(turn);
+                    x[i] = 0.5 + c * a - s * b + 1e-4 * (jitter.next_f64() - 0.5);
+                    y[i] = 0.5 + s * a + c * b + 1e-4 * (jitter.next_f64() - 0.5);
+                }
+                if !nb.refresh(&x, &y) {
+                    nb.bin(&grid, &x, &y);
+                    nb.build_with_skin(&grid, &kernel, &x, &y, skin);
+                    builds[run] += 1;
+                }
+                for i in 0..x.len() {
+                    let got: Vec<u32> = nb.of(i, &x, &y).iter().map(|p| p.j as u32).collect();
+                    assert_eq!(got, brute(&x, &y, i), "particle {i}, pivot {pivot:?}");
+                }
+            }
+        }
+        let [plain, turned] = builds;
+        assert!(
+            plain >= 50 && turned * 5 <= plain && turned >= 1,
+            "{plain} builds without the pivot, {turned} with it"
         );
     }
 
