@@ -53,7 +53,45 @@ impl Interaction {
     }
 
     /// The total repulsion (Eq. 26) on every cluster from every other, summed in index order.
+    ///
+    /// A pair that the gate silences adds an exact zero, so each sum visits only the clusters
+    /// that can act on its cluster, in the same ascending order: a cluster that acts on every
+    /// other visits all of them, any other cluster visits the vortices alone. The sums are those
+    /// of the full double loop bit for bit (a sum that starts at +0 never becomes −0, and +0
+    /// added to it changes nothing); most clusters are sub-quantum, so the cost falls from n² to
+    /// about n × the vortices.
     pub fn forces(&self, centres: &[(f64, f64)], gammas: &[f64]) -> Vec<(f64, f64)> {
+        let n = centres.len();
+        let vortices: Vec<usize> = (0..n).filter(|&l| gammas[l] >= self.q_kappa).collect();
+        let all: Vec<usize> = (0..n).collect();
+        (0..n)
+            .map(|k| {
+                let vortex = gammas[k] >= self.q_kappa;
+                let from_all = match self.gate {
+                    Gate::Pair => vortex,
+                    Gate::Vortices => false,
+                    Gate::None => true,
+                };
+                if self.gate == Gate::Vortices && !vortex {
+                    return (0.0, 0.0);
+                }
+                let sources = if from_all { &all } else { &vortices };
+                let (mut fx, mut fy) = (0.0, 0.0);
+                for &l in sources {
+                    if l != k {
+                        let (a, b) = self.pair(centres[k], gammas[k], centres[l], gammas[l]);
+                        fx += a;
+                        fy += b;
+                    }
+                }
+                (fx, fy)
+            })
+            .collect()
+    }
+
+    /// [`Interaction::forces`] by the plain double loop over every pair, for the tests.
+    #[cfg(test)]
+    fn forces_all_pairs(&self, centres: &[(f64, f64)], gammas: &[f64]) -> Vec<(f64, f64)> {
         let n = centres.len();
         let mut out = vec![(0.0, 0.0); n];
         for k in 0..n {
@@ -83,6 +121,39 @@ mod tests {
             min_gap: 0.0004,
             capped: false,
             gate: Gate::Pair,
+        }
+    }
+
+    /// The sums over the clusters that can act equal the full double loop bit for bit, for
+    /// every gate and both readings, on a mix of vortices and sub-quantum clusters.
+    #[test]
+    fn forces_skip_only_silenced_pairs() {
+        let mut rng = crate::sph::rng::SplitMix64::new(5);
+        let (mut c, mut g) = (vec![], vec![]);
+        for _ in 0..80 {
+            c.push((rng.next_f64() * 0.1, rng.next_f64() * 0.1));
+            // a third are vortices (1–2.5 quanta), the rest 0.1–0.9 of a quantum
+            let u = rng.next_f64();
+            g.push(if u < 0.33 {
+                1e-3 * (1.0 + 4.5 * u)
+            } else {
+                1e-3 * (0.1 + 0.8 * u)
+            });
+        }
+        for gate in [Gate::Pair, Gate::Vortices, Gate::None] {
+            for capped in [false, true] {
+                let m = Interaction {
+                    gate,
+                    capped,
+                    ..model()
+                };
+                let (fast, slow) = (m.forces(&c, &g), m.forces_all_pairs(&c, &g));
+                for k in 0..c.len() {
+                    assert_eq!(fast[k].0.to_bits(), slow[k].0.to_bits(), "{gate:?} {k}");
+                    assert_eq!(fast[k].1.to_bits(), slow[k].1.to_bits(), "{gate:?} {k}");
+                }
+                assert!(fast.iter().any(|f| f.0 != 0.0));
+            }
         }
     }
 
