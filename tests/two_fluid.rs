@@ -508,3 +508,65 @@ fn spin_up_from_rest_reaches_omega() {
         );
     }
 }
+
+/// The species lock at the particle scale (SPEC §3, a property of this discretisation, README
+/// "Limits of the model"): with every coupling between the species off (mutual friction, the
+/// superfluid's friction against the wall, the rotational force, the interface pressure), the
+/// continuum two-fluid model leaves the inviscid superfluid at rest while the wall spins the
+/// normal fluid up. Here the species share one pressure and the pair terms act across species, so
+/// the superfluid turns with the normal fluid: at 20 across, with the viscosity ×100 so that the
+/// spin-up takes a tenth of a second, its fitted ω is 78 % of the normal fluid's at 0.05 s and
+/// 88–102 % from 0.1 s (measured). A change that unlocks the species fails here.
+#[test]
+fn the_species_lock_at_the_particle_scale() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("lock");
+    let sets = [
+        "cylinder.resolution=20",
+        "two_fluid.eta=1.364e-3",
+        "physics.mutual_friction=false",
+        "two_fluid.wall_friction=false",
+        "physics.rotational_force=false",
+        "two_fluid.interface_model=\"none\"",
+        "output.frame_every=0",
+        "output.interval=0.05",
+        "run.end_time=0.3",
+    ];
+    let mut args = vec!["--quiet", "--threads", "2"];
+    for s in &sets {
+        args.extend(["--set", s]);
+    }
+    assert_success(&run_scene(
+        "configs/rotating_cylinder_small.toml",
+        &dir,
+        &args,
+    ));
+    let text = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let (t, s, n) = (
+        col("time"),
+        col("omega_fit_superfluid"),
+        col("omega_fit_normal"),
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert!(rows.len() >= 7, "{} rows", rows.len());
+    for r in &rows[1..] {
+        let ratio = r[s] / r[n];
+        let floor = if r[t] < 0.075 { 0.65 } else { 0.85 };
+        eprintln!(
+            "t = {:.2} s: ω_s {:.3}, ω_n {:.3} ({ratio:.3})",
+            r[t], r[s], r[n]
+        );
+        assert!(
+            r[n] > 1.0 && ratio > floor && ratio < 1.15,
+            "t = {} s: ω_s {} against ω_n {}: the species no longer lock",
+            r[t],
+            r[s],
+            r[n]
+        );
+    }
+}
