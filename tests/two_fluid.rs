@@ -570,3 +570,39 @@ fn the_species_lock_at_the_particle_scale() {
         );
     }
 }
+
+/// A sound speed factor other than 10 scales the interface pressure k·p0 with it, as (F/10)², so
+/// a run says so, with the k that keeps the default's pressure; at the default it says nothing.
+#[test]
+fn a_moved_sound_speed_names_the_interface_pressure_it_scales() {
+    let tmp = tempfile::tempdir().unwrap();
+    let stderr = |name: &str, extra: &[&str]| {
+        let mut args = vec![
+            "--quiet",
+            "--steps",
+            "2",
+            "--set",
+            "cylinder.resolution=20",
+            "--set",
+            "output.frame_every=0",
+        ];
+        args.extend_from_slice(extra);
+        let out = run_scene(
+            "configs/rotating_cylinder_small.toml",
+            &tmp.path().join(name),
+            &args,
+        );
+        assert_success(&out);
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let at_default = stderr("default", &[]);
+    assert!(!at_default.contains("interface pressure"), "{at_default}");
+    let moved = stderr("moved", &["--set", "sph.sound_speed_factor=5"]);
+    // the scene's k = 0.02 at F = 5 is the pressure of k = 0.005 at F = 10
+    assert!(
+        moved.contains("interface pressure")
+            && moved.contains("k = 0.0050")
+            && moved.contains("0.250"),
+        "{moved}"
+    );
+}

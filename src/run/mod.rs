@@ -223,6 +223,28 @@ fn warn_budget(scene: &Scene, b: &dyn Backend) {
     }
 }
 
+/// The sound speed's hold on the interface pressure, when a rotating scene moves it: the pressure
+/// between the species is k·p0 with p0 = ρ0 c0²/7, so a sound speed factor F other than the
+/// default 10 scales the force that gathers the normal fluid by (F/10)², not only the step
+/// (BENCHMARKS.md, "The sound speed, and the interface pressure that scales with it").
+pub fn interface_warning(scene: &Scene) -> Option<String> {
+    use crate::config::cylinder::InterfaceModel;
+    let (c, f) = (&scene.cylinder, scene.sph.sound_speed_factor);
+    let default = crate::config::SphSection::default().sound_speed_factor;
+    let holds = scene.kind == crate::config::SceneKind::RotatingCylinder
+        && c.interface_model != InterfaceModel::None
+        && c.interface_tension > 0.0
+        && f != default;
+    holds.then(|| {
+        let k = c.interface_tension;
+        let scale = (f / default).powi(2);
+        format!(
+            "`sph.sound_speed_factor` = {f} also scales the interface pressure k·p0 (p0 = ρ0 c0²/7): `two_fluid.interface_tension` = {k} here is the pressure that k = {:.4} gives at the default factor {default} (k × (F/{default})² = k × {scale:.3}); to keep a pressure chosen at {default}, divide k by {scale:.3}",
+            k * scale
+        )
+    })
+}
+
 /// Runs a child he4sph (a point of a sweep or a calibration) to its end. A SIGINT or SIGTERM
 /// that reaches this process meanwhile is passed on to the child, which checkpoints and stops as
 /// a run does; the signal is returned with the child's status, so that the caller stops too
@@ -399,6 +421,9 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
             None
         };
         warn_budget(&scene, b.as_ref());
+        if let Some(w) = interface_warning(&scene) {
+            eprintln!("warning: {w}");
+        }
         let device = b.device();
         let schedule = Schedule::of(&scene.output);
         let mut d = Driver {
