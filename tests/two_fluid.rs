@@ -452,6 +452,23 @@ fn lattice_layout_and_all_pair_viscosity_run() {
     }
 }
 
+/// The rows of a run's metrics.csv, with the columns of time and of the two species' fitted ω.
+fn omega_fits(dir: &std::path::Path) -> (Vec<Vec<f64>>, [usize; 3]) {
+    let text = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let cols = [
+        col("time"),
+        col("omega_fit_superfluid"),
+        col("omega_fit_normal"),
+    ];
+    let rows = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    (rows, cols)
+}
+
 /// The default job's spin-up from rest (the wall starts at Ω, the fluid at rest), which every
 /// other rigid-rotation test skips by starting rigid: at 40 across both species start at rest,
 /// rise monotonically over the first 3 s and turn at Ω within 5 % by t = 4 s (measured 5.02 and
@@ -477,18 +494,7 @@ fn spin_up_from_rest_reaches_omega() {
             "output.interval=0.5",
         ],
     ));
-    let text = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
-    let (t, s, n) = (
-        col("time"),
-        col("omega_fit_superfluid"),
-        col("omega_fit_normal"),
-    );
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
-        .collect();
+    let (rows, [t, s, n]) = omega_fits(&dir);
     assert_eq!((rows[0][s], rows[0][n]), (0.0, 0.0), "starts at rest");
     let early: Vec<&Vec<f64>> = rows.iter().filter(|r| r[t] <= 3.01).collect();
     for w in early.windows(2) {
@@ -541,18 +547,7 @@ fn the_species_lock_at_the_particle_scale() {
         &dir,
         &args,
     ));
-    let text = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
-    let (t, s, n) = (
-        col("time"),
-        col("omega_fit_superfluid"),
-        col("omega_fit_normal"),
-    );
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
-        .collect();
+    let (rows, [t, s, n]) = omega_fits(&dir);
     assert!(rows.len() >= 7, "{} rows", rows.len());
     for r in &rows[1..] {
         let ratio = r[s] / r[n];

@@ -227,7 +227,7 @@ fn warn_budget(scene: &Scene, b: &dyn Backend) {
 /// between the species is k·p0 with p0 = ρ0 c0²/7, so a sound speed factor F other than the
 /// default 10 scales the force that gathers the normal fluid by (F/10)², not only the step
 /// (BENCHMARKS.md, "The sound speed, and the interface pressure that scales with it").
-pub fn interface_warning(scene: &Scene) -> Option<String> {
+fn interface_warning(scene: &Scene) -> Option<String> {
     use crate::config::cylinder::InterfaceModel;
     let (c, f) = (&scene.cylinder, scene.sph.sound_speed_factor);
     let default = crate::config::SphSection::default().sound_speed_factor;

@@ -66,16 +66,11 @@ impl Interaction {
         let all: Vec<usize> = (0..n).collect();
         (0..n)
             .map(|k| {
-                let vortex = gammas[k] >= self.q_kappa;
-                let from_all = match self.gate {
-                    Gate::Pair => vortex,
-                    Gate::Vortices => false,
-                    Gate::None => true,
+                let sources = match (self.gate, gammas[k] >= self.q_kappa) {
+                    (Gate::None, _) | (Gate::Pair, true) => &all,
+                    (Gate::Pair, false) | (Gate::Vortices, true) => &vortices,
+                    (Gate::Vortices, false) => return (0.0, 0.0),
                 };
-                if self.gate == Gate::Vortices && !vortex {
-                    return (0.0, 0.0);
-                }
-                let sources = if from_all { &all } else { &vortices };
                 let (mut fx, mut fy) = (0.0, 0.0);
                 for &l in sources {
                     if l != k {
