@@ -93,6 +93,7 @@ fn cmd_run(a: RunArgs) -> Result<ExitCode> {
         force: a.overrides.force,
         quiet: a.overrides.quiet,
         rerun: rerun_target(&a.rerun),
+        from: a.from,
     };
     let s = run(&opts)?;
     report(&s);

@@ -171,6 +171,12 @@ pub struct RunArgs {
     /// Run directory (default runs/<scene name>).
     #[arg(short, long)]
     pub out: Option<PathBuf>,
+    /// Start from this run directory's newest valid checkpoint instead of the scene's initial
+    /// state (a branch: the same scene kind and particles, any other key changed, f32 and f64
+    /// either way); the new run holds the source's tables up to there and continues them, and
+    /// the source is only read.
+    #[arg(long, value_name = "RUN_DIR")]
+    pub from: Option<PathBuf>,
     #[command(flatten)]
     pub overrides: Overrides,
     #[command(flatten)]

@@ -73,6 +73,34 @@ pub fn decode<T: Real>(bytes: &[u8], n: usize) -> std::result::Result<Particles<
     Particles::decode(bytes, n)
 }
 
+/// A checkpoint's payload (the particles of `h`, then the vortex state, if any) re-encoded in
+/// precision `to` ("f32" or "f64"): every value rounds to the nearest in `to` when it narrows and
+/// is exact when it widens; ids, kinds and the vortex state are kept byte for byte. The payload
+/// itself when the precisions agree.
+pub fn recode(h: &Header, payload: &[u8], to: &str) -> std::result::Result<Vec<u8>, String> {
+    fn cast<S: Real, U: Real>(payload: &[u8], n: usize) -> std::result::Result<Vec<u8>, String> {
+        let len = Particles::<S>::encoded_len(n);
+        if payload.len() < len {
+            return Err(format!(
+                "payload holds {} bytes, {len} expected for {n} particles in {}",
+                payload.len(),
+                S::NAME
+            ));
+        }
+        let (particles, rest) = payload.split_at(len);
+        let mut out = Particles::<S>::decode(particles, n)?.cast::<U>().encode();
+        out.extend_from_slice(rest);
+        Ok(out)
+    }
+    let n = h.particles as usize;
+    match (h.precision.as_str(), to) {
+        (a, b) if a == b => Ok(payload.to_vec()),
+        ("f32", "f64") => cast::<f32, f64>(payload, n),
+        ("f64", "f32") => cast::<f64, f32>(payload, n),
+        (a, b) => Err(format!("cannot re-encode a checkpoint from `{a}` to `{b}`")),
+    }
+}
+
 /// Writes a checkpoint atomically and prunes all but the newest `keep`.
 pub fn write(run: &Path, header: &Header, payload: &[u8], keep: usize) -> Result<PathBuf> {
     let d = dir(run);

@@ -39,6 +39,8 @@ pub struct Carried {
     pub setup_before: f64,
     /// The vortex tracking events at the last metrics row, for the next row's rates.
     pub events_mark: Option<crate::vortex::report::RowMark>,
+    /// The run this one branched from (`run --from`), kept in the manifest as `branched_from`.
+    pub origin: Option<serde_json::Value>,
 }
 
 /// The step loop with its outputs.
@@ -205,7 +207,7 @@ impl Driver<'_> {
         Ok(())
     }
 
-    fn checkpoint(&self) -> Result<()> {
+    pub(crate) fn checkpoint(&self) -> Result<()> {
         let c = &self.carried;
         let h = checkpoint::Header {
             version: checkpoint::VERSION,
@@ -250,6 +252,9 @@ impl Driver<'_> {
             m["stage_seconds"][stage] = (now + before.as_f64().unwrap_or(0.0)).into();
         }
         m["setup_seconds"] = (m["setup_seconds"].as_f64().unwrap_or(0.0) + c.setup_before).into();
+        if let Some(o) = &c.origin {
+            m["branched_from"] = o.clone();
+        }
         for o in &self.observers {
             if let Some((key, value)) = o.manifest() {
                 m[key] = value;

@@ -5,6 +5,7 @@
 //! `crate::validation`'s.
 
 pub mod bench;
+mod branch;
 pub mod calibrate;
 mod driver;
 mod manifest;
@@ -31,6 +32,7 @@ use crate::telemetry::rerun_sink::Target as RerunTarget;
 use crate::validation;
 use crate::vortex::VortexState;
 use crate::{ranks, signals};
+use branch::Branch;
 use driver::{Carried, Driver};
 use schedule::Schedule;
 
@@ -46,6 +48,9 @@ pub struct RunOptions {
     pub quiet: bool,
     /// Rerun recording or viewer, if any.
     pub rerun: RerunTarget,
+    /// `--from RUN_DIR`: start from that run's newest valid checkpoint instead of the scene's
+    /// initial state (a branch: [`Branch`]).
+    pub from: Option<PathBuf>,
 }
 
 /// What a finished run reports.
@@ -382,6 +387,17 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
         (Some(d), true) => d.clone(),
         (None, true) => default_dir(&scene.name)?,
     };
+    let branch = match &opts.from {
+        Some(src) => {
+            if ranks.is_some() {
+                return Err(Error::Refused(
+                    "`--from` starts a branch in one process; run it without mpirun, then `he4sph resume` the branch over ranks".into(),
+                ));
+            }
+            Some(Branch::read(src, &scene, &dir)?)
+        }
+        None => None,
+    };
     // held to the end of the run; the OS releases it if the process dies
     let lock = agree_to_start(ranks, prepare_dir(&dir, opts.force || !root))?;
     let rerun = if !root {
@@ -400,7 +416,11 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
     let pool = thread_pool(scene.run.threads)?;
     let threads = pool.current_num_threads();
     let result = pool.install(|| {
-        let b = match make_backend(&scene) {
+        let built = match &branch {
+            Some(br) => restore_backend(&scene, &br.header, &br.payload),
+            None => make_backend(&scene),
+        };
+        let b = match built {
             Ok(b) => b,
             Err(e) => {
                 let _ = write_json(
@@ -410,15 +430,21 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
                 return Err(e);
             }
         };
-        let metrics = CsvWriter::create(&dir.join("metrics.csv"), &metrics_columns(&scene))?;
-        let timing = CsvWriter::create(&dir.join("timing.csv"), TIMING_COLUMNS)?;
-        let vortices = if scene.vortex.enabled {
-            Some(CsvWriter::create(
-                &dir.join("vortices.csv"),
-                crate::vortex::report::TABLE_COLUMNS,
-            )?)
-        } else {
-            None
+        let columns = metrics_columns(&scene);
+        let (metrics, timing, vortices) = match &branch {
+            Some(br) => br.tables(&dir, &scene, &columns)?,
+            None => (
+                CsvWriter::create(&dir.join("metrics.csv"), &columns)?,
+                CsvWriter::create(&dir.join("timing.csv"), TIMING_COLUMNS)?,
+                if scene.vortex.enabled {
+                    Some(CsvWriter::create(
+                        &dir.join("vortices.csv"),
+                        crate::vortex::report::TABLE_COLUMNS,
+                    )?)
+                } else {
+                    None
+                },
+            ),
         };
         warn_budget(&scene, b.as_ref());
         if let Some(w) = interface_warning(&scene) {
@@ -436,15 +462,36 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
             metrics,
             timing,
             vortices,
-            carried: Carried {
-                next_output: scene.output.interval,
-                ..Carried::default()
+            carried: match &branch {
+                Some(br) => br.carried(),
+                None => Carried {
+                    next_output: scene.output.interval,
+                    ..Carried::default()
+                },
             },
             observers: observers::open(&scene, &schedule, rerun, device, root),
             start: Instant::now(),
             lockstep: ranks.is_some(),
         };
-        d.write_initial()?;
+        match &branch {
+            Some(br) => {
+                eprintln!(
+                    "branching {} from {} (step {}, t = {:.6e} s{})",
+                    dir.display(),
+                    br.checkpoint.display(),
+                    br.header.step,
+                    br.header.time,
+                    if br.recoded {
+                        format!(", {} to {}", br.source_precision, br.header.precision)
+                    } else {
+                        String::new()
+                    }
+                );
+                // the branch is resumable from its first moment
+                d.checkpoint()?;
+            }
+            None => d.write_initial()?,
+        }
         d.run(opts.quiet || !root)
     });
     if !root {
@@ -647,6 +694,7 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
                 wall_before,
                 stages_before,
                 setup_before,
+                origin: Some(before["branched_from"].clone()).filter(|o| !o.is_null()),
             },
             observers: observers::open(&scene, &schedule, rerun, device, root),
             start: Instant::now(),

@@ -113,7 +113,13 @@ impl<T: Real> Particles<T> {
 
     /// The same state in f32 (rounded; unchanged when it is f32 already).
     pub fn to_f32(self) -> Particles<f32> {
-        let f = |v: Vec<T>| v.into_iter().map(|x| x.f64() as f32).collect();
+        self.cast()
+    }
+
+    /// The same state in another precision: rounded to the nearest value when it narrows,
+    /// exact when it widens or stays.
+    pub fn cast<U: Real>(self) -> Particles<U> {
+        let f = |v: Vec<T>| v.into_iter().map(|x| U::c(x.f64())).collect();
         Particles {
             id: self.id,
             kind: self.kind,
