@@ -116,8 +116,8 @@ fn a_branch_in_the_other_precision_starts_from_the_rounded_state() {
 }
 
 /// What cannot continue is refused with exit 2, naming the reason, and writes nothing: another
-/// particle count, an end before the checkpoint, the source as its own output, a directory that
-/// is not a run.
+/// particle count, an end before the checkpoint, the source or a directory inside it as the
+/// output, a directory that is not a run.
 #[test]
 fn a_branch_that_cannot_continue_is_refused_and_writes_nothing() {
     let tmp = tempfile::tempdir().unwrap();
@@ -126,14 +126,15 @@ fn a_branch_that_cannot_continue_is_refused_and_writes_nothing() {
     args.extend(["--until", "0.1"]);
     assert_success(&run_scene(TG, &src, &args));
     let before = tree(&src);
-    let cases: [(&[&str], &str, &str); 3] = [
+    let cases: [(&[&str], &str, &str); 4] = [
         (
             &["--set", "taylor_green.resolution=20", "--until", "0.2"],
             "particles",
             "other",
         ),
         (&["--until", "0.05"], "run.end_time", "early"),
-        (&["--until", "0.2", "--force"], "own source", "src"),
+        (&["--until", "0.2", "--force"], "inside its source", "src"),
+        (&["--until", "0.2"], "inside its source", "src/inner"),
     ];
     for (extra, says, name) in cases {
         let out_dir = tmp.path().join(name);

@@ -46,12 +46,11 @@ impl Branch {
             )))
         };
         let src_scene_path = run_scene_file(source)?;
-        if let (Ok(a), Ok(b)) = (source.canonicalize(), out.canonicalize()) {
-            if a == b {
-                return refuse(
-                    "the branch would be written into its own source; give another `--out`".into(),
-                );
-            }
+        if lies_within(out, source) {
+            return refuse(format!(
+                "the branch's directory {} is or lies inside its source, which a branch only reads; give another `--out`",
+                out.display()
+            ));
         }
         let src = Scene::load(&src_scene_path, &[])?;
         if src.kind != scene.kind {
@@ -177,6 +176,21 @@ impl Branch {
             "source_scene": self.before.get("scene").and_then(|s| s.get("name")).cloned(),
         })
     }
+}
+
+/// Whether `path` (which need not exist yet) is `dir` or lies inside it, judged from the nearest
+/// existing ancestor of `path` with links resolved.
+fn lies_within(path: &Path, dir: &Path) -> bool {
+    let Ok(dir) = dir.canonicalize() else {
+        return false;
+    };
+    let path = match std::env::current_dir() {
+        Ok(cwd) if path.is_relative() => cwd.join(path),
+        _ => path.to_path_buf(),
+    };
+    path.ancestors()
+        .find_map(|a| a.canonicalize().ok())
+        .is_some_and(|a| a.starts_with(&dir))
 }
 
 fn kind_name(k: crate::config::SceneKind) -> String {
