@@ -560,3 +560,26 @@ fn backend_cpu_runs_and_resume_reads_it_from_the_run() {
         "{err}"
     );
 }
+
+/// The viscous sub-steps run on the CPU backend only: asked of the GPU backend they are refused
+/// before anything is written (and out of range as any key is).
+#[test]
+fn viscous_substeps_on_the_gpu_backend_are_refused() {
+    check(
+        "substeps gpu",
+        OK,
+        &[
+            "--set",
+            "sph.viscous_substeps=2",
+            "--set",
+            "run.backend=\"gpu\"",
+        ],
+        &["sph.viscous_substeps", "CPU backend only"],
+    );
+    check(
+        "substeps range",
+        OK,
+        &["--set", "sph.viscous_substeps=0"],
+        &["sph.viscous_substeps"],
+    );
+}

@@ -71,6 +71,68 @@ fn taylor_green_decays_at_analytic_rate() {
     );
 }
 
+/// Taylor–Green at Re = 4, where the viscous bound 0.125 h²/ν governs the step: with the
+/// viscosity in two sub-steps (`sph.viscous_substeps` = 2) the run takes at most 0.6 of the
+/// steps (the sound speed's bound then governs, 1.9× the viscous one) and still decays at the
+/// analytic rate within 4 % (`he4sph run configs/taylor_green.toml --set
+/// taylor_green.reynolds=4 ...` at 50 across: 2.6 % in one step, 2.2 % in two sub-steps).
+#[test]
+fn viscous_substeps_lift_the_viscous_bound_and_keep_the_decay() {
+    let run = |n: u32| {
+        let sc = scene(
+            TG,
+            &[
+                "taylor_green.resolution=50",
+                "taylor_green.reynolds=4",
+                &format!("sph.viscous_substeps={n}"),
+            ],
+        );
+        let mut b = make_backend(&sc).unwrap();
+        let (mut t, mut lk) = (vec![], vec![]);
+        while b.time() < 0.12 {
+            b.step().unwrap();
+            if b.time() > 0.02 {
+                t.push(b.time());
+                lk.push(b.snapshot().kinetic_energy().ln());
+            }
+        }
+        let (_, slope) = he4sph::analysis::fit::linear_fit(&t, &lk).unwrap();
+        let analytic = scenes::taylor_green::energy_decay_rate(&sc);
+        (b.steps(), (-slope - analytic).abs() / analytic)
+    };
+    let (steps1, err1) = run(1);
+    let (steps2, err2) = run(2);
+    eprintln!(
+        "one step: {steps1} steps, decay error {err1:.4}; two sub-steps: {steps2} steps, {err2:.4}"
+    );
+    assert!(err1 < 0.04 && err2 < 0.04, "{err1} {err2}");
+    assert!(
+        (steps2 as f64) < 0.6 * steps1 as f64,
+        "{steps2} against {steps1}"
+    );
+}
+
+/// Over several MPI ranks the viscous sub-steps are refused with the key named (each sub-step
+/// would need the halo's velocities).
+#[test]
+fn viscous_substeps_over_ranks_are_refused() {
+    const CAVITY: &str = "[scene]\nkind = \"cavity\"\n[cavity]\nresolution = 24\n";
+    let sc = scene(CAVITY, &["sph.viscous_substeps=2"]);
+    let setup = scenes::build::<f64>(&sc);
+    let why = he4sph::backend::domain::unsupported(&setup.params, setup.particles.len(), 2);
+    assert!(
+        why.as_deref()
+            .is_some_and(|w| w.contains("sph.viscous_substeps")),
+        "{why:?}"
+    );
+    let sc = scene(CAVITY, &[]);
+    let setup = scenes::build::<f64>(&sc);
+    assert_eq!(
+        he4sph::backend::domain::unsupported(&setup.params, setup.particles.len(), 2),
+        None
+    );
+}
+
 /// Same seed, 1 and 2 threads: identical state hash.
 #[test]
 fn deterministic_across_thread_counts() {

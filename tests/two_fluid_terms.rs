@@ -13,6 +13,8 @@ use he4sph::scenes;
 use he4sph::sph::grid::{Grid, Neighbours};
 use he4sph::sph::kernel::CubicSpline;
 use he4sph::sph::params::TwoFluid;
+use he4sph::sph::passes::forces::ViscousSubstep;
+use he4sph::sph::passes::{Gather, View};
 use he4sph::sph::rng::SplitMix64;
 use he4sph::sph::state::{Kind, Particles};
 
@@ -153,6 +155,16 @@ fn uniform_counterflow_gives_fsn_over_rho_n() {
 /// v_x = U sin(ky) in both species, with the normal fluid's ν = 0.01 cm²/s, its accelerations
 /// evaluated. Returns the backend, k and U.
 fn shear_wave_box(n: usize, all_pairs: bool, seed: u64) -> (CpuBackend<f64>, f64, f64) {
+    shear_wave_box_in(n, all_pairs, seed, 1)
+}
+
+/// [`shear_wave_box`] with the viscosity in `substeps` sub-steps (`sph.viscous_substeps`).
+fn shear_wave_box_in(
+    n: usize,
+    all_pairs: bool,
+    seed: u64,
+    substeps: u32,
+) -> (CpuBackend<f64>, f64, f64) {
     let sc = scene(
         "[scene]\nkind = \"taylor_green\"\n[sph]\ncollision = false\nriemann = false\ntransport_velocity = 0.0\nsound_speed_factor = 1.0\n",
         &[&format!("taylor_green.resolution={n}")],
@@ -160,6 +172,7 @@ fn shear_wave_box(n: usize, all_pairs: bool, seed: u64) -> (CpuBackend<f64>, f64
     let mut params = scenes::build::<f64>(&sc).params;
     let (rho0, dp, fs) = (params.rho0, 1.0 / n as f64, 0.834);
     params.nu = SHEAR_NU;
+    params.viscous_substeps = substeps;
     params.two_fluid = Some(TwoFluid {
         rest_density: [rho0; 3],
         sound_speed: [params.c0; 3],
@@ -235,6 +248,59 @@ fn shear_wave_accelerates_the_normal_fluid_at_its_own_viscosity() {
         worst_s < 1e-6 * SHEAR_NU * k * k * u,
         "superfluid acceleration {worst_s:e}"
     );
+}
+
+/// With the viscosity in sub-steps (`sph.viscous_substeps` = 2) the force pass leaves it out and
+/// the sub-step pass gives it alone: the difference of the two force passes' accelerations on
+/// every normal particle, to round-off, in both viscosity readings; projected on the wave it is
+/// the normal fluid's own −ν k² U (within 5 %, as the force pass's).
+#[test]
+fn the_viscous_substep_is_the_force_pass_viscosity() {
+    for all_pairs in [false, true] {
+        let (whole, k, u) = shear_wave_box_in(40, all_pairs, 5, 1);
+        let (split, _, _) = shear_wave_box_in(40, all_pairs, 5, 2);
+        let p = &split.particles;
+        let params = split.params();
+        let nb = neighbours(p, params);
+        let kernel = CubicSpline::<f64>::new(params.h);
+        let view = View {
+            p,
+            nb: &nb,
+            kernel: &kernel,
+        };
+        let ghost = vec![(0.0, 0.0); p.len()];
+        let pass = ViscousSubstep::new(params, &ghost);
+        let (mut num, mut den, mut worst, mut scale) = (0.0, 0.0, 0.0f64, 0.0f64);
+        let mut normals = 0;
+        for i in 0..p.len() {
+            assert_eq!(p.id[i], whole.particles.id[i], "the same order");
+            assert_eq!(pass.gathers(p.kind[i]), p.kind[i] == Kind::Normal);
+            if p.kind[i] != Kind::Normal {
+                continue;
+            }
+            normals += 1;
+            let (ax, ay) = pass.gather(&view, i);
+            let (dx, dy) = (
+                whole.particles.ax[i] - p.ax[i],
+                whole.particles.ay[i] - p.ay[i],
+            );
+            worst = worst.max((dx - ax).abs()).max((dy - ay).abs());
+            scale = scale.max(ax.abs());
+            let s = (k * p.y[i]).sin();
+            num += ax * s;
+            den += s * s;
+        }
+        let nu_fit = -num / den / (k * k * u);
+        eprintln!("all pairs {all_pairs}: {normals} normal particles, sub-step ν {nu_fit:.5e}, largest difference from the force pass {worst:.2e} of {scale:.2e}");
+        assert!(normals > 100);
+        assert!(worst <= 1e-9 * scale, "{worst:e} against {scale:e}");
+        if !all_pairs {
+            assert!(
+                (nu_fit / SHEAR_NU - 1.0).abs() < 0.05,
+                "sub-step ν {nu_fit:e}, want {SHEAR_NU:e}"
+            );
+        }
+    }
 }
 
 /// The superfluid next to a still wall, with friction on, loses momentum at the rate CL/ρs: with

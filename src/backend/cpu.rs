@@ -9,7 +9,7 @@ use crate::sph::kernel::CubicSpline;
 use crate::sph::params::{SolverParams, WallMotion};
 use crate::sph::passes::colour::Colour;
 use crate::sph::passes::density::{Density, DensityOut};
-use crate::sph::passes::forces::{Accel, Forces};
+use crate::sph::passes::forces::{Accel, Forces, ViscousSubstep};
 use crate::sph::passes::pressure::{Pressure, PressureOut};
 use crate::sph::passes::walls::{WallOut, Walls};
 use crate::sph::passes::{lanes, rest_densities, Gather, View};
@@ -44,6 +44,8 @@ struct Buffers<T> {
     uy: Vec<T>,
     stress: Vec<Stress<T>>,
     accel: Vec<Accel<T>>,
+    /// The viscous sub-steps' rows (`sph.viscous_substeps` > 1).
+    rows: ViscousRows<T>,
     /// The kinds as i32, for the SIMD lanes.
     kind32: Vec<i32>,
     /// Pass 1's kernel values for pass 2 ([`lanes::WCache`]), and whether this step's pass 1
@@ -53,6 +55,18 @@ struct Buffers<T> {
     /// Vortex stage: particle id → internal index, and the members' samples.
     id_index: Vec<u32>,
     samples: Vec<Sample>,
+}
+
+/// The viscous pairs of the normal particles for the sub-steps of one step
+/// ([`ViscousSubstep::row`]): the particles' indices, each row's pair count, `stride` slots of
+/// neighbour and coefficient per row, and the rows' accelerations of one sub-step.
+#[derive(Default)]
+struct ViscousRows<T> {
+    index: Vec<u32>,
+    count: Vec<u32>,
+    j: Vec<u32>,
+    s: Vec<T>,
+    accel: Vec<(T, T)>,
 }
 
 /// Bytes the CPU backend holds per particle with about `candidates` neighbour candidates each:
@@ -690,6 +704,63 @@ impl<T: Real> CpuBackend<T> {
     }
 }
 
+/// The normal fluid's viscosity over `dt` in `n` sub-steps of dt/n (`sph.viscous_substeps`,
+/// SPEC §3): the viscous pairs of every normal particle and their Morris coefficients once
+/// ([`ViscousSubstep::row`], over the step's neighbour lists, densities and ghost velocities),
+/// then n times: each row's acceleration at the velocities the previous sub-step left, added
+/// times dt/n to the normal particles' velocities (explicit, stable while dt/n is within the
+/// viscous bounds).
+fn viscous_substeps<T: Real>(b: &mut CpuBackend<T>, dt: f64, n: u32) {
+    let pass = ViscousSubstep::new(&b.params, &b.buf.ghost_n);
+    let p = &b.particles;
+    let r = &mut b.buf.rows;
+    r.index.clear();
+    r.index.extend(
+        (0..p.len())
+            .filter(|&i| pass.gathers(p.kind[i]))
+            .map(|i| i as u32),
+    );
+    let rows = r.index.len();
+    let stride = b.nb.stride.max(1);
+    r.count.resize(rows, 0);
+    r.j.resize(rows * stride, 0);
+    r.s.resize(rows * stride, T::zero());
+    let view = View {
+        p,
+        nb: &b.nb,
+        kernel: &b.kernel,
+    };
+    (
+        r.count.par_iter_mut(),
+        r.j.par_chunks_mut(stride),
+        r.s.par_chunks_mut(stride),
+        r.index.par_iter(),
+    )
+        .into_par_iter()
+        .with_min_len(64)
+        .for_each(|(c, js, ss, &i)| *c = pass.row(&view, i as usize, js, ss) as u32);
+    let h = T::c(dt / f64::from(n));
+    for _ in 0..n {
+        let p = &b.particles;
+        r.accel.clear();
+        r.index
+            .par_iter()
+            .enumerate()
+            .with_min_len(256)
+            .map(|(k, &i)| {
+                let c = r.count[k] as usize;
+                let at = k * stride;
+                pass.apply_row(p, i as usize, &r.j[at..at + c], &r.s[at..at + c])
+            })
+            .collect_into_vec(&mut r.accel);
+        let p = &mut b.particles;
+        for (&i, &(ax, ay)) in r.index.iter().zip(&r.accel) {
+            p.vx[i as usize] += ax * h;
+            p.vy[i as usize] += ay * h;
+        }
+    }
+}
+
 /// Half kick v += a dt/2 on fluid particles.
 pub(crate) fn kick<T: Real>(p: &mut Particles<T>, half_dt: T) {
     let kind = &p.kind;
@@ -1011,10 +1082,24 @@ impl<T: Real> Backend for CpuBackend<T> {
         }
         self.evaluate();
         // the closing half kick and the scan for the next step's bound and for blow-ups in one
-        // pass over the state (charged to "check")
-        let t0 = std::time::Instant::now();
-        let (vmax2, amax2, bad) = self.kick_scan(half);
-        *self.timers.stages.entry("check").or_default() += t0.elapsed();
+        // pass over the state (charged to "check"); with viscous sub-steps, the kick, the
+        // sub-steps, then the scan
+        let substeps = self.params.viscous_substeps;
+        let (vmax2, amax2, bad) = if substeps > 1 {
+            kick(&mut self.particles, half);
+            let t0 = std::time::Instant::now();
+            viscous_substeps(self, dt, substeps);
+            *self.timers.stages.entry("viscous_substeps").or_default() += t0.elapsed();
+            let t0 = std::time::Instant::now();
+            let found = self.scan_raw(None);
+            *self.timers.stages.entry("check").or_default() += t0.elapsed();
+            found
+        } else {
+            let t0 = std::time::Instant::now();
+            let found = self.kick_scan(half);
+            *self.timers.stages.entry("check").or_default() += t0.elapsed();
+            found
+        };
         self.check(bad)?;
         self.dt = self.params.time_step(vmax2.sqrt(), amax2.sqrt());
         Ok(())

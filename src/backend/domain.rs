@@ -161,6 +161,12 @@ fn with_len<T: Real>(n: usize) -> Particles<T> {
 
 /// Why a scene cannot run over ranks, if it cannot.
 pub fn unsupported(params: &SolverParams, n: usize, size: usize) -> Option<String> {
+    if params.viscous_substeps > 1 {
+        return Some(format!(
+            "`sph.viscous_substeps` = {} over several MPI ranks is not built (each sub-step would need the halo's velocities); set it to 1, or run the scene as one process",
+            params.viscous_substeps
+        ));
+    }
     if params
         .vortex
         .as_ref()

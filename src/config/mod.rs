@@ -216,6 +216,10 @@ pub struct SphSection {
     pub transport_velocity: f64,
     /// Layers of wall particles; must cover 2h. Default 3.
     pub wall_layers: u64,
+    /// The normal fluid's viscosity in this many sub-steps of each step (SPEC §3): 1 sums it with
+    /// the other forces; n > 1 lifts the viscous time-step bounds n times (CPU backend, one
+    /// rank). Default 1.
+    pub viscous_substeps: u64,
 }
 
 impl Default for SphSection {
@@ -233,6 +237,7 @@ impl Default for SphSection {
             neighbour_skin: 0.3,
             transport_velocity: 0.0,
             wall_layers: 3,
+            viscous_substeps: 1,
         }
     }
 }
@@ -556,6 +561,7 @@ impl Scene {
                 Range::closed(0.0, 10.0, "× p0"),
             )?,
             wall_layers: r.u64("sph.wall_layers", d.wall_layers, 1, 10)?,
+            viscous_substeps: r.u64("sph.viscous_substeps", d.viscous_substeps, 1, 64)?,
         };
         let d = FluidSection::default();
         let fluid = FluidSection {

@@ -61,6 +61,7 @@ pub fn base_params(
         neighbour_skin: s.neighbour_skin,
         transport_pressure: s.transport_velocity * p0,
         safety: scene.run.safety,
+        viscous_substeps: s.viscous_substeps as u32,
         domain,
         wall_motion: crate::sph::params::WallMotion::Fixed,
         c_max: c0,

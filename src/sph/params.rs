@@ -105,6 +105,11 @@ pub struct SolverParams {
     pub simd: bool,
     /// Safety factor multiplying all three time-step bounds.
     pub safety: f64,
+    /// The normal fluid's viscosity in this many sub-steps of dt/n within each step
+    /// (`sph.viscous_substeps`, SPEC §3): 1 sums it with every other term; n > 1 leaves it out of
+    /// the force pass and applies it after the closing half kick, n times over the same neighbour
+    /// lists with the velocities each sub-step leaves, so the viscous bounds widen n times.
+    pub viscous_substeps: u32,
     /// The domain (bounding box, periodicity).
     pub domain: Domain,
     /// Motion of the wall particles.
@@ -157,9 +162,14 @@ impl SolverParams {
         };
         let share = tf.rho_n / (tf.rho_s + tf.rho_n);
         if self.nu > 0.0 && !tf.viscosity_all_pairs && share > 0.0 {
+            let n = f64::from(self.viscous_substeps.max(1));
             take(
-                "the normal fluid's viscosity with species volumes, 0.28 (ρn/ρ) h²/ν",
-                VISCOUS_SPECIES * share * self.h * self.h / self.nu,
+                if n > 1.0 {
+                    "the normal fluid's viscosity with species volumes in sub-steps, n · 0.28 (ρn/ρ) h²/ν"
+                } else {
+                    "the normal fluid's viscosity with species volumes, 0.28 (ρn/ρ) h²/ν"
+                },
+                n * VISCOUS_SPECIES * share * self.h * self.h / self.nu,
             );
         }
         if let Some(mf) = tf.mutual_friction {
@@ -182,10 +192,15 @@ impl SolverParams {
             "the sound speed, 0.25 h/(c0 + |v|)",
             0.25 * self.h / (self.c_max + vmax),
         );
+        let n = self.viscous_substeps.max(1);
         let viscosity = (self.nu > 0.0).then(|| {
             (
-                "the viscosity, 0.125 h²/ν",
-                0.125 * self.h * self.h / self.nu,
+                if n > 1 {
+                    "the viscosity in sub-steps, n · 0.125 h²/ν"
+                } else {
+                    "the viscosity, 0.125 h²/ν"
+                },
+                f64::from(n) * 0.125 * self.h * self.h / self.nu,
             )
         });
         std::iter::once(sound)

@@ -520,6 +520,12 @@ impl GpuBackend {
         initial: &Particles<f32>,
         binding_limit: Option<u64>,
     ) -> Result<Self, crate::Error> {
+        if params.viscous_substeps > 1 {
+            return Err(crate::Error::Refused(format!(
+                "`sph.viscous_substeps` = {} is built on the CPU backend only",
+                params.viscous_substeps
+            )));
+        }
         if let Some(why) = unsupported(&params) {
             return Err(crate::Error::Refused(why));
         }

@@ -39,6 +39,191 @@ pub enum Viscosity<T> {
     Species { nu: T, share: T },
 }
 
+/// (η sum, ρi, ρj, velocity of j) of the viscous pair i–j for the Morris sum, by selects on
+/// the neighbour's kind (the species are drawn at random): a superfluid neighbour gets a zero η
+/// sum, so it adds exact zeros. `rho_hat_i` is i's species density, (vxj, vyj) the velocity j
+/// shows (a wall's ghost velocity for the single fluid).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn viscous_pair<T: Real>(
+    viscosity: Viscosity<T>,
+    ghost_n: &[(T, T)],
+    rho_i: T,
+    rho_hat_i: T,
+    kj: Kind,
+    j: usize,
+    rho_j: T,
+    vxj: T,
+    vyj: T,
+) -> Option<(T, T, T, T, T)> {
+    match viscosity {
+        Viscosity::Off => None,
+        Viscosity::AllPairs { eta_sum } => Some((eta_sum, rho_i, rho_j, vxj, vyj)),
+        Viscosity::Species { nu, share } => {
+            let wall = kj == Kind::Wall;
+            let rj = species_density(rho_j, share);
+            let (gx, gy) = ghost_n[j];
+            let es = select(
+                kj == Kind::Superfluid,
+                T::zero(),
+                select(wall, (nu + nu) * rho_j, nu * (rho_hat_i + rj)),
+            );
+            Some((
+                es,
+                select(wall, rho_j, rho_hat_i),
+                select(wall, rho_j, rj),
+                select(wall, gx, vxj),
+                select(wall, gy, vyj),
+            ))
+        }
+    }
+}
+
+/// The normal fluid's viscous acceleration alone, for `sph.viscous_substeps` > 1: term 2 of
+/// [`Forces`] over the same pairs, at the velocities the previous sub-step left (the force pass
+/// then runs with [`Viscosity::Off`]).
+pub struct ViscousSubstep<'a, T> {
+    pub viscosity: Viscosity<T>,
+    /// 0.01 h² of the Morris denominator.
+    pub eps: T,
+    /// The wall's ghost velocity for the normal fluid's viscosity (pass 3).
+    pub ghost_n: &'a [(T, T)],
+}
+
+impl<'a, T: Real> ViscousSubstep<'a, T> {
+    /// The pass for a scene's viscosity; `ghost_n` is pass 3's output.
+    pub fn new(params: &SolverParams, ghost_n: &'a [(T, T)]) -> Self {
+        ViscousSubstep {
+            viscosity: Viscosity::of(params),
+            eps: T::c(0.01 * params.h * params.h),
+            ghost_n,
+        }
+    }
+}
+
+impl<T: Real> ViscousSubstep<'_, T> {
+    /// The viscous pairs of normal particle i: writes each pair's neighbour j and Morris
+    /// coefficient s (the acceleration is Σ s (vᵢ − uⱼ), uⱼ the velocity j shows: its own, or a
+    /// wall's ghost velocity, [`ViscousSubstep::shown`]), in pair order, skipping the pairs whose
+    /// s is zero (superfluid neighbours, candidates beyond 2h), and returns their number. The
+    /// coefficients read positions and densities only, so the sub-steps of one step share them.
+    /// `j_out` and `s_out` hold at least the particle's candidate count.
+    pub fn row(&self, v: &View<'_, T>, i: usize, j_out: &mut [u32], s_out: &mut [T]) -> usize {
+        let (p, k) = (v.p, v.kernel);
+        let n = p.len();
+        let (rho, mass, kind) = (&p.rho[..n], &p.mass[..n], &p.kind[..n]);
+        let rho_i = p.rho[i];
+        let rho_hat_i = match self.viscosity {
+            Viscosity::Species { share, .. } => species_density(rho_i, share),
+            _ => rho_i,
+        };
+        let zero = T::zero();
+        let mut count = 0;
+        v.pairs(i, |q| {
+            let j = q.j.min(n - 1);
+            let pair = viscous_pair(
+                self.viscosity,
+                self.ghost_n,
+                rho_i,
+                rho_hat_i,
+                kind[j],
+                j,
+                rho[j],
+                zero,
+                zero,
+            );
+            if let Some((es, ri, rj, _, _)) = pair {
+                let r = q.r2.sqrt();
+                // morris_acceleration's coefficient, with a unit velocity difference
+                let (s, _) = morris_acceleration(
+                    mass[j],
+                    es,
+                    ri,
+                    rj,
+                    k.grad_factor(r),
+                    r * r,
+                    self.eps,
+                    T::one(),
+                    zero,
+                );
+                if s != zero {
+                    j_out[count] = j as u32;
+                    s_out[count] = s;
+                    count += 1;
+                }
+            }
+        });
+        count
+    }
+
+    /// The velocity particle j shows in the viscous sum: a wall's ghost velocity (pass 3's
+    /// normal-only one for the species' viscosity, the Adami one in `gx, gy` for all pairs), a
+    /// fluid particle's own.
+    #[inline(always)]
+    pub fn shown(&self, p: &crate::sph::state::Particles<T>, j: usize) -> (T, T) {
+        match (p.kind[j], self.viscosity) {
+            (Kind::Wall, Viscosity::Species { .. }) => self.ghost_n[j],
+            (Kind::Wall, _) => (p.gx[j], p.gy[j]),
+            _ => (p.vx[j], p.vy[j]),
+        }
+    }
+
+    /// The acceleration Σ s (vᵢ − uⱼ) of one row at the current velocities.
+    #[inline(always)]
+    pub fn apply_row(
+        &self,
+        p: &crate::sph::state::Particles<T>,
+        i: usize,
+        js: &[u32],
+        ss: &[T],
+    ) -> (T, T) {
+        let (vxi, vyi) = (p.vx[i], p.vy[i]);
+        let (mut ax, mut ay) = (T::zero(), T::zero());
+        for (&j, &s) in js.iter().zip(ss) {
+            let (ux, uy) = self.shown(p, j as usize);
+            ax += s * (vxi - ux);
+            ay += s * (vyi - uy);
+        }
+        (ax, ay)
+    }
+}
+
+impl<T: Real> Gather<T> for ViscousSubstep<'_, T> {
+    type Out = (T, T);
+
+    fn gathers(&self, kind: Kind) -> bool {
+        kind == Kind::Normal && !matches!(self.viscosity, Viscosity::Off)
+    }
+
+    /// [`ViscousSubstep::row`] then [`ViscousSubstep::apply_row`]: the force pass's viscous
+    /// term bit for bit (the skipped pairs add exact zeros there).
+    fn gather(&self, v: &View<'_, T>, i: usize) -> (T, T) {
+        let m = v.nb.stride.max(1);
+        let (mut js, mut ss) = (vec![0u32; m], vec![T::zero(); m]);
+        let c = self.row(v, i, &mut js, &mut ss);
+        self.apply_row(v.p, i, &js[..c], &ss[..c])
+    }
+}
+
+impl<T: Real> Viscosity<T> {
+    /// The viscosity a scene's parameters ask for (SPEC §3).
+    pub fn of(params: &SolverParams) -> Self {
+        let tf = params.two_fluid.as_ref();
+        let eta = T::c(super::rest_densities::<f64>(params)[Kind::Normal as usize] * params.nu);
+        if params.nu <= 0.0 {
+            Viscosity::Off
+        } else if tf.is_none_or(|t| t.viscosity_all_pairs) {
+            Viscosity::AllPairs { eta_sum: eta + eta }
+        } else {
+            let t = tf.expect("two-fluid");
+            Viscosity::Species {
+                nu: T::c(params.nu),
+                share: T::c(t.rho_n / (t.rho_s + t.rho_n)),
+            }
+        }
+    }
+}
+
 /// The force pass's constants and the inputs of earlier passes it reads.
 pub struct Forces<'a, T> {
     /// Sum the pressure and viscous terms (off only to evaluate other terms alone, in tests).
@@ -82,17 +267,11 @@ impl<'a, T: Real> Forces<'a, T> {
         surface: Option<&'a [Stress<T>]>,
     ) -> Self {
         let tf = params.two_fluid.as_ref();
-        let eta = T::c(super::rest_densities::<f64>(params)[Kind::Normal as usize] * params.nu);
-        let viscosity = if params.nu <= 0.0 {
+        // with sub-steps the viscosity is a pass of its own ([`ViscousSubstep`])
+        let viscosity = if params.viscous_substeps > 1 {
             Viscosity::Off
-        } else if tf.is_none_or(|t| t.viscosity_all_pairs) {
-            Viscosity::AllPairs { eta_sum: eta + eta }
         } else {
-            let t = tf.expect("two-fluid");
-            Viscosity::Species {
-                nu: T::c(params.nu),
-                share: T::c(t.rho_n / (t.rho_s + t.rho_n)),
-            }
+            Viscosity::of(params)
         };
         Forces {
             base: true,
@@ -273,30 +452,8 @@ impl<T: Real> Forces<'_, T> {
                     tbx += a;
                     tby += b;
                 }
-                // (η sum, ρi, ρj, velocity of j) of a viscous pair, by selects on the neighbour's
-                // kind (the species are drawn at random): a superfluid neighbour gets a zero η
-                // sum, so it adds exact zeros
-                let pair = match viscosity {
-                    Viscosity::Off => None,
-                    Viscosity::AllPairs { eta_sum } => Some((eta_sum, rho_i, rho_j, vxj, vyj)),
-                    Viscosity::Species { nu, share } => {
-                        let wall = kj == Kind::Wall;
-                        let rj = species_density(rho_j, share);
-                        let (gx, gy) = ghost_n[j];
-                        let es = select(
-                            kj == Kind::Superfluid,
-                            zero,
-                            select(wall, (nu + nu) * rho_j, nu * (rho_hat_i + rj)),
-                        );
-                        Some((
-                            es,
-                            select(wall, rho_j, rho_hat_i),
-                            select(wall, rho_j, rj),
-                            select(wall, gx, vxj),
-                            select(wall, gy, vyj),
-                        ))
-                    }
-                };
+                let pair =
+                    viscous_pair(viscosity, ghost_n, rho_i, rho_hat_i, kj, j, rho_j, vxj, vyj);
                 if let Some((es, ri, rj, ux, uy)) = pair {
                     let (a, b) = morris_acceleration(
                         m_j,
