@@ -1085,21 +1085,19 @@ impl<T: Real> Backend for CpuBackend<T> {
         // pass over the state (charged to "check"); with viscous sub-steps, the kick, the
         // sub-steps, then the scan
         let substeps = self.params.viscous_substeps;
-        let (vmax2, amax2, bad) = if substeps > 1 {
+        if substeps > 1 {
             kick(&mut self.particles, half);
             let t0 = std::time::Instant::now();
             viscous_substeps(self, dt, substeps);
             *self.timers.stages.entry("viscous_substeps").or_default() += t0.elapsed();
-            let t0 = std::time::Instant::now();
-            let found = self.scan_raw(None);
-            *self.timers.stages.entry("check").or_default() += t0.elapsed();
-            found
+        }
+        let t0 = std::time::Instant::now();
+        let (vmax2, amax2, bad) = if substeps > 1 {
+            self.scan_raw(None)
         } else {
-            let t0 = std::time::Instant::now();
-            let found = self.kick_scan(half);
-            *self.timers.stages.entry("check").or_default() += t0.elapsed();
-            found
+            self.kick_scan(half)
         };
+        *self.timers.stages.entry("check").or_default() += t0.elapsed();
         self.check(bad)?;
         self.dt = self.params.time_step(vmax2.sqrt(), amax2.sqrt());
         Ok(())

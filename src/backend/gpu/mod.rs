@@ -352,6 +352,12 @@ const STEP_HEAD: [Stage; 6] = [
 /// Why a scene cannot run on the GPU backend, if it cannot (a guard: scene files already need three
 /// kernel supports across a periodic side, which is five cells of h).
 fn unsupported(params: &SolverParams) -> Option<String> {
+    if params.viscous_substeps > 1 {
+        return Some(format!(
+            "`sph.viscous_substeps` = {} is built on the CPU backend only",
+            params.viscous_substeps
+        ));
+    }
     let grid = params::grid(params);
     let d = params.domain;
     let least = 2 * params::REACH + 1;
@@ -520,12 +526,6 @@ impl GpuBackend {
         initial: &Particles<f32>,
         binding_limit: Option<u64>,
     ) -> Result<Self, crate::Error> {
-        if params.viscous_substeps > 1 {
-            return Err(crate::Error::Refused(format!(
-                "`sph.viscous_substeps` = {} is built on the CPU backend only",
-                params.viscous_substeps
-            )));
-        }
         if let Some(why) = unsupported(&params) {
             return Err(crate::Error::Refused(why));
         }

@@ -113,10 +113,7 @@ impl<T: Real> ViscousSubstep<'_, T> {
         let n = p.len();
         let (rho, mass, kind) = (&p.rho[..n], &p.mass[..n], &p.kind[..n]);
         let rho_i = p.rho[i];
-        let rho_hat_i = match self.viscosity {
-            Viscosity::Species { share, .. } => species_density(rho_i, share),
-            _ => rho_i,
-        };
+        let rho_hat_i = self.viscosity.density(rho_i);
         let zero = T::zero();
         let mut count = 0;
         v.pairs(i, |q| {
@@ -206,6 +203,16 @@ impl<T: Real> Gather<T> for ViscousSubstep<'_, T> {
 }
 
 impl<T: Real> Viscosity<T> {
+    /// The density ρ̂ᵢ that particle i carries in this viscous sum: its species density in
+    /// `Species`, its own otherwise.
+    #[inline(always)]
+    fn density(self, rho_i: T) -> T {
+        match self {
+            Viscosity::Species { share, .. } => species_density(rho_i, share),
+            _ => rho_i,
+        }
+    }
+
     /// The viscosity a scene's parameters ask for (SPEC §3).
     pub fn of(params: &SolverParams) -> Self {
         let tf = params.two_fluid.as_ref();
@@ -395,10 +402,7 @@ impl<T: Real> Forces<'_, T> {
         let (vxi, vyi) = (p.vx[i], p.vy[i]);
         // superfluid particles are inviscid
         let viscosity = if VISC { self.viscosity } else { Viscosity::Off };
-        let rho_hat_i = match viscosity {
-            Viscosity::Species { share, .. } => species_density(rho_i, share),
-            _ => rho_i,
-        };
+        let rho_hat_i = viscosity.density(rho_i);
         let has_interface = self.interface > zero;
         let rotational = self.rotational.filter(|_| ROT);
         let spin_of = |kj: Kind, spin: T| if kj == Kind::Superfluid { zero } else { spin };
