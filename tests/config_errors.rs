@@ -561,25 +561,19 @@ fn backend_cpu_runs_and_resume_reads_it_from_the_run() {
     );
 }
 
-/// The viscous sub-steps run on the CPU backend only: asked of the GPU backend they are refused
-/// before anything is written (and out of range as any key is).
+/// The viscous sub-steps out of their range are refused as any key is.
 #[test]
-fn viscous_substeps_on_the_gpu_backend_are_refused() {
-    check(
-        "substeps gpu",
-        OK,
-        &[
-            "--set",
-            "sph.viscous_substeps=2",
-            "--set",
-            "run.backend=\"gpu\"",
-        ],
-        &["sph.viscous_substeps", "CPU backend only"],
-    );
+fn viscous_substeps_out_of_range_are_refused() {
     check(
         "substeps range",
         OK,
         &["--set", "sph.viscous_substeps=0"],
         &["sph.viscous_substeps"],
+    );
+    check(
+        "substeps range high",
+        OK,
+        &["--set", "sph.viscous_substeps=65"],
+        &["sph.viscous_substeps", "64"],
     );
 }

@@ -180,6 +180,80 @@ fn two_fluid_options_match_the_cpu_backend() {
     }
 }
 
+/// The normal fluid's viscosity in sub-steps after the kick (`sph.viscous_substeps`), on the
+/// device as on the CPU: all pairs with fixed walls and a moving lid (the cavity, three
+/// sub-steps), across periodic sides (Taylor–Green, two), and the normal fluid's own pairs with
+/// the rotating wall's normal-only ghost velocity (the small rotating scene, two). Each case
+/// first checks, on the CPU, that the sub-steps move the state away from the same scene in one
+/// step by more than ten times f32's round-off, so that the comparison can tell them apart.
+#[test]
+fn viscous_substeps_match_the_cpu_backend() {
+    // (name, scene text or file, keys set, sub-steps, steps, velocity scale)
+    type Case<'a> = (&'a str, &'a str, Vec<&'a str>, &'a str, usize, f64);
+    let cases: [Case; 3] = [
+        (
+            "cavity",
+            CAVITY,
+            vec!["cavity.resolution=30"],
+            "3",
+            200,
+            1.0,
+        ),
+        (
+            "Taylor–Green",
+            TG,
+            vec!["taylor_green.resolution=30"],
+            "2",
+            200,
+            1.0,
+        ),
+        (
+            "rotating_cylinder_small",
+            "configs/rotating_cylinder_small.toml",
+            vec!["cylinder.resolution=40"],
+            "2",
+            300,
+            5.0 * 0.1,
+        ),
+    ];
+    for (name, file, sets, n, steps, v_ref) in cases {
+        let load = |n: &str| {
+            let mut all: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+            all.push(format!("sph.viscous_substeps={n}"));
+            if file.starts_with("configs/") {
+                Scene::load(&root(file), &all).expect("scene")
+            } else {
+                let refs: Vec<&str> = all.iter().map(|s| s.as_str()).collect();
+                scene(file, &refs)
+            }
+        };
+        let (split, one) = (load(n), load("1"));
+        assert_eq!(
+            scenes::build::<f32>(&split).params.viscous_substeps,
+            n.parse::<u32>().unwrap()
+        );
+        let (mut a, mut b) = (cpu(&split), cpu(&one));
+        let setup = scenes::build::<f64>(&split);
+        let mut d = CpuBackend::new(setup.params, setup.particles).expect("cpu f64");
+        for _ in 0..20 {
+            a.step().expect("cpu step");
+            b.step().expect("cpu step");
+            d.step().expect("cpu f64 step");
+        }
+        let dp = a.params().dp;
+        let (_, dv) = differences(&a.snapshot(), &b.snapshot(), dp, v_ref);
+        let (_, rv) = differences(&a.snapshot(), &d.snapshot(), dp, v_ref);
+        eprintln!(
+            "{name} with {n} sub-steps against one step, 20 steps: |Δv|/v_ref {dv:.2e} (f32 round-off {rv:.2e})"
+        );
+        assert!(
+            dv > 10.0 * rv.max(1e-5),
+            "the sub-steps are not told apart from one step: {dv:e} against {rv:e}"
+        );
+        parity(&split, steps, v_ref);
+    }
+}
+
 /// The small rotating scene with the Hu–Adams surface stress instead of the pair pressure: the
 /// colour pass and the surface force on the device.
 #[test]

@@ -55,6 +55,11 @@ struct Params {
     list_width: u32,
     alpha: f32,
     part_slots: u32,
+    // dt/n of the viscous sub-steps (`sph.viscous_substeps` = n), then padding to 16 bytes
+    sub_dt: f32,
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
 }
 
 const NORMAL: u32 = 0u;
@@ -76,6 +81,7 @@ const F_VISC_ALL: u32 = 2048u;
 const F_VISC_SPECIES: u32 = 4096u;
 const F_ROTATING: u32 = 8192u;
 const F_SURFACE: u32 = 16384u;
+const F_VISC_SPLIT: u32 = 32768u;
 
 @group(0) @binding(0) var<uniform> P: Params;
 
@@ -152,3 +158,30 @@ fn separation(xi: vec2<f32>, xj: vec2<f32>) -> vec2<f32> {
     return vec2<f32>(min_image(xi.x - xj.x, P.lx, on(F_PX)), min_image(xi.y - xj.y, P.ly, on(F_PY)));
 }
 
+// The Morris coefficient s of normal particle i's viscous pair with j, the acceleration being
+// s (vi − u) with u from `viscous_shown` (src/sph/passes/forces.rs `viscous_pair` and
+// `morris_acceleration`): over all pairs with the η sum, or (`species`) the normal fluid's own
+// pairs with species densities, a wall at the full density and no superfluid pair.
+fn viscous_coefficient(species: bool, rho_i: f32, rho_hat_i: f32, kj: u32, rho_j: f32, m_j: f32, fr: f32, r: f32) -> f32 {
+    var es = P.eta_sum;
+    var ri = rho_i;
+    var rj = rho_j;
+    if (species) {
+        let wall = kj == WALL;
+        let rjh = rho_j * P.share;
+        es = select(select(P.nu * (rho_hat_i + rjh), (P.nu + P.nu) * rho_j, wall), 0.0, kj == SUPERFLUID);
+        ri = select(rho_hat_i, rho_j, wall);
+        rj = select(rjh, rho_j, wall);
+    }
+    let rr = r * r;
+    return m_j * es / (ri * rj) * fr * rr / (rr + P.eps);
+}
+
+// The velocity j shows in the viscous sum: a fluid particle's own, a wall's ghost velocity
+// (gx, gy), or its normal-only one (gnx, gny) in the species' viscosity; `g` is j's aux entry.
+fn viscous_shown(species: bool, kj: u32, v_own: vec2<f32>, g: vec4<f32>) -> vec2<f32> {
+    if (kj != WALL) {
+        return v_own;
+    }
+    return select(g.xy, g.zw, species);
+}

@@ -1,8 +1,9 @@
 // Pass 5, src/sph/passes/forces.rs: every acceleration of a fluid particle in one sum over its
 // neighbours, each term in its own accumulator, added in the CPU pass's order: pressure (Hu & Adams
 // 2006, or the Riemann solver of Zhang, Hu & Adams 2017 for pairs closer than dp) with the
-// interface pressure; Morris viscosity (all pairs, or the normal fluid's own pairs); the transport
-// velocity; the rotational force; the thermomechanical force; the mutual-friction reaction.
+// interface pressure; Morris viscosity (all pairs, or the normal fluid's own pairs; in sub-steps
+// after the kick, viscous.wgsl, with `sph.viscous_substeps` > 1); the transport velocity; the
+// rotational force; the thermomechanical force; the mutual-friction reaction.
 
 @group(0) @binding(1) var<storage, read> pv: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> attr: array<vec4<u32>>;
@@ -47,7 +48,8 @@ fn forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
     }
     let normal = ki == NORMAL;
     let species = on(F_VISC_SPECIES);
-    let visc = normal && (on(F_VISC_ALL) || species);
+    // with the viscous sub-steps (F_VISC_SPLIT) the viscosity is viscous.wgsl's, after the kick
+    let visc = normal && (on(F_VISC_ALL) || species) && !on(F_VISC_SPLIT);
     let rot = normal && on(F_ROT);
     let reaction = normal && on(F_FRICTION);
     let thermo = on(F_THERMO);
@@ -104,20 +106,8 @@ fn forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
             tb += vec2<f32>(st * d.x, st * d.y);
         }
         if (visc) {
-            // (η sum, ρi, ρj, velocity of j) of the pair, src/sph/passes/forces.rs `Viscosity`
-            var es = P.eta_sum;
-            var ri = rho_i;
-            var rj = rho_j;
-            var u = vj;
-            if (species) {
-                let rjh = rho_j * P.share;
-                es = select(select(P.nu * (rho_hat_i + rjh), (P.nu + P.nu) * rho_j, wall), 0.0, kj == SUPERFLUID);
-                ri = select(rho_hat_i, rho_j, wall);
-                rj = select(rjh, rho_j, wall);
-                u = select(vj, gj.zw, wall);
-            }
-            let rr = r * r;
-            let s = m_j * es / (ri * rj) * fr * rr / (rr + P.eps);
+            let s = viscous_coefficient(species, rho_i, rho_hat_i, kj, rho_j, m_j, fr, r);
+            let u = viscous_shown(species, kj, xj.zw, gj);
             av += vec2<f32>(s * (vi.x - u.x), s * (vi.y - u.y));
         }
         if (rot) {

@@ -325,11 +325,6 @@ pub fn resolve_backend(scene: &mut Scene) {
             "the scene asks for `run.precision = \"f64\"` and the GPU solver runs in f32"
                 .to_string(),
         )
-    } else if scene.sph.viscous_substeps > 1 {
-        Some(format!(
-            "the scene asks for `sph.viscous_substeps = {}` and the GPU solver has no viscous sub-steps",
-            scene.sph.viscous_substeps
-        ))
     } else {
         match crate::device::open("he4sph probe", wgpu::Features::empty()) {
             Err(e) => Some(e),
@@ -355,23 +350,6 @@ pub fn resolve_backend(scene: &mut Scene) {
     }
 }
 
-/// Refuses (exit 2) what the scene's backend does not build: the viscous sub-steps run on the
-/// CPU backend only (over MPI ranks, `backend::domain::unsupported` refuses them).
-pub fn check_backend(scene: &Scene) -> Result<()> {
-    if scene.run.backend == crate::config::BackendKind::Gpu && scene.sph.viscous_substeps > 1 {
-        return Err(ConfigError::new(
-            &scene.file,
-            "sph.viscous_substeps",
-            format!(
-                "`sph.viscous_substeps` = {} is built on the CPU backend only; set it to 1 for `--backend gpu`, or run the scene with `--backend cpu`",
-                scene.sph.viscous_substeps
-            ),
-        )
-        .into());
-    }
-    Ok(())
-}
-
 /// Validates, prepares the run directory and runs the scene.
 pub fn run(opts: &RunOptions) -> Result<RunSummary> {
     let ranks = ranks::for_scene()?;
@@ -385,7 +363,6 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary> {
     let mut scene = Scene::load(&opts.scene, &opts.sets)?;
     resolve_backend(&mut scene);
     let scene = scene;
-    check_backend(&scene)?;
     check_memory(&scene)?;
     check_duration(&scene)?;
     if let Some(r) = ranks {
@@ -620,7 +597,6 @@ pub fn resume(opts: &ResumeOptions) -> Result<RunSummary> {
     let mut scene = Scene::load(&scene_path, &sets)?;
     resolve_backend(&mut scene);
     let scene = scene;
-    check_backend(&scene)?;
     check_duration(&scene)?;
     if root {
         opts.rerun.check().map_err(Error::Refused)?;

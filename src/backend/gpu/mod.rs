@@ -4,8 +4,9 @@
 //! Each step is one submission: kick and drift, the rotating wall, the neighbour cells (binning
 //! with u32 atomic counts, a work-group prefix sum, a scatter, particles in id order within each
 //! cell, the reorder of the particle arrays into cell order), density with collisions, pressure
-//! with the superfluid's friction, the walls' ghost state, every force, the second kick, and the
-//! scan for the next time step. Only that scan's 16 bytes come back each step; the state is read
+//! with the superfluid's friction, the walls' ghost state, every force, the second kick, the
+//! viscous sub-steps where a scene asks for them (`shaders/sph/viscous.wgsl`), and the scan for
+//! the next time step. Only that scan's 16 bytes come back each step; the state is read
 //! back on demand (snapshots, checkpoints, hashes). Every kernel is a gather, so no float atomics
 //! are needed and a run is deterministic on a given adapter.
 //!
@@ -55,6 +56,7 @@ const LIST_READERS: &[&str] = &[
     "walls",
     "colour",
     "forces",
+    "viscous",
     "vortex/sample",
 ];
 
@@ -71,6 +73,7 @@ pub const SHADERS: &[(&str, &str)] = &[
     ("walls", include_str!("../../../shaders/sph/walls.wgsl")),
     ("colour", include_str!("../../../shaders/sph/colour.wgsl")),
     ("forces", include_str!("../../../shaders/sph/forces.wgsl")),
+    ("viscous", include_str!("../../../shaders/sph/viscous.wgsl")),
     (
         "integrate",
         include_str!("../../../shaders/sph/integrate.wgsl"),
@@ -199,6 +202,8 @@ struct Kernels {
     walls: Kernel,
     colour: Kernel,
     forces: Kernel,
+    viscous_rates: Kernel,
+    viscous_kick: Kernel,
     kick_drift: Kernel,
     move_walls: Kernel,
     collide: Kernel,
@@ -236,6 +241,8 @@ struct Buffers {
     aux: wgpu::Buffer,
     /// The Hu–Adams surface stress (sxx, sxy, syy, 0), when surface tension is on.
     stress: wgpu::Buffer,
+    /// The normal particles' viscous accelerations of one viscous sub-step.
+    vsub: wgpu::Buffer,
     sorted: wgpu::Buffer,
     /// Neighbour lists: per particle a count and `list_width` indices, slot-major, split by slot
     /// over up to four buffers (the unused ones 16 bytes).
@@ -291,7 +298,7 @@ fn device_bytes(n: usize, ncells: u32, member_cap: usize, list_width: u32, part_
         .sum();
     r(std::mem::size_of::<Params>() as u64)
         + 9 * r(n * 16)
-        + 2 * r(n * 8)
+        + 3 * r(n * 8)
         + 3 * r(n * 4)
         + lists
         + 3 * r(cells * 4)
@@ -318,6 +325,8 @@ enum Stage {
     Walls,
     Forces,
     Kick,
+    /// The viscous sub-steps after the kick (`sph.viscous_substeps` > 1).
+    Viscous,
     Scan,
     /// F/M of the clusters added to their members.
     VortexApply,
@@ -333,6 +342,7 @@ impl Stage {
             Stage::Walls => "walls",
             Stage::Forces => "forces",
             Stage::Kick => "integrate",
+            Stage::Viscous => "viscous_substeps",
             Stage::Scan => "check",
             Stage::VortexApply => "vortex_forces",
         }
@@ -352,12 +362,6 @@ const STEP_HEAD: [Stage; 6] = [
 /// Why a scene cannot run on the GPU backend, if it cannot (a guard: scene files already need three
 /// kernel supports across a periodic side, which is five cells of h).
 fn unsupported(params: &SolverParams) -> Option<String> {
-    if params.viscous_substeps > 1 {
-        return Some(format!(
-            "`sph.viscous_substeps` = {} is built on the CPU backend only",
-            params.viscous_substeps
-        ));
-    }
     let grid = params::grid(params);
     let d = params.domain;
     let least = 2 * params::REACH + 1;
@@ -672,6 +676,16 @@ impl GpuBackend {
             ],
             ["forces"],
         );
+        let [viscous_rates, viscous_kick] = pass_kernels(
+            d,
+            "viscous",
+            &[
+                &[(&b.params, U), (&b.pv, W), (&b.attr, R)],
+                &lists(R),
+                &[(&b.dens, R), (&b.aux, R), (&b.vsub, W)],
+            ],
+            ["viscous_rates", "viscous_kick"],
+        );
         let [kick_drift, move_walls, collide, kick, scan_dt] = pass_kernels(
             d,
             "integrate",
@@ -773,6 +787,8 @@ impl GpuBackend {
             walls,
             colour,
             forces,
+            viscous_rates,
+            viscous_kick,
             kick_drift,
             move_walls,
             collide,
@@ -886,6 +902,7 @@ impl GpuBackend {
             dv: buf("dv", n * 8, st),
             aux: buf("ghost velocities and friction", n * 16, st),
             stress: buf("surface stress", n * 16, st),
+            vsub: buf("viscous sub-step accelerations", n * 8, st),
             sorted: buf("sorted", n * 4, st),
             nbr: std::array::from_fn(|k| {
                 let slots = (list_width as u64 + 1).saturating_sub(k as u64 * part_slots as u64);
@@ -1107,6 +1124,12 @@ impl GpuBackend {
             }),
             Stage::Forces => pass(enc, &|p| Self::dispatch(p, &k.forces, n)),
             Stage::Kick => pass(enc, &|p| Self::dispatch(p, &k.kick, n)),
+            Stage::Viscous => pass(enc, &|p| {
+                for _ in 0..self.params.viscous_substeps {
+                    Self::dispatch(p, &k.viscous_rates, n);
+                    Self::dispatch(p, &k.viscous_kick, n);
+                }
+            }),
             Stage::Scan => {
                 enc.clear_buffer(&b.reduce, 0, Some(12));
                 pass(enc, &|p| Self::dispatch(p, &k.scan, n));
@@ -1175,8 +1198,8 @@ impl GpuBackend {
     }
 
     /// The stages `head` (up to the forces), the vortex stage when the scene has one, then the
-    /// members' accelerations, the second kick when `kick`, and the scan: (max v², max a², first
-    /// bad index).
+    /// members' accelerations, the second kick and the viscous sub-steps when `kick`, and the
+    /// scan: (max v², max a², first bad index).
     fn evaluate(
         &mut self,
         head: &[Stage],
@@ -1188,6 +1211,9 @@ impl GpuBackend {
         }
         if kick {
             tail.push(Stage::Kick);
+            if self.base.flags & params::F_VISC_SPLIT != 0 {
+                tail.push(Stage::Viscous);
+            }
         }
         tail.push(Stage::Scan);
         if self.vortex.is_some() {

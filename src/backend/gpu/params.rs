@@ -22,6 +22,7 @@ pub const F_VISC_ALL: u32 = 2048;
 pub const F_VISC_SPECIES: u32 = 4096;
 pub const F_ROTATING: u32 = 8192;
 pub const F_SURFACE: u32 = 16384;
+pub const F_VISC_SPLIT: u32 = 32768;
 
 /// Mirror of the WGSL `Params` (all 4-byte members, so no padding between them).
 #[repr(C)]
@@ -82,6 +83,11 @@ pub struct Params {
     pub alpha: f32,
     /// Slots of the neighbour list in each of its buffers (shaders/sph/lists.wgsl).
     pub part_slots: u32,
+    /// dt/n of the viscous sub-steps (`sph.viscous_substeps` = n; 0 with one step).
+    pub sub_dt: f32,
+    pub pad0: u32,
+    pub pad1: u32,
+    pub pad2: u32,
 }
 
 /// Cells a neighbour within 2h can be away (`REACH` in shaders/sph/cells.wgsl).
@@ -131,6 +137,7 @@ impl Params {
         let all_pairs = tf.is_none_or(|t| t.viscosity_all_pairs);
         set(params.nu > 0.0 && all_pairs, F_VISC_ALL);
         set(params.nu > 0.0 && !all_pairs, F_VISC_SPECIES);
+        set(params.nu > 0.0 && params.viscous_substeps > 1, F_VISC_SPLIT);
         let (omega, rcx, rcy) = match params.wall_motion {
             WallMotion::Rotating { omega, cx, cy } => {
                 set(true, F_ROTATING);
@@ -196,6 +203,10 @@ impl Params {
             list_width: list_width(params),
             alpha: f(tf.map_or(0.0, |t| t.surface_tension)),
             part_slots: u32::MAX,
+            sub_dt: 0.0,
+            pad0: 0,
+            pad1: 0,
+            pad2: 0,
         }
     }
 
@@ -204,6 +215,9 @@ impl Params {
     pub fn at(mut self, params: &SolverParams, dt: f64, t: f64) -> Params {
         self.dt = dt as f32;
         self.half_dt = (0.5 * dt) as f32;
+        if params.viscous_substeps > 1 {
+            self.sub_dt = (dt / f64::from(params.viscous_substeps)) as f32;
+        }
         if let WallMotion::Rotating { omega, .. } = params.wall_motion {
             let (s, c) = (omega * t).sin_cos();
             self.rot_s = s as f32;
