@@ -88,6 +88,8 @@ pub struct ViscousSubstep<'a, T> {
     pub eps: T,
     /// The wall's ghost velocity for the normal fluid's viscosity (pass 3).
     pub ghost_n: &'a [(T, T)],
+    /// A little more than (2h)²: beyond it every kernel gradient is exactly zero.
+    pub beyond2: T,
 }
 
 impl<'a, T: Real> ViscousSubstep<'a, T> {
@@ -97,6 +99,7 @@ impl<'a, T: Real> ViscousSubstep<'a, T> {
             viscosity: Viscosity::of(params),
             eps: T::c(0.01 * params.h * params.h),
             ghost_n,
+            beyond2: T::c(4.0 * params.h * params.h * (1.0 + 1e-3)),
         }
     }
 }
@@ -115,9 +118,22 @@ impl<T: Real> ViscousSubstep<'_, T> {
         let rho_i = p.rho[i];
         let rho_hat_i = self.viscosity.density(rho_i);
         let zero = T::zero();
-        let mut count = 0;
+        let species = matches!(self.viscosity, Viscosity::Species { .. });
+        // 1: the candidates that can give a nonzero s (not beyond the support; in the species'
+        // viscosity, not superfluid), kept in order without a branch per candidate (a normal
+        // particle's neighbours are mostly superfluid, in no order the branch predictor sees),
+        // their r² in s_out
+        let mut kept = 0;
         v.pairs(i, |q| {
             let j = q.j.min(n - 1);
+            j_out[kept] = j as u32;
+            s_out[kept] = q.r2;
+            kept += usize::from(q.r2 < self.beyond2 && !(species && kind[j] == Kind::Superfluid));
+        });
+        // 2: their coefficients, the zeros dropped (slot `count` ≤ m is read before it is written)
+        let mut count = 0;
+        for m in 0..kept {
+            let (j, r2) = (j_out[m] as usize, s_out[m]);
             let pair = viscous_pair(
                 self.viscosity,
                 self.ghost_n,
@@ -130,7 +146,7 @@ impl<T: Real> ViscousSubstep<'_, T> {
                 zero,
             );
             if let Some((es, ri, rj, _, _)) = pair {
-                let r = q.r2.sqrt();
+                let r = r2.sqrt();
                 // morris_acceleration's coefficient, with a unit velocity difference
                 let (s, _) = morris_acceleration(
                     mass[j],
@@ -143,13 +159,11 @@ impl<T: Real> ViscousSubstep<'_, T> {
                     T::one(),
                     zero,
                 );
-                if s != zero {
-                    j_out[count] = j as u32;
-                    s_out[count] = s;
-                    count += 1;
-                }
+                j_out[count] = j as u32;
+                s_out[count] = s;
+                count += usize::from(s != zero);
             }
-        });
+        }
         count
     }
 
