@@ -26,6 +26,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         }
         Command::Scenes { dir } => cmd_scenes(&dir),
         Command::Bench(a) => cmd_bench(a),
+        Command::Lattice(a) => cmd_lattice(&a),
         Command::Sweep(a) => cmd_sweep(a),
         Command::Calibrate(a) => {
             crate::run::calibrate::calibrate(&crate::run::calibrate::CalibrateOptions {
@@ -143,6 +144,55 @@ fn report(s: &RunSummary) {
             println!("validation: {}", parts.join(", "));
         }
     }
+}
+
+/// `he4sph lattice`: [`crate::vortex::relaxation`] on one run directory.
+fn cmd_lattice(a: &crate::cli::LatticeArgs) -> Result<ExitCode> {
+    use crate::sph::params::WallMotion;
+    if !(a.window.is_finite() && a.window >= 0.0) {
+        return Err(Error::Refused(format!(
+            "--window {}: give a time span of zero or more seconds",
+            a.window
+        )));
+    }
+    if a.steps == 0 || a.steps > 1_000_000 {
+        return Err(Error::Refused(format!(
+            "--steps {}: give 1 to 1000000 relaxation steps",
+            a.steps
+        )));
+    }
+    let scene_file = a.dir.join("scene.toml");
+    if !scene_file.is_file() {
+        return Err(Error::Refused(format!(
+            "{}: not a run directory (no scene.toml); name a directory `he4sph run` wrote",
+            a.dir.display()
+        )));
+    }
+    let scene = Scene::load(&scene_file, &[])?;
+    let params = crate::scenes::build::<f64>(&scene).params;
+    let (Some(vp), WallMotion::Rotating { omega, .. }) = (params.vortex, params.wall_motion) else {
+        return Err(Error::Refused(format!(
+            "{}: the scene has no vortex dynamics in a rotating vessel; `he4sph lattice` reads those",
+            scene_file.display()
+        )));
+    };
+    let path = a.dir.join("vortices.csv");
+    let shown = path.display().to_string();
+    let table = crate::output::table::Table::read(&path)?.ok_or_else(|| {
+        Error::Refused(format!(
+            "{shown}: no such table; the run has written no vortex rows"
+        ))
+    })?;
+    let law = crate::vortex::relaxation::Law {
+        q_kappa: vp.q_kappa(),
+        omega,
+        rho_s: vp.rho_s,
+        xi_h: vp.xi_h,
+        min_gap: vp.dp,
+    };
+    let r = crate::vortex::relaxation::relax_row(&table, &shown, a.time, a.window, law, a.steps)?;
+    print!("{}", r.text(&a.dir.display().to_string(), &law, a.steps));
+    Ok(ExitCode::SUCCESS)
 }
 
 fn cmd_scenes(dir: &Path) -> Result<ExitCode> {

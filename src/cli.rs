@@ -39,6 +39,26 @@ pub enum Command {
     /// Particle-steps per second and per-pass times of each backend at several cavity sizes (or
     /// one scene), on this machine and adapter; writes a JSON report.
     Bench(BenchArgs),
+    /// Relax a run's vortex centres in place under the point-vortex model and read the forces
+    /// the vortex model leaves on them: is the lattice a glass of its force law, or held by the
+    /// fluid?
+    Lattice(LatticeArgs),
+}
+
+/// `he4sph lattice`.
+#[derive(Args, Debug)]
+pub struct LatticeArgs {
+    /// Run directory with vortex dynamics (its scene.toml and vortices.csv).
+    pub dir: PathBuf,
+    /// The vortices.csv row nearest to this time (s); default: the last row.
+    #[arg(long)]
+    pub time: Option<f64>,
+    /// Seconds of rows before it over which the forces' persistence is read.
+    #[arg(long, default_value_t = 3.0)]
+    pub window: f64,
+    /// Overdamped relaxation steps.
+    #[arg(long, default_value_t = crate::vortex::equilibrium::STEPS)]
+    pub steps: usize,
 }
 
 #[derive(Args, Debug)]

@@ -639,3 +639,56 @@ fn a_run_begun_with_fewer_columns_resumes_with_them() {
         );
     }
 }
+
+/// `he4sph lattice` on a vortex run: the row's vortices as run and relaxed in place, the force
+/// the vortex model leaves on them and its persistence; a run without vortex dynamics and a
+/// directory that is not a run are refused with exit 2.
+#[test]
+fn the_lattice_command_reads_a_vortex_run_and_refuses_others() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    write_scene(d);
+    run(
+        d,
+        &["run", "v.toml", "-o", "v", "--steps", "150", "--quiet"],
+    );
+    let out = run(d, &["lattice", "v", "--window", "0.2", "--steps", "500"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    for want in [
+        "as run:",
+        "relaxed in place:",
+        "500 overdamped steps",
+        "relaxed from random:",
+        "persistence over the",
+    ] {
+        assert!(text.contains(want), "{want}: {text}");
+    }
+    let n: usize = text
+        .split(" vortices (Γ ≥ qκ)")
+        .next()
+        .and_then(|h| h.rsplit(' ').next())
+        .and_then(|w| w.parse().ok())
+        .expect("the vortex count");
+    let v = rows(&d.join("v/vortices.csv"));
+    let last = v.last().expect("rows")["time"].clone();
+    let at_last = v
+        .iter()
+        .filter(|r| r["time"] == last && r["vortex"] == "1")
+        .count();
+    assert_eq!(n, at_last, "{text}");
+    std::fs::write(
+        d.join("c.toml"),
+        "[scene]\nkind = \"cavity\"\n[cavity]\nresolution = 12\n",
+    )
+    .unwrap();
+    run(d, &["run", "c.toml", "-o", "c", "--steps", "2", "--quiet"]);
+    for (dir, want) in [
+        ("c", "no vortex dynamics"),
+        ("nothing", "not a run directory"),
+    ] {
+        let out = run_in(d, &["lattice", dir]);
+        assert_eq!(out.status.code(), Some(2), "{dir}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(want), "{dir}: {err}");
+    }
+}

@@ -17,6 +17,7 @@ pub mod equilibrium;
 pub mod interaction_tsuzuki2021;
 pub mod lattice;
 pub mod magnus_tsuzuki2021;
+pub mod relaxation;
 pub mod report;
 pub mod sample;
 pub mod track;
