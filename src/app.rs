@@ -146,7 +146,7 @@ fn report(s: &RunSummary) {
     }
 }
 
-/// `he4sph lattice`: [`crate::vortex::relaxation`] on one run directory.
+/// `he4sph lattice`: [`crate::analysis::relaxation`] on one run directory.
 fn cmd_lattice(a: &crate::cli::LatticeArgs) -> Result<ExitCode> {
     use crate::sph::params::WallMotion;
     if !(a.window.is_finite() && a.window >= 0.0) {
@@ -183,14 +183,14 @@ fn cmd_lattice(a: &crate::cli::LatticeArgs) -> Result<ExitCode> {
             "{shown}: no such table; the run has written no vortex rows"
         ))
     })?;
-    let law = crate::vortex::relaxation::Law {
+    let law = crate::analysis::relaxation::Law {
         q_kappa: vp.q_kappa(),
         omega,
         rho_s: vp.rho_s,
         xi_h: vp.xi_h,
         min_gap: vp.dp,
     };
-    let r = crate::vortex::relaxation::relax_row(&table, &shown, a.time, a.window, law, a.steps)?;
+    let r = crate::analysis::relaxation::relax_row(&table, &shown, a.time, a.window, law, a.steps)?;
     print!("{}", r.text(&a.dir.display().to_string(), &law, a.steps));
     Ok(ExitCode::SUCCESS)
 }

@@ -17,7 +17,6 @@ pub mod equilibrium;
 pub mod interaction_tsuzuki2021;
 pub mod lattice;
 pub mod magnus_tsuzuki2021;
-pub mod relaxation;
 pub mod report;
 pub mod sample;
 pub mod track;

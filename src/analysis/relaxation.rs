@@ -1,6 +1,6 @@
 //! Is a run's lattice a glass of its own force law, or is it held where it is by the fluid?
 //! (`he4sph lattice RUN_DIR`.) The vortex centres of one vortices.csv row are relaxed in place
-//! under the point-vortex model of [`super::equilibrium`] (Γ = qκ, the Magnus force of
+//! under the point-vortex model of [`crate::vortex::equilibrium`] (Γ = qκ, the Magnus force of
 //! V = Ω × r and the repulsion of Eq. 24 with the run's ξh and guard, overdamped) and measured
 //! before and after as the runs measure their lattices. If the relaxation orders them from where
 //! they are, the force law has no local minimum there, and what keeps the run's vortices
@@ -8,11 +8,11 @@
 //! (|F_Magnus + F_interaction|, vortices.csv) and how much of it persists over a window of rows:
 //! a force that persists while the vortex does not move is held by the fluid.
 
-use super::equilibrium;
-use super::interaction_tsuzuki2021::{Gate, Interaction};
-use super::lattice::{self, Lattice};
 use crate::error::{Error, Result};
 use crate::output::table::Table;
+use crate::vortex::equilibrium;
+use crate::vortex::interaction_tsuzuki2021::{Gate, Interaction};
+use crate::vortex::lattice::{self, Lattice};
 
 /// The run's constants the relaxation needs.
 #[derive(Clone, Copy, Debug)]
