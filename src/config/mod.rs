@@ -217,8 +217,8 @@ pub struct SphSection {
     /// Layers of wall particles; must cover 2h. Default 3.
     pub wall_layers: u64,
     /// The normal fluid's viscosity in this many sub-steps of each step (SPEC §3): 1 sums it with
-    /// the other forces; n > 1 lifts the viscous time-step bounds n times (CPU backend, one
-    /// rank). Default 1.
+    /// the other forces; n > 1 lifts the viscous time-step bounds n times (CPU and GPU backends,
+    /// one rank). Default 1.
     pub viscous_substeps: u64,
 }
 
