@@ -20,11 +20,8 @@
 @compute @workgroup_size(64)
 fn viscous_rates(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = index_of(gid, groups);
-    if (i >= P.n) {
-        return;
-    }
-    if (attr[i].y != NORMAL) {
-        vsub[i] = vec2<f32>(0.0, 0.0);
+    // only normal particles' entries are written, and `viscous_kick` reads only those
+    if (i >= P.n || attr[i].y != NORMAL) {
         return;
     }
     let species = on(F_VISC_SPECIES);

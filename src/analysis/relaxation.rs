@@ -11,7 +11,6 @@
 use crate::error::{Error, Result};
 use crate::output::table::Table;
 use crate::vortex::equilibrium;
-use crate::vortex::interaction_tsuzuki2021::{Gate, Interaction};
 use crate::vortex::lattice::{self, Lattice};
 
 /// The run's constants the relaxation needs.
@@ -112,14 +111,7 @@ pub fn relax_row(
             points.len()
         )));
     }
-    let inter = Interaction {
-        rho_s: law.rho_s,
-        q_kappa: law.q_kappa,
-        xi_h: law.xi_h,
-        min_gap: law.min_gap,
-        capped: true,
-        gate: Gate::Pair,
-    };
+    let inter = equilibrium::interaction(law.q_kappa, law.rho_s, law.xi_h, law.min_gap);
     let omega = law.omega.abs();
     let b = lattice::triangular_spacing(omega, law.q_kappa);
     let mut relaxed = points.clone();

@@ -42,6 +42,19 @@ pub fn relax(
     }
 }
 
+/// The repulsion between the model's point vortices: every one of Γ = κ, so the cap and the gate
+/// change nothing (Eq. 24 with ξh and the guard `min_gap`).
+pub fn interaction(kappa: f64, rho_s: f64, xi_h: f64, min_gap: f64) -> Interaction {
+    Interaction {
+        rho_s,
+        q_kappa: kappa,
+        xi_h,
+        min_gap,
+        capped: true,
+        gate: crate::vortex::interaction_tsuzuki2021::Gate::Pair,
+    }
+}
+
 /// `n` points uniformly in a disc of 0.8 × the radius that holds them at Feynman's density
 /// (seeded): the start of a relaxation.
 pub fn start(n: usize, kappa: f64, omega: f64, seed: u64) -> Vec<(f64, f64)> {
@@ -74,14 +87,7 @@ pub fn psi6(n: usize, kappa: f64, omega: f64, rho_s: f64, xi_h: f64, min_gap: f6
     if let Some(v) = seen.lock().ok().and_then(|m| m.get(&key).copied()) {
         return v;
     }
-    let inter = Interaction {
-        rho_s,
-        q_kappa: kappa,
-        xi_h,
-        min_gap,
-        capped: true,
-        gate: crate::vortex::interaction_tsuzuki2021::Gate::Pair,
-    };
+    let inter = interaction(kappa, rho_s, xi_h, min_gap);
     let b = lattice::triangular_spacing(omega, kappa);
     let seeds = if n > ONE_START_ABOVE {
         &SEEDS[..1]
@@ -111,14 +117,7 @@ mod tests {
     fn the_reference_is_relaxed_and_grows_with_n() {
         let (kappa, omega, rho_s, xi_h) = (0.003, 5.0, 0.1216, 0.003);
         let short = super::psi6(100, kappa, omega, rho_s, xi_h, 1e-4);
-        let inter = super::Interaction {
-            rho_s,
-            q_kappa: kappa,
-            xi_h,
-            min_gap: 1e-4,
-            capped: true,
-            gate: crate::vortex::interaction_tsuzuki2021::Gate::Pair,
-        };
+        let inter = super::interaction(kappa, rho_s, xi_h, 1e-4);
         let mut x = super::start(100, kappa, omega, 11);
         let b = super::lattice::triangular_spacing(omega, kappa);
         super::relax(&mut x, &inter, (kappa, omega, rho_s), b, 20000);
