@@ -290,3 +290,35 @@ pub fn wait_within(
     }
     (status, err)
 }
+
+/// The small vortex scene at 60 across from rigid rotation with four discs of normal fluid in
+/// the superfluid, with `keys` set (`--set` form).
+pub fn four_discs<T: he4sph::sph::real::Real>(keys: &[String]) -> he4sph::scenes::Setup<T> {
+    let mut set = vec![
+        "cylinder.resolution=60".to_string(),
+        "vortex.detect_every=5".into(),
+        "cylinder.initial_state=\"rigid\"".into(),
+    ];
+    set.extend_from_slice(keys);
+    let sc = he4sph::config::Scene::load(&root("configs/vortex_lattice_small.toml"), &set)
+        .expect("scene");
+    let mut setup = he4sph::scenes::build::<T>(&sc);
+    let dp = setup.params.dp;
+    let p = &mut setup.particles;
+    let centres = [(-0.05, 0.0), (0.05, 0.0), (0.0, 0.05), (0.0, -0.05)];
+    for k in 0..p.len() {
+        if !p.kind[k].is_fluid() {
+            continue;
+        }
+        let (x, y) = (p.x[k].f64(), p.y[k].f64());
+        let inside = centres
+            .iter()
+            .any(|&(cx, cy)| (x - cx).hypot(y - cy) < 3.2 * dp);
+        p.kind[k] = if inside {
+            he4sph::sph::state::Kind::Normal
+        } else {
+            he4sph::sph::state::Kind::Superfluid
+        };
+    }
+    setup
+}

@@ -285,46 +285,21 @@ fn vortex_dynamics_match_the_cpu_backend() {
     }
     // the mutual-friction drag on the clusters (host-side, from the members' velocities)
     vortex_parity("spin", true);
-}
-
-/// The small vortex scene at 60 across from rigid rotation with four discs of normal fluid in
-/// the superfluid.
-fn four_discs(circulation: &str, damping: bool) -> he4sph::scenes::Setup<f32> {
-    let damping = if damping { "mutual_friction" } else { "none" };
-    let sc = Scene::load(
-        &root("configs/vortex_lattice_small.toml"),
-        &[
-            "cylinder.resolution=60".into(),
-            "vortex.detect_every=5".into(),
-            "cylinder.initial_state=\"rigid\"".into(),
-            format!("vortex.circulation=\"{circulation}\""),
-            format!("vortex.damping=\"{damping}\""),
-        ],
-    )
-    .expect("scene");
-    let mut setup = scenes::build::<f32>(&sc);
-    let dp = setup.params.dp;
-    let p = &mut setup.particles;
-    let centres = [(-0.05, 0.0), (0.05, 0.0), (0.0, 0.05), (0.0, -0.05)];
-    for k in 0..p.len() {
-        if !p.kind[k].is_fluid() {
-            continue;
-        }
-        let (x, y) = (p.x[k] as f64, p.y[k] as f64);
-        let inside = centres
-            .iter()
-            .any(|&(cx, cy)| (x - cx).hypot(y - cy) < 3.2 * dp);
-        p.kind[k] = if inside {
-            he4sph::sph::state::Kind::Normal
-        } else {
-            he4sph::sph::state::Kind::Superfluid
-        };
-    }
-    setup
+    // `vortex.mobility`: the vortices' members moved by their drift on the device
+    vortex_parity_with("spin", false, 1.0);
 }
 
 fn vortex_parity(circulation: &str, damping: bool) {
-    let setup = four_discs(circulation, damping);
+    vortex_parity_with(circulation, damping, 0.0);
+}
+
+fn vortex_parity_with(circulation: &str, damping: bool, mobility: f64) {
+    let damping = if damping { "mutual_friction" } else { "none" };
+    let setup = four_discs(&[
+        format!("vortex.circulation=\"{circulation}\""),
+        format!("vortex.damping=\"{damping}\""),
+        format!("vortex.mobility={mobility}"),
+    ]);
     let dp = setup.params.dp;
     let mut c = CpuBackend::new(setup.params.clone(), setup.particles.clone()).unwrap();
     let Some(mut g) = gpu_of(setup) else {
@@ -358,7 +333,7 @@ fn vortex_parity(circulation: &str, damping: bool) {
             .hypot(c.magnus.1 + c.interaction.1 + c.damping.1)
     };
     for (a, b) in vc.clusters.iter().zip(&vg.clusters) {
-        if damping {
+        if damping == "mutual_friction" {
             let (da, db) = (
                 a.damping.0.hypot(a.damping.1),
                 b.damping.0.hypot(b.damping.1),
@@ -386,6 +361,26 @@ fn vortex_parity(circulation: &str, damping: bool) {
     let (dx, dv) = differences(&c.snapshot(), &g.snapshot(), dp, 0.5);
     eprintln!("{circulation}: 60 steps with vortex forces: |Δx|/dp {dx:.2e}, |Δv|/ΩR {dv:.2e}");
     assert!(dx < 1e-3 && dv < 1e-3, "{dx} {dv}");
+    if mobility > 0.0 {
+        // the drift moved the state far more than the backends differ
+        let paper = vortex_parity_cpu(circulation, damping, 0.0);
+        let (mx, _) = differences(&c.snapshot(), &paper.snapshot(), dp, 0.5);
+        eprintln!("mobility {mobility}: |Δx|/dp {mx:.2e} from the paper's model on the CPU");
+        assert!(mx > 100.0 * dx, "{mx} against {dx}");
+    }
+}
+
+fn vortex_parity_cpu(circulation: &str, damping: &str, mobility: f64) -> CpuBackend<f32> {
+    let setup = four_discs(&[
+        format!("vortex.circulation=\"{circulation}\""),
+        format!("vortex.damping=\"{damping}\""),
+        format!("vortex.mobility={mobility}"),
+    ]);
+    let mut c = CpuBackend::new(setup.params, setup.particles).unwrap();
+    for _ in 0..60 {
+        c.step().unwrap();
+    }
+    c
 }
 
 /// Σ m v of the fluid in a periodic box stays at its initial value to f32 round-off on the
@@ -687,7 +682,7 @@ fn split_neighbour_lists_give_the_same_state() {
 #[test]
 fn frames_from_the_device_match_frames_from_the_snapshot() {
     use he4sph::render::frame::{self, Field, FrameContext, FrameSettings, Image, View};
-    let setup = four_discs("spin", false);
+    let setup = four_discs(&["vortex.circulation=\"spin\"".into()]);
     let (dp, h) = (setup.params.dp, setup.params.h);
     let spin = setup.params.two_fluid.as_ref().map(|t| t.spin).unwrap();
     let Some(mut g) = gpu_of(setup) else {

@@ -518,13 +518,13 @@ fn checkpoint_steps(dir: &std::path::Path) -> Vec<u64> {
 }
 
 /// Over ranks, what is not built or cannot be split is refused with exit 2 before the run
-/// directory is made: the `contour` reading of Γ, the GPU backend, more ranks than the domain has cells
-/// across.
+/// directory is made: the `contour` reading of Γ, the vortices' mobility, the GPU backend, more
+/// ranks than the domain has cells across.
 #[cfg(feature = "mpi")]
 #[test]
 fn what_cannot_be_split_is_refused() {
     let tmp = tempfile::tempdir().unwrap();
-    let cases: [(&str, &[&str], &str); 3] = [
+    let cases: [(&str, &[&str], &str); 4] = [
         (
             "configs/vortex_lattice_small.toml",
             &[
@@ -534,6 +534,16 @@ fn what_cannot_be_split_is_refused() {
                 "vortex.circulation=\"contour\"",
             ],
             "contour",
+        ),
+        (
+            "configs/vortex_lattice_small.toml",
+            &[
+                "--set",
+                "cylinder.resolution=40",
+                "--set",
+                "vortex.mobility=1",
+            ],
+            "vortex.mobility",
         ),
         (
             "configs/cavity_re100.toml",
@@ -550,7 +560,7 @@ fn what_cannot_be_split_is_refused() {
         let dir = tmp.path().join(format!("r{k}"));
         let mut args = vec!["run", "--quiet", "--steps", "5"];
         args.extend_from_slice(extra);
-        let n = if k == 2 { 8 } else { 2 };
+        let n = if k == 3 { 8 } else { 2 };
         let out = mpirun(n, &args)
             .arg(root(scene))
             .arg("-o")

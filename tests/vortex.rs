@@ -229,6 +229,7 @@ fn params(spin: f64) -> VortexParams {
         interaction_capped: false,
         gate: he4sph::sph::params::Gate::Pair,
         capture: 0.0,
+        mobility: 0.0,
         rho_s: 0.12,
         spin,
         dp: DP,
@@ -554,4 +555,34 @@ fn the_vortices_gate_leaves_sub_quantum_clusters_as_plain_normal_fluid() {
             assert_eq!(b.interaction, (0.0, 0.0));
         }
     }
+}
+
+/// `vortex.mobility`: a vortex drifts at μ (F_Magnus + F_interaction) / (ρs qκ), along the
+/// vortex forces (the drag is not a force that moves it), and a cluster below qκ does not drift.
+#[test]
+fn mobility_drifts_vortices_along_their_forces() {
+    let mut vp = params(20.0);
+    let vortex = he4sph::vortex::Cluster {
+        gamma: 1.3e-3,
+        mass: 1e-6,
+        magnus: (-2.0e-5, 1.0e-5),
+        interaction: (0.5e-5, 0.25e-5),
+        damping: (7.0, 7.0),
+        ..Default::default()
+    };
+    assert_eq!(vortex.drift(&vp), (0.0, 0.0), "μ = 0 is the paper's model");
+    vp.mobility = 0.5;
+    let (ux, uy) = vortex.drift(&vp);
+    let s = 0.5 / (vp.rho_s * vp.q * vp.kappa);
+    assert!(
+        (ux - s * -1.5e-5).abs() < 1e-15 && (uy - s * 1.25e-5).abs() < 1e-15,
+        "{ux} {uy}"
+    );
+    let small = he4sph::vortex::Cluster {
+        gamma: 0.9e-3,
+        ..vortex.clone()
+    };
+    assert_eq!(small.drift(&vp), (0.0, 0.0), "below qκ: no drift");
+    vp.rho_s = 0.0;
+    assert_eq!(vortex.drift(&vp), (0.0, 0.0), "no superfluid: no drift");
 }

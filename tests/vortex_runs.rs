@@ -45,20 +45,28 @@ fn run(dir: &Path, args: &[&str]) -> std::process::Output {
 
 #[test]
 fn resume_with_vortex_dynamics_is_bit_for_bit() {
-    resumes_bit_for_bit("spin");
+    resumes_bit_for_bit("spin", 0.0);
 }
 
 #[test]
 fn resume_with_the_contour_reading_is_bit_for_bit() {
-    resumes_bit_for_bit("contour");
+    resumes_bit_for_bit("contour", 0.0);
 }
 
-fn resumes_bit_for_bit(reading: &str) {
+/// `vortex.mobility` moves the members at the end of the force evaluation, from forces that the
+/// checkpoint keeps: a resumed run drifts as the original did.
+#[test]
+fn resume_with_the_vortex_mobility_is_bit_for_bit() {
+    resumes_bit_for_bit("spin", 1.0);
+}
+
+fn resumes_bit_for_bit(reading: &str, mobility: f64) {
     let t = tempfile::tempdir().unwrap();
     let d = t.path();
     write_scene(d);
     let set = format!("vortex.circulation=\"{reading}\"");
-    let s = ["--set", set.as_str()];
+    let mob = format!("vortex.mobility={mobility}");
+    let s = ["--set", set.as_str(), "--set", mob.as_str()];
     let full = ["run", "v.toml", "-o", "full", "--quiet", "--steps", "250"];
     run(d, &[&full[..], &s].concat());
     // stopped at 200 (a checkpoint between detections: 200 is not a multiple of 3), resumed
@@ -96,6 +104,11 @@ fn resumes_bit_for_bit(reading: &str) {
     for t in ["vortex_detection", "magnus", "vortex_interaction"] {
         assert!(terms.contains(&t), "{terms:?}");
     }
+    assert_eq!(
+        terms.contains(&"vortex_mobility"),
+        mobility > 0.0,
+        "{terms:?}"
+    );
 }
 
 #[test]
@@ -345,6 +358,10 @@ fn bad_vortex_input_exits_2_and_writes_nothing() {
         (
             &["run", "v.toml", "--set", "vortex.enable=true"],
             &["vortex.enable"],
+        ),
+        (
+            &["run", "v.toml", "--set", "vortex.mobility=-0.5"],
+            &["vortex.mobility", "-0.5"],
         ),
         (
             &["run", "cavity.toml"],
@@ -691,4 +708,68 @@ fn the_lattice_command_reads_a_vortex_run_and_refuses_others() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(want), "{dir}: {err}");
     }
+}
+
+/// `vortex.mobility` μ: one step from the same state moves each vortex's members by exactly
+/// μ (F_Magnus + F_interaction) / (ρs qκ) × dt more than the paper's model does, and nothing
+/// else: the members' velocities (Σ m v), the other particles and the forces are the same.
+#[test]
+fn mobility_moves_the_members_of_vortices_and_nothing_else() {
+    use he4sph::backend::cpu::CpuBackend;
+    use he4sph::backend::Backend;
+    let step = |mobility: f64| {
+        let s = four_discs::<f64>(&[format!("vortex.mobility={mobility}")]);
+        let mut b = CpuBackend::new(s.params, s.particles).unwrap();
+        let dt = b.dt();
+        b.step().unwrap();
+        (b, dt)
+    };
+    let ((paper, dt), (mobile, dt1)) = (step(0.0), step(1.0));
+    assert_eq!(dt, dt1);
+    let vp = mobile.params().vortex.clone().unwrap();
+    let (pa, pm) = (&paper.particles, &mobile.particles);
+    assert_eq!(pa.id, pm.id, "the same order");
+    let state = mobile.vortices().unwrap();
+    assert_eq!(state.clusters, paper.vortices().unwrap().clusters);
+    let mut drift = std::collections::HashMap::new();
+    for c in &state.clusters {
+        let u = c.drift(&vp);
+        for &id in &c.ids {
+            drift.insert(id, u);
+        }
+    }
+    let moved = state
+        .clusters
+        .iter()
+        .filter(|c| c.is_vortex(vp.q * vp.kappa))
+        .count();
+    assert!(
+        moved > 0,
+        "no vortex among {} clusters",
+        state.clusters.len()
+    );
+    let mut shifted = 0;
+    for i in 0..pa.len() {
+        let (ux, uy) = drift.get(&pa.id[i]).copied().unwrap_or((0.0, 0.0));
+        if ux != 0.0 || uy != 0.0 {
+            shifted += 1;
+            // a drift of a few percent of a spacing per hundred steps: far above round-off
+            assert!(ux.hypot(uy) * dt > 1e-9 * vp.dp, "{ux} {uy}");
+        }
+        let (dx, dy) = (pm.x[i] - pa.x[i], pm.y[i] - pa.y[i]);
+        assert!(
+            (dx - ux * dt).abs() <= 1e-15 && (dy - uy * dt).abs() <= 1e-15,
+            "particle {}: moved ({dx}, {dy}) against ({}, {})",
+            pa.id[i],
+            ux * dt,
+            uy * dt
+        );
+        assert_eq!(
+            (pa.vx[i], pa.vy[i]),
+            (pm.vx[i], pm.vy[i]),
+            "velocity of {}",
+            pa.id[i]
+        );
+    }
+    assert!(shifted > 0);
 }

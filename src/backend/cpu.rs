@@ -538,6 +538,7 @@ impl<T: Real> CpuBackend<T> {
         });
         if let (Some(vp), Some(state)) = (params.vortex.as_ref(), self.vortex.as_mut()) {
             let d = Dynamics { params: vp };
+            let dt = self.dt;
             let p = &mut self.particles;
             if d.detects_at(self.steps) {
                 t.time("vortex_detect", || d.detect(p, self.steps, state));
@@ -564,13 +565,20 @@ impl<T: Real> CpuBackend<T> {
                     .map(|&i| pass.gather(&v, i))
                     .collect_into_vec(&mut b.samples);
                 d.forces(p, &members, &b.samples, state);
-                // F/M spread evenly over each cluster's members, inside the force evaluation
+                // F/M spread evenly over each cluster's members, inside the force evaluation;
+                // `vortex.mobility`: each vortex's members moved by its drift over the step's dt
+                // (a kinematic move: their velocities, and Σ m v, are kept; zero at the setup's
+                // evaluation, dt = 0)
                 for (k, c) in state.clusters.iter().enumerate() {
                     let (ax, ay) = c.acceleration();
                     let (ax, ay) = (T::c(ax), T::c(ay));
+                    let (ux, uy) = c.drift(vp);
+                    let (dx, dy) = (T::c(ux * dt), T::c(uy * dt));
                     for &i in &members.index[members.offset[k]..members.offset[k + 1]] {
                         p.ax[i] += ax;
                         p.ay[i] += ay;
+                        p.x[i] += dx;
+                        p.y[i] += dy;
                     }
                 }
             });

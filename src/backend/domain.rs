@@ -167,6 +167,12 @@ pub fn unsupported(params: &SolverParams, n: usize, size: usize) -> Option<Strin
             params.viscous_substeps
         ));
     }
+    if params.vortex.as_ref().is_some_and(|v| v.mobility > 0.0) {
+        return Some(
+            "`vortex.mobility` > 0 over several MPI ranks is not built; set it to 0, or run the scene as one process"
+                .into(),
+        );
+    }
     if params
         .vortex
         .as_ref()

@@ -51,6 +51,10 @@ pub struct VortexConfig {
     /// `[vortex] capture`: normal particles that no cluster holds, within this many ξh of a
     /// vortex's centre, join that vortex at each detection (default 0: the paper's membership).
     pub capture: f64,
+    /// `[vortex] mobility`: μ, a drift of every vortex's members relative to the fluid along the
+    /// vortex forces, μ (F_Magnus + F_interaction) / (ρs qκ) (default 0: the paper's forces on
+    /// the members alone; CPU backend, one rank).
+    pub mobility: f64,
 }
 
 fn method_name<S: serde::Serializer>(m: &Method, s: S) -> Result<S::Ok, S::Error> {
@@ -97,6 +101,7 @@ pub fn read(r: &mut Reader) -> Result<VortexConfig, ConfigError> {
         _ => Gate::Pair,
     };
     let capture = r.f64("vortex.capture", 0.0, Range::closed(0.0, 10.0, "ξh"))?;
+    let mobility = r.f64("vortex.mobility", 0.0, Range::closed(0.0, 100.0, ""))?;
     Ok(VortexConfig {
         enabled,
         detect_every,
@@ -111,5 +116,6 @@ pub fn read(r: &mut Reader) -> Result<VortexConfig, ConfigError> {
         damping_factor,
         gate,
         capture,
+        mobility,
     })
 }

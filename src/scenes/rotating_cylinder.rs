@@ -158,6 +158,7 @@ pub fn build<T: Real>(scene: &Scene) -> Setup<T> {
             interaction_capped: v.interaction_capped,
             gate: v.gate,
             capture: v.capture * xi_h,
+            mobility: v.mobility,
             rho_s: c.rho_s(),
             spin,
             dp,

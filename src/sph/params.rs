@@ -290,6 +290,9 @@ pub struct VortexParams {
     /// Loose normal particles within this distance of a vortex's centre join it at each
     /// detection (`vortex.capture` × ξh, cm); 0: the paper's membership alone.
     pub capture: f64,
+    /// μ of `vortex.mobility`: each vortex's members drift at μ (F_Magnus + F_interaction) /
+    /// (ρs qκ) on top of their velocity; 0: the paper's forces alone.
+    pub mobility: f64,
     /// ρs (g/cm³).
     pub rho_s: f64,
     /// Spin ω0 of normal particles (rad/s).

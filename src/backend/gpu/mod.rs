@@ -306,8 +306,7 @@ fn device_bytes(n: usize, ncells: u32, member_cap: usize, list_width: u32, part_
         + scan
         + r((m + 1) * 4)
         + 2 * r(m * MEMBER_BYTES)
-        + r(m * 8)
-        + 2 * r(m * 16)
+        + 3 * r(m * 16)
         + 2 * 16
         + frames::Splatter::bytes(n as usize)
 }
@@ -765,6 +764,7 @@ impl GpuBackend {
                 (&b.id_index, R),
                 (&b.vacc, R),
                 (&b.acc, W),
+                (&b.pv, W),
             ]],
             ["apply"],
         );
@@ -922,7 +922,11 @@ impl GpuBackend {
                 member_cap as u64 * MEMBER_BYTES,
                 U::MAP_READ | U::COPY_DST,
             ),
-            vacc: buf("member accelerations", member_cap as u64 * 8, st),
+            vacc: buf(
+                "member accelerations and drifts",
+                member_cap as u64 * 16,
+                st,
+            ),
             normals: buf("normal particles", member_cap as u64 * 16, st),
             normals_read: buf(
                 "normal particles read",
@@ -1381,10 +1385,14 @@ impl GpuBackend {
                 d.forces(&p, &members, &samples, state);
             }
         }
-        let mut vacc: Vec<[f32; 2]> = Vec::with_capacity(m);
+        let mut vacc: Vec<[f32; 4]> = Vec::with_capacity(m);
         for c in &state.clusters {
             let (ax, ay) = c.acceleration();
-            vacc.extend(std::iter::repeat_n([ax as f32, ay as f32], c.ids.len()));
+            let (ux, uy) = c.drift(&vp);
+            vacc.extend(std::iter::repeat_n(
+                [ax as f32, ay as f32, ux as f32, uy as f32],
+                c.ids.len(),
+            ));
         }
         if !vacc.is_empty() {
             self.dev

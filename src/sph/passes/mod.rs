@@ -110,6 +110,12 @@ pub fn terms(params: &super::params::SolverParams) -> Vec<&'static str> {
         if v.interaction {
             t.push("vortex_interaction");
         }
+        if v.damping.is_some() {
+            t.push("vortex_damping");
+        }
+        if v.mobility > 0.0 {
+            t.push("vortex_mobility");
+        }
     }
     t
 }
