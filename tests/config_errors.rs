@@ -577,3 +577,32 @@ fn viscous_substeps_out_of_range_are_refused() {
         &["sph.viscous_substeps", "64"],
     );
 }
+
+/// `two_fluid.interface_pressure` is the pair pressure itself: not beside `interface_tension`
+/// (k·p0), and only for the pair-pressure interface.
+#[test]
+fn interface_pressure_beside_tension_or_another_model_is_refused() {
+    let cyl = "[scene]\nkind = \"rotating_cylinder\"\n[cylinder]\nresolution = 20\n[two_fluid]\ninterface_pressure = 0.005\n";
+    check(
+        "interface_pressure and interface_tension",
+        &format!("{cyl}interface_tension = 0.04\n"),
+        &[],
+        &[
+            "two_fluid.interface_pressure",
+            "interface_tension",
+            "one of",
+        ],
+    );
+    check(
+        "interface_pressure with the CSF model",
+        &format!("{cyl}interface_model = \"hu_adams_csf\"\n"),
+        &[],
+        &["two_fluid.interface_pressure", "pair_pressure"],
+    );
+    check(
+        "negative interface_pressure",
+        cyl,
+        &["--set", "two_fluid.interface_pressure=-1"],
+        &["two_fluid.interface_pressure", "-1"],
+    );
+}

@@ -601,3 +601,28 @@ fn a_moved_sound_speed_names_the_interface_pressure_it_scales() {
         "{moved}"
     );
 }
+
+/// The interface pressure as k·p0 follows c0² = (F Ω R)²; `two_fluid.interface_pressure` stays
+/// put when Ω moves, and equals k·p0 where the two agree (the medium vortex scene gives it so, to
+/// the bit).
+#[test]
+fn interface_pressure_holds_at_another_omega() {
+    let pressure = |sets: &[&str]| {
+        let s = scenes::build::<f64>(&scene(CYL, sets));
+        s.params.two_fluid.unwrap().interface_pressure
+    };
+    let (k1, k2) = (
+        pressure(&["two_fluid.interface_tension=0.04"]),
+        pressure(&["two_fluid.interface_tension=0.04", "cylinder.omega=10"]),
+    );
+    assert!(k1 > 0.0 && (k2 / k1 - 4.0).abs() < 1e-12, "{k1} {k2}");
+    let set = format!("two_fluid.interface_pressure={k1:e}");
+    assert_eq!(pressure(&[&set]), k1);
+    assert_eq!(pressure(&[&set, "cylinder.omega=10"]), k1);
+    assert_eq!(pressure(&[&set, "sph.sound_speed_factor=5"]), k1);
+    let medium = he4sph::config::Scene::load(&root("configs/vortex_lattice_medium.toml"), &[])
+        .expect("scene");
+    let p = scenes::build::<f32>(&medium).params;
+    let p0 = p.rho0 * p.c0 * p.c0 / 7.0;
+    assert_eq!(p.two_fluid.unwrap().interface_pressure, 0.04 * p0);
+}

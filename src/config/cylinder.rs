@@ -104,6 +104,11 @@ pub struct CylinderConfig {
     /// compact round groups of up to about 70 particles that stay (BENCHMARKS.md, "Clustering");
     /// 0.01 now coarsens into large irregular patches, 0.03 and above give smaller groups.
     pub interface_tension: f64,
+    /// `[two_fluid] interface_pressure`: the pair pressure itself (dyn/cm²), in place of k·p0, so
+    /// that it stays put when Ω, the diameter or `sph.sound_speed_factor` move c0 (p0 = ρ0c0²/7
+    /// scales as (F Ω R)²). Only with `interface_model = "pair_pressure"`, and not beside
+    /// `interface_tension`. Default: unset (k·p0).
+    pub interface_pressure: Option<f64>,
     /// `[two_fluid] viscosity_pairs`: `"normal"` or `"all"`. Default `"normal"`.
     pub viscosity_pairs: ViscosityPairs,
     /// `[two_fluid] wall_friction`: the superfluid's mutual friction also acts against the wall
@@ -241,11 +246,31 @@ pub fn read(r: &mut Reader, rotating: bool) -> Result<CylinderConfig, ConfigErro
         "hu_adams_csf" => InterfaceModel::HuAdamsCsf,
         _ => InterfaceModel::PairPressure,
     };
-    let interface_tension = r.f64(
+    let tension = r.opt_f64(
         "two_fluid.interface_tension",
-        0.02,
         Range::closed(0.0, 1.0, "× p0"),
     )?;
+    let interface_pressure = r.opt_f64(
+        "two_fluid.interface_pressure",
+        Range::closed(0.0, 1e9, "dyn/cm²"),
+    )?;
+    if let Some(p) = interface_pressure {
+        let why = if tension.is_some() {
+            Some("set one of the two: `interface_tension` is the pressure as k·p0 (it follows c0²), `interface_pressure` the pressure itself")
+        } else if interface_model != InterfaceModel::PairPressure {
+            Some("it is the pair pressure of `two_fluid.interface_model = \"pair_pressure\"`")
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            return Err(ConfigError::new(
+                &file,
+                "two_fluid.interface_pressure",
+                format!("`two_fluid.interface_pressure` = {p}: {why}"),
+            ));
+        }
+    }
+    let interface_tension = tension.unwrap_or(0.02);
     let viscosity_pairs = match r
         .choice("two_fluid.viscosity_pairs", "normal", &["normal", "all"])?
         .as_str()
@@ -288,6 +313,7 @@ pub fn read(r: &mut Reader, rotating: bool) -> Result<CylinderConfig, ConfigErro
         species_density,
         interface_model,
         interface_tension,
+        interface_pressure,
         viscosity_pairs,
         wall_friction,
         ghost_velocity,

@@ -239,6 +239,7 @@ fn interface_warning(scene: &Scene) -> Option<String> {
     let holds = scene.kind == crate::config::SceneKind::RotatingCylinder
         && c.interface_model != InterfaceModel::None
         && c.interface_tension > 0.0
+        && c.interface_pressure.is_none()
         && f != default;
     holds.then(|| {
         let k = c.interface_tension;

@@ -124,7 +124,9 @@ pub fn build<T: Real>(scene: &Scene) -> Setup<T> {
         rotational: c.rotational_force.then_some(2.0 * eta / c.rho_n()),
         spin: c.spin(),
         interface_pressure: match c.interface_model {
-            InterfaceModel::PairPressure => c.interface_tension * p0,
+            InterfaceModel::PairPressure => {
+                c.interface_pressure.unwrap_or(c.interface_tension * p0)
+            }
             _ => 0.0,
         },
         surface_tension: match c.interface_model {
