@@ -573,12 +573,15 @@ impl<T: Real> CpuBackend<T> {
                     let (ax, ay) = c.acceleration();
                     let (ax, ay) = (T::c(ax), T::c(ay));
                     let (ux, uy) = c.drift(vp);
+                    let moves = ux != 0.0 || uy != 0.0;
                     let (dx, dy) = (T::c(ux * dt), T::c(uy * dt));
                     for &i in &members.index[members.offset[k]..members.offset[k + 1]] {
                         p.ax[i] += ax;
                         p.ay[i] += ay;
-                        p.x[i] += dx;
-                        p.y[i] += dy;
+                        if moves {
+                            p.x[i] += dx;
+                            p.y[i] += dy;
+                        }
                     }
                 }
             });
