@@ -53,7 +53,7 @@ pub struct VortexConfig {
     pub capture: f64,
     /// `[vortex] mobility`: μ, a drift of every vortex's members relative to the fluid along the
     /// vortex forces, μ (F_Magnus + F_interaction) / (ρs qκ) (default 0: the paper's forces on
-    /// the members alone; CPU backend, one rank).
+    /// the members alone; CPU and GPU backends, one process).
     pub mobility: f64,
 }
 

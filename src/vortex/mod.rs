@@ -91,7 +91,7 @@ impl Cluster {
     /// line of one quantum that slips through the fluid; zero for a cluster below qκ, and when μ
     /// or ρs is zero.
     pub fn drift(&self, vp: &VortexParams) -> (f64, f64) {
-        let qk = vp.q * vp.kappa;
+        let qk = vp.q_kappa();
         if vp.mobility <= 0.0 || vp.rho_s <= 0.0 || !self.is_vortex(qk) {
             return (0.0, 0.0);
         }
