@@ -606,3 +606,47 @@ fn interface_pressure_beside_tension_or_another_model_is_refused() {
         &["two_fluid.interface_pressure", "-1"],
     );
 }
+
+#[test]
+fn a_bad_mobility_schedule_is_refused() {
+    let cyl = "[scene]\nkind = \"rotating_cylinder\"\n[cylinder]\nresolution = 20\n[vortex]\nenabled = true\n";
+    for (what, value, want) in [
+        (
+            "falling times",
+            "[[2.0, 1.0], [1.0, 0.0]]",
+            &["must rise", "1 s follows 2 s"][..],
+        ),
+        (
+            "a negative mobility",
+            "[[0.0, -1.0]]",
+            &["mobility -1", "out of range"][..],
+        ),
+        (
+            "a negative time",
+            "[[-1.0, 1.0]]",
+            &["time -1", "out of range"][..],
+        ),
+        ("not pairs", "[1.0, 2.0]", &["pairs of numbers"][..]),
+        (
+            "a pair of strings",
+            "[[\"a\", 1.0]]",
+            &["pairs of numbers"][..],
+        ),
+        ("an empty schedule", "[]", &["an empty array"][..]),
+    ] {
+        let mut expect = vec!["vortex.mobility_schedule"];
+        expect.extend_from_slice(want);
+        check(
+            what,
+            &format!("{cyl}mobility_schedule = {value}\n"),
+            &[],
+            &expect,
+        );
+    }
+    check(
+        "mobility beside its schedule",
+        &format!("{cyl}mobility = 1.0\nmobility_schedule = [[0.0, 1.0]]\n"),
+        &[],
+        &["vortex.mobility", "vortex.mobility_schedule", "both set"],
+    );
+}

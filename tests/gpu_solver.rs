@@ -286,19 +286,39 @@ fn vortex_dynamics_match_the_cpu_backend() {
     // the mutual-friction drag on the clusters (host-side, from the members' velocities)
     vortex_parity("spin", true);
     // `vortex.mobility`: the vortices' members moved by their drift on the device
-    vortex_parity_with("spin", false, 1.0);
+    vortex_parity_with("spin", false, "vortex.mobility=1");
+    // its schedule: a spell over the first 30 steps, then none; the device must end it at the
+    // same step (one step's drift more is ≈ 7e-3 dp, above the bound)
+    let t30 = {
+        let s = four_discs::<f32>(&[]);
+        let mut c = CpuBackend::new(s.params, s.particles).unwrap();
+        for _ in 0..30 {
+            c.step().unwrap();
+        }
+        c.time()
+    };
+    vortex_parity_with(
+        "spin",
+        false,
+        &format!(
+            "vortex.mobility_schedule=[[{t30}, 1.0], [{}, 0.0]]",
+            1.01 * t30
+        ),
+    );
 }
+
+const PAPER: &str = "vortex.mobility=0";
 
 fn vortex_parity(circulation: &str, damping: bool) {
-    vortex_parity_with(circulation, damping, 0.0);
+    vortex_parity_with(circulation, damping, PAPER);
 }
 
-fn vortex_parity_with(circulation: &str, damping: bool, mobility: f64) {
+fn vortex_parity_with(circulation: &str, damping: bool, mobility: &str) {
     let damping = if damping { "mutual_friction" } else { "none" };
     let setup = four_discs(&[
         format!("vortex.circulation=\"{circulation}\""),
         format!("vortex.damping=\"{damping}\""),
-        format!("vortex.mobility={mobility}"),
+        mobility.to_string(),
     ]);
     let dp = setup.params.dp;
     let mut c = CpuBackend::new(setup.params.clone(), setup.particles.clone()).unwrap();
@@ -361,20 +381,20 @@ fn vortex_parity_with(circulation: &str, damping: bool, mobility: f64) {
     let (dx, dv) = differences(&c.snapshot(), &g.snapshot(), dp, 0.5);
     eprintln!("{circulation}: 60 steps with vortex forces: |Δx|/dp {dx:.2e}, |Δv|/ΩR {dv:.2e}");
     assert!(dx < 1e-3 && dv < 1e-3, "{dx} {dv}");
-    if mobility > 0.0 {
+    if mobility != PAPER {
         // the drift moved the state far more than the backends differ
-        let paper = vortex_parity_cpu(circulation, damping, 0.0);
+        let paper = vortex_parity_cpu(circulation, damping, PAPER);
         let (mx, _) = differences(&c.snapshot(), &paper.snapshot(), dp, 0.5);
-        eprintln!("mobility {mobility}: |Δx|/dp {mx:.2e} from the paper's model on the CPU");
+        eprintln!("{mobility}: |Δx|/dp {mx:.2e} from the paper's model on the CPU");
         assert!(mx > 100.0 * dx, "{mx} against {dx}");
     }
 }
 
-fn vortex_parity_cpu(circulation: &str, damping: &str, mobility: f64) -> CpuBackend<f32> {
+fn vortex_parity_cpu(circulation: &str, damping: &str, mobility: &str) -> CpuBackend<f32> {
     let setup = four_discs(&[
         format!("vortex.circulation=\"{circulation}\""),
         format!("vortex.damping=\"{damping}\""),
-        format!("vortex.mobility={mobility}"),
+        mobility.to_string(),
     ]);
     let mut c = CpuBackend::new(setup.params, setup.particles).unwrap();
     for _ in 0..60 {

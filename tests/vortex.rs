@@ -230,6 +230,7 @@ fn params(spin: f64) -> VortexParams {
         gate: he4sph::sph::params::Gate::Pair,
         capture: 0.0,
         mobility: 0.0,
+        mobility_schedule: vec![],
         rho_s: 0.12,
         spin,
         dp: DP,
@@ -570,9 +571,13 @@ fn mobility_drifts_vortices_along_their_forces() {
         damping: (7.0, 7.0),
         ..Default::default()
     };
-    assert_eq!(vortex.drift(&vp), (0.0, 0.0), "μ = 0 is the paper's model");
+    assert_eq!(
+        vortex.drift(&vp, 0.0),
+        (0.0, 0.0),
+        "μ = 0 is the paper's model"
+    );
     vp.mobility = 0.5;
-    let (ux, uy) = vortex.drift(&vp);
+    let (ux, uy) = vortex.drift(&vp, 0.0);
     let s = 0.5 / (vp.rho_s * vp.q * vp.kappa);
     assert!(
         (ux - s * -1.5e-5).abs() < 1e-15 && (uy - s * 1.25e-5).abs() < 1e-15,
@@ -582,7 +587,48 @@ fn mobility_drifts_vortices_along_their_forces() {
         gamma: 0.9e-3,
         ..vortex.clone()
     };
-    assert_eq!(small.drift(&vp), (0.0, 0.0), "below qκ: no drift");
+    assert_eq!(small.drift(&vp, 0.0), (0.0, 0.0), "below qκ: no drift");
     vp.rho_s = 0.0;
-    assert_eq!(vortex.drift(&vp), (0.0, 0.0), "no superfluid: no drift");
+    assert_eq!(
+        vortex.drift(&vp, 0.0),
+        (0.0, 0.0),
+        "no superfluid: no drift"
+    );
+}
+
+/// `vortex.mobility_schedule`: μ is the schedule's at the evaluation's time, linear between its
+/// points and held beyond them; the drift follows it, and the constant μ is ignored beside it.
+#[test]
+fn mobility_schedule_sets_the_drift_at_each_time() {
+    let mut vp = params(20.0);
+    vp.mobility = 7.0;
+    vp.mobility_schedule = vec![(1.0, 0.0), (2.0, 1.0), (4.0, 1.0), (5.0, 0.0)];
+    for (t, want) in [
+        (0.0, 0.0),
+        (1.0, 0.0),
+        (1.25, 0.25),
+        (2.0, 1.0),
+        (3.0, 1.0),
+        (4.5, 0.5),
+        (5.0, 0.0),
+        (9.0, 0.0),
+    ] {
+        let got = vp.mobility_at(t);
+        assert!((got - want).abs() < 1e-15, "t = {t}: {got} against {want}");
+    }
+    assert!(vp.mobile());
+    let vortex = he4sph::vortex::Cluster {
+        gamma: 1.3e-3,
+        mass: 1e-6,
+        magnus: (-2.0e-5, 1.0e-5),
+        ..Default::default()
+    };
+    let full = vortex.drift(&vp, 3.0);
+    let half = vortex.drift(&vp, 4.5);
+    assert!(full.0 != 0.0 && (half.0 - 0.5 * full.0).abs() < 1e-15 * full.0.abs());
+    assert_eq!(vortex.drift(&vp, 0.5), (0.0, 0.0), "before the spell");
+    assert_eq!(vortex.drift(&vp, 6.0), (0.0, 0.0), "after it");
+    vp.mobility_schedule = vec![(0.0, 0.0)];
+    vp.mobility = 0.0;
+    assert!(!vp.mobile(), "a schedule of zeros moves nothing");
 }

@@ -45,28 +45,35 @@ fn run(dir: &Path, args: &[&str]) -> std::process::Output {
 
 #[test]
 fn resume_with_vortex_dynamics_is_bit_for_bit() {
-    resumes_bit_for_bit("spin", 0.0);
+    resumes_bit_for_bit("spin", "vortex.mobility=0");
 }
 
 #[test]
 fn resume_with_the_contour_reading_is_bit_for_bit() {
-    resumes_bit_for_bit("contour", 0.0);
+    resumes_bit_for_bit("contour", "vortex.mobility=0");
 }
 
 /// `vortex.mobility` moves the members at the end of the force evaluation, from forces that the
 /// checkpoint keeps: a resumed run drifts as the original did.
 #[test]
 fn resume_with_the_vortex_mobility_is_bit_for_bit() {
-    resumes_bit_for_bit("spin", 1.0);
+    resumes_bit_for_bit("spin", "vortex.mobility=1");
 }
 
-fn resumes_bit_for_bit(reading: &str, mobility: f64) {
+/// `vortex.mobility_schedule`: μ follows the simulated time, which the checkpoint keeps; a
+/// schedule that changes μ at every step resumes to the same bits.
+#[test]
+fn resume_with_a_mobility_schedule_is_bit_for_bit() {
+    resumes_bit_for_bit("spin", "vortex.mobility_schedule=[[0.0, 2.0], [1.0, 0.0]]");
+}
+
+fn resumes_bit_for_bit(reading: &str, mob: &str) {
     let t = tempfile::tempdir().unwrap();
     let d = t.path();
     write_scene(d);
     let set = format!("vortex.circulation=\"{reading}\"");
-    let mob = format!("vortex.mobility={mobility}");
-    let s = ["--set", set.as_str(), "--set", mob.as_str()];
+    let mobile = !mob.ends_with("=0");
+    let s = ["--set", set.as_str(), "--set", mob];
     let full = ["run", "v.toml", "-o", "full", "--quiet", "--steps", "250"];
     run(d, &[&full[..], &s].concat());
     // stopped at 200 (a checkpoint between detections: 200 is not a multiple of 3), resumed
@@ -104,11 +111,7 @@ fn resumes_bit_for_bit(reading: &str, mobility: f64) {
     for t in ["vortex_detection", "magnus", "vortex_interaction"] {
         assert!(terms.contains(&t), "{terms:?}");
     }
-    assert_eq!(
-        terms.contains(&"vortex_mobility"),
-        mobility > 0.0,
-        "{terms:?}"
-    );
+    assert_eq!(terms.contains(&"vortex_mobility"), mobile, "{terms:?}");
 }
 
 #[test]
@@ -710,6 +713,68 @@ fn the_lattice_command_reads_a_vortex_run_and_refuses_others() {
     }
 }
 
+/// `vortex.mobility_schedule`: held at its one value it is that constant μ, bit for bit; zero
+/// until a time past the run's end it is the paper's model, bit for bit; and a spell of μ that
+/// ends within the run moves the members during the spell only.
+#[test]
+fn a_mobility_schedule_moves_the_members_during_its_spell_only() {
+    use he4sph::backend::cpu::CpuBackend;
+    use he4sph::backend::Backend;
+    let run = |key: &str, steps: usize| {
+        let s = four_discs::<f64>(&[key.to_string()]);
+        let mut b = CpuBackend::new(s.params, s.particles).unwrap();
+        for _ in 0..steps {
+            b.step().unwrap();
+        }
+        b
+    };
+    let same = |a: &CpuBackend<f64>, b: &CpuBackend<f64>| {
+        a.particles.id == b.particles.id
+            && a.particles.x == b.particles.x
+            && a.particles.y == b.particles.y
+            && a.particles.vx == b.particles.vx
+    };
+    let paper = run("vortex.mobility=0", 12);
+    let constant = run("vortex.mobility=1", 12);
+    assert!(!same(&paper, &constant), "μ = 1 moved nothing");
+    assert!(same(
+        &constant,
+        &run("vortex.mobility_schedule=[[0.5, 1.0]]", 12)
+    ));
+    let t_end = paper.time();
+    let late = format!(
+        "vortex.mobility_schedule=[[0, 0], [{}, 0], [{}, 1]]",
+        2.0 * t_end,
+        3.0 * t_end
+    );
+    assert!(
+        same(&paper, &run(&late, 12)),
+        "a spell after the run moved the members"
+    );
+    // a spell over the first 6 steps, then none: the last 6 steps move as the paper's do
+    let six = run("vortex.mobility=0", 6).time();
+    let spell = run(
+        &format!(
+            "vortex.mobility_schedule=[[{six}, 1], [{}, 0]]",
+            six * 1.000001
+        ),
+        12,
+    );
+    let hot6 = run("vortex.mobility=1", 6);
+    let spell6 = run(
+        &format!(
+            "vortex.mobility_schedule=[[{six}, 1], [{}, 0]]",
+            six * 1.000001
+        ),
+        6,
+    );
+    assert!(
+        same(&hot6, &spell6),
+        "the spell's steps are the constant μ's"
+    );
+    assert!(!same(&spell, &paper) && !same(&spell, &constant));
+}
+
 /// `vortex.mobility` μ: one step from the same state moves each vortex's members by exactly
 /// μ (F_Magnus + F_interaction) / (ρs qκ) × dt more than the paper's model does, and nothing
 /// else: the members' velocities (Σ m v), the other particles and the forces are the same.
@@ -733,7 +798,7 @@ fn mobility_moves_the_members_of_vortices_and_nothing_else() {
     assert_eq!(state.clusters, paper.vortices().unwrap().clusters);
     let mut drift = std::collections::HashMap::new();
     for c in &state.clusters {
-        let u = c.drift(&vp);
+        let u = c.drift(&vp, mobile.time());
         for &id in &c.ids {
             drift.insert(id, u);
         }

@@ -539,6 +539,7 @@ impl<T: Real> CpuBackend<T> {
         if let (Some(vp), Some(state)) = (params.vortex.as_ref(), self.vortex.as_mut()) {
             let d = Dynamics { params: vp };
             let dt = self.dt;
+            let now = self.time;
             let p = &mut self.particles;
             if d.detects_at(self.steps) {
                 t.time("vortex_detect", || d.detect(p, self.steps, state));
@@ -572,7 +573,7 @@ impl<T: Real> CpuBackend<T> {
                 for (k, c) in state.clusters.iter().enumerate() {
                     let (ax, ay) = c.acceleration();
                     let (ax, ay) = (T::c(ax), T::c(ay));
-                    let (ux, uy) = c.drift(vp);
+                    let (ux, uy) = c.drift(vp, now);
                     let moves = ux != 0.0 || uy != 0.0;
                     let (dx, dy) = (T::c(ux * dt), T::c(uy * dt));
                     for &i in &members.index[members.offset[k]..members.offset[k + 1]] {

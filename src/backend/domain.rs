@@ -167,9 +167,9 @@ pub fn unsupported(params: &SolverParams, n: usize, size: usize) -> Option<Strin
             params.viscous_substeps
         ));
     }
-    if params.vortex.as_ref().is_some_and(|v| v.mobility > 0.0) {
+    if params.vortex.as_ref().is_some_and(|v| v.mobile()) {
         return Some(
-            "`vortex.mobility` > 0 over several MPI ranks is not built; set it to 0, or run the scene as one process"
+            "`vortex.mobility` > 0 (or a `vortex.mobility_schedule` with a mobility > 0) over several MPI ranks is not built; set it to 0, or run the scene as one process"
                 .into(),
         );
     }

@@ -157,6 +157,62 @@ impl<'a> Reader<'a> {
         Ok(Some(x))
     }
 
+    /// An optional array of number pairs `[[a, b], ...]` (at least one), each `a` in `first` and
+    /// `b` in `second`; `names` name the two for messages.
+    pub fn opt_pairs(
+        &mut self,
+        key: &str,
+        names: (&str, &str),
+        first: Range,
+        second: Range,
+    ) -> Result<Option<Vec<(f64, f64)>>, ConfigError> {
+        let Some(v) = self.get(key) else {
+            return Ok(None);
+        };
+        let shape = |got: String| {
+            self.err(
+                key,
+                format!(
+                    "`{key}` must be an array of [{}, {}] pairs of numbers, e.g. [[0.0, 1.0], [2.0, 0.0]], got {got}",
+                    names.0, names.1
+                ),
+            )
+        };
+        let Value::Array(list) = v else {
+            return Err(shape(format!("{} {v}", type_name(v))));
+        };
+        if list.is_empty() {
+            return Err(shape("an empty array".into()));
+        }
+        let number = |x: &Value| match x {
+            Value::Float(f) => Some(*f),
+            Value::Integer(i) => Some(*i as f64),
+            _ => None,
+        };
+        let mut out = Vec::with_capacity(list.len());
+        for item in list {
+            let pair = match item {
+                Value::Array(p) if p.len() == 2 => (number(&p[0]), number(&p[1])),
+                other => return Err(shape(format!("{} {other} in it", type_name(other)))),
+            };
+            let (Some(a), Some(b)) = pair else {
+                return Err(shape(format!("{item} in it")));
+            };
+            for (x, name, range) in [(a, names.0, first), (b, names.1, second)] {
+                if !range.contains(x) {
+                    return Err(self.err(
+                        key,
+                        format!(
+                            "`{key}` holds {name} {x} in {item}, out of range; allowed {range}"
+                        ),
+                    ));
+                }
+            }
+            out.push((a, b));
+        }
+        Ok(Some(out))
+    }
+
     /// An integer in [min, max].
     pub fn u64(&mut self, key: &str, default: u64, min: u64, max: u64) -> Result<u64, ConfigError> {
         let Some(v) = self.get(key) else {

@@ -55,6 +55,11 @@ pub struct VortexConfig {
     /// vortex forces, μ (F_Magnus + F_interaction) / (ρs qκ) (default 0: the paper's forces on
     /// the members alone; CPU and GPU backends, one process).
     pub mobility: f64,
+    /// `[vortex] mobility_schedule`: μ against simulated time, `[[t, μ], ...]` with t rising,
+    /// linear between the points and held beyond them (an annealing schedule: a hot spell of
+    /// mobility, then none). Empty: μ = `mobility` throughout.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub mobility_schedule: Vec<(f64, f64)>,
 }
 
 fn method_name<S: serde::Serializer>(m: &Method, s: S) -> Result<S::Ok, S::Error> {
@@ -101,7 +106,33 @@ pub fn read(r: &mut Reader) -> Result<VortexConfig, ConfigError> {
         _ => Gate::Pair,
     };
     let capture = r.f64("vortex.capture", 0.0, Range::closed(0.0, 10.0, "ξh"))?;
-    let mobility = r.f64("vortex.mobility", 0.0, Range::closed(0.0, 100.0, ""))?;
+    let mobility = r.opt_f64("vortex.mobility", Range::closed(0.0, 100.0, ""))?;
+    let mobility_schedule = r
+        .opt_pairs(
+            "vortex.mobility_schedule",
+            ("time", "mobility"),
+            Range::closed(0.0, 1e9, "s"),
+            Range::closed(0.0, 100.0, ""),
+        )?
+        .unwrap_or_default();
+    if let Some(w) = mobility_schedule.windows(2).find(|w| w[1].0 <= w[0].0) {
+        return Err(ConfigError::new(
+            r.file,
+            "vortex.mobility_schedule",
+            format!(
+                "`vortex.mobility_schedule`'s times must rise: {} s follows {} s",
+                w[1].0, w[0].0
+            ),
+        ));
+    }
+    if mobility.is_some() && !mobility_schedule.is_empty() {
+        return Err(ConfigError::new(
+            r.file,
+            "vortex.mobility_schedule",
+            "`vortex.mobility` and `vortex.mobility_schedule` are both set; give the mobility as one of them (a schedule holds its last value beyond its last time)",
+        ));
+    }
+    let mobility = mobility.unwrap_or(0.0);
     Ok(VortexConfig {
         enabled,
         detect_every,
@@ -117,5 +148,6 @@ pub fn read(r: &mut Reader) -> Result<VortexConfig, ConfigError> {
         gate,
         capture,
         mobility,
+        mobility_schedule,
     })
 }

@@ -161,6 +161,7 @@ pub fn build<T: Real>(scene: &Scene) -> Setup<T> {
             gate: v.gate,
             capture: v.capture * xi_h,
             mobility: v.mobility,
+            mobility_schedule: v.mobility_schedule.clone(),
             rho_s: c.rho_s(),
             spin,
             dp,

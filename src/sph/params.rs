@@ -293,6 +293,9 @@ pub struct VortexParams {
     /// μ of `vortex.mobility`: each vortex's members drift at μ (F_Magnus + F_interaction) /
     /// (ρs qκ) on top of their velocity; 0: the paper's forces alone.
     pub mobility: f64,
+    /// `vortex.mobility_schedule`: μ against time, `(t, μ)` with t rising, linear between the
+    /// points and held beyond them; empty: `mobility` throughout.
+    pub mobility_schedule: Vec<(f64, f64)>,
     /// ρs (g/cm³).
     pub rho_s: f64,
     /// Spin ω0 of normal particles (rad/s).
@@ -323,5 +326,29 @@ impl VortexParams {
 
     pub fn q_kappa(&self) -> f64 {
         self.q * self.kappa
+    }
+
+    /// μ at simulated time `t`: the schedule's, linear between its points and held beyond
+    /// them, or `mobility` when there is no schedule.
+    pub fn mobility_at(&self, t: f64) -> f64 {
+        let s = &self.mobility_schedule;
+        let (Some(first), Some(last)) = (s.first(), s.last()) else {
+            return self.mobility;
+        };
+        if t <= first.0 {
+            return first.1;
+        }
+        if t >= last.0 {
+            return last.1;
+        }
+        let k = s.partition_point(|p| p.0 <= t);
+        let ((t0, m0), (t1, m1)) = (s[k - 1], s[k]);
+        m0 + (m1 - m0) * (t - t0) / (t1 - t0)
+    }
+
+    /// Whether any vortex ever drifts under the mobility (a constant μ > 0, or a schedule
+    /// with a μ > 0 in it).
+    pub fn mobile(&self) -> bool {
+        self.mobility > 0.0 || self.mobility_schedule.iter().any(|p| p.1 > 0.0)
     }
 }

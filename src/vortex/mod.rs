@@ -86,16 +86,17 @@ impl Cluster {
     pub fn is_vortex(&self, q_kappa: f64) -> bool {
         self.gamma >= q_kappa
     }
-    /// The drift of a vortex's members relative to the fluid under `vortex.mobility` μ:
-    /// μ (F_Magnus + F_interaction) / (ρs qκ) (cm/s), the speed at which the vortex forces move a
-    /// line of one quantum that slips through the fluid; zero for a cluster below qκ, and when μ
-    /// or ρs is zero.
-    pub fn drift(&self, vp: &VortexParams) -> (f64, f64) {
+    /// The drift of a vortex's members relative to the fluid at time `t` under `vortex.mobility`
+    /// (or its schedule) μ: μ (F_Magnus + F_interaction) / (ρs qκ) (cm/s), the speed at which
+    /// the vortex forces move a line of one quantum that slips through the fluid; zero for a
+    /// cluster below qκ, and when μ or ρs is zero.
+    pub fn drift(&self, vp: &VortexParams, t: f64) -> (f64, f64) {
         let qk = vp.q_kappa();
-        if vp.mobility <= 0.0 || vp.rho_s <= 0.0 || !self.is_vortex(qk) {
+        let mu = vp.mobility_at(t);
+        if mu <= 0.0 || vp.rho_s <= 0.0 || !self.is_vortex(qk) {
             return (0.0, 0.0);
         }
-        let s = vp.mobility / (vp.rho_s * qk);
+        let s = mu / (vp.rho_s * qk);
         (
             s * (self.magnus.0 + self.interaction.0),
             s * (self.magnus.1 + self.interaction.1),

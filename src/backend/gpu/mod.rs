@@ -1388,7 +1388,7 @@ impl GpuBackend {
         let mut vacc: Vec<[f32; 4]> = Vec::with_capacity(m);
         for c in &state.clusters {
             let (ax, ay) = c.acceleration();
-            let (ux, uy) = c.drift(&vp);
+            let (ux, uy) = c.drift(&vp, self.time);
             vacc.extend(std::iter::repeat_n(
                 [ax as f32, ay as f32, ux as f32, uy as f32],
                 c.ids.len(),

@@ -113,7 +113,7 @@ pub fn terms(params: &super::params::SolverParams) -> Vec<&'static str> {
         if v.damping.is_some() {
             t.push("vortex_damping");
         }
-        if v.mobility > 0.0 {
+        if v.mobile() {
             t.push("vortex_mobility");
         }
     }
