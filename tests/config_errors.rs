@@ -650,3 +650,13 @@ fn a_bad_mobility_schedule_is_refused() {
         &["vortex.mobility", "vortex.mobility_schedule", "both set"],
     );
 }
+
+#[test]
+fn split_with_the_contour_reading_is_refused() {
+    check(
+        "split with contour",
+        "[scene]\nkind = \"rotating_cylinder\"\n[cylinder]\nresolution = 20\n[vortex]\nenabled = true\nsplit = true\ncirculation = \"contour\"\n",
+        &[],
+        &["vortex.split", "contour", "spin"],
+    );
+}

@@ -231,6 +231,8 @@ fn params(spin: f64) -> VortexParams {
         capture: 0.0,
         mobility: 0.0,
         mobility_schedule: vec![],
+        split: false,
+        rest_density_normal: 0.145,
         rho_s: 0.12,
         spin,
         dp: DP,
@@ -631,4 +633,65 @@ fn mobility_schedule_sets_the_drift_at_each_time() {
     vp.mobility_schedule = vec![(0.0, 0.0)];
     vp.mobility = 0.0;
     assert!(!vp.mobile(), "a schedule of zeros moves nothing");
+}
+
+/// `vortex.split`: a disc of normal fluid that holds 2.5 quanta by its area becomes two
+/// clusters of about half each, side by side, that hold every member once; a disc of 1.9
+/// quanta stays one; without the key nothing splits.
+#[test]
+fn split_divides_a_cluster_of_several_quanta() {
+    let disc = |r: f64| {
+        let mut p = Particles::<f64>::default();
+        let rho = 0.145;
+        for j in 0..128 {
+            for i in 0..128 {
+                let (x, y) = ((i as f64 + 0.5) * DP, (j as f64 + 0.5) * DP);
+                let kind = if in_disc((x, y), (0.064, 0.064), r * DP) {
+                    Kind::Normal
+                } else {
+                    Kind::Superfluid
+                };
+                p.push(kind, x, y, 0.0, 0.0, rho * DP * DP, rho);
+            }
+        }
+        p
+    };
+    let p = disc(9.0);
+    let n = p.kind.iter().filter(|k| **k == Kind::Normal).count() as f64;
+    // the spin that makes the disc 2.5 quanta: 2 ω0 n dp² = 2.5 qκ
+    let spin = 2.5 * 1e-3 / (2.0 * n * DP * DP);
+    let detect_with = |split: bool, p: &Particles<f64>, spin: f64| {
+        let vp = VortexParams {
+            split,
+            ..params(spin)
+        };
+        let mut st = VortexState::default();
+        Dynamics { params: &vp }.detect(p, 0, &mut st);
+        st
+    };
+    let whole = detect_with(false, &p, spin);
+    assert_eq!(whole.clusters.len(), 1);
+    let parts = detect_with(true, &p, spin);
+    assert_eq!(parts.clusters.len(), 2, "{:?}", parts.clusters.len());
+    let mut all: Vec<u32> = parts
+        .clusters
+        .iter()
+        .flat_map(|c| c.ids.iter().copied())
+        .collect();
+    all.sort_unstable();
+    assert_eq!(all, whole.clusters[0].ids, "every member once");
+    let (a, b) = (&parts.clusters[0], &parts.clusters[1]);
+    let (na, nb) = (a.ids.len() as f64, b.ids.len() as f64);
+    assert!((na - nb).abs() <= 0.1 * (na + nb), "{na} and {nb} members");
+    let gap = (a.centre.0 - b.centre.0).hypot(a.centre.1 - b.centre.1);
+    // two half discs of radius R: centres 2 · 4R/(3π) ≈ 0.85 R apart
+    assert!((gap / (9.0 * DP) - 0.85).abs() < 0.1, "centres {gap} apart");
+    assert!(a.ids.windows(2).all(|w| w[0] < w[1]));
+    assert_ne!(a.id, b.id, "each part has its own tracking id");
+    // 1.9 quanta: one cluster
+    let one = detect_with(true, &p, spin * 1.9 / 2.5);
+    assert_eq!(one.clusters.len(), 1);
+    // 3.2 quanta: three
+    let three = detect_with(true, &p, spin * 3.2 / 2.5);
+    assert_eq!(three.clusters.len(), 3);
 }

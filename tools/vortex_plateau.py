@@ -2,7 +2,9 @@
 """The lattice figures of one or more vortex runs, as issue 33 reads them: means over the plateau
 (rows with t >= 0.75 t_end) of metrics.csv and vortices.csv, and validation.json's rigid rotation.
 
-usage: python3 tools/vortex_plateau.py RUN_DIR [RUN_DIR ...]   (one line per run, `|`-separated)
+usage: python3 tools/vortex_plateau.py [--from T] RUN_DIR [RUN_DIR ...]   (one line per run,
+`|`-separated; --from T takes the rows with t >= T instead, for a branch whose tables begin with
+its source's, and the half before T as the middle)
 """
 import collections
 import csv
@@ -16,11 +18,13 @@ def mean(rows, k):
     return sum(v) / len(v) if v else float("nan")
 
 
-def figures(d):
+def figures(d, start=None):
     m = list(csv.DictReader(open(os.path.join(d, "metrics.csv"))))
     t_end = float(m[-1]["time"])
-    q = [r for r in m if float(r["time"]) >= 0.75 * t_end]
-    mid = [r for r in m if 0.5 * t_end <= float(r["time"]) < 0.75 * t_end]
+    t0 = 0.75 * t_end if start is None else start
+    t_mid = 0.5 * t_end if start is None else t0 - (t_end - t0)
+    q = [r for r in m if float(r["time"]) >= t0]
+    mid = [r for r in m if t_mid <= float(r["time"]) < t0]
     out = collections.OrderedDict()
     out["t_end"] = t_end
     nf = mean(q, "feynman_target")
@@ -33,7 +37,7 @@ def figures(d):
         out[k] = mean(q, k)
     out["noise_mid"] = mean(mid, "vortex_noise")
     v = list(csv.DictReader(open(os.path.join(d, "vortices.csv"))))
-    g = [float(r["gamma_over_kappa"]) for r in v if float(r["time"]) >= 0.75 * t_end and r["vortex"] == "1"]
+    g = [float(r["gamma_over_kappa"]) for r in v if float(r["time"]) >= t0 and r["vortex"] == "1"]
     if g:
         bins = collections.Counter(int(x / 0.05) for x in g)
         out["gamma_mode"] = bins.most_common(1)[0][0] * 0.05
@@ -52,7 +56,7 @@ def figures(d):
     kappa, om = sc.get("helium", {}).get("kappa", 1e-3), cyl.get("omega", 5.0)
     b = (kappa / (3 ** 0.5 * om)) ** 0.5
     rs = [(float(r["x"]) ** 2 + float(r["y"]) ** 2) ** 0.5 for r in v
-          if float(r["time"]) >= 0.75 * t_end and r["vortex"] == "1"]
+          if float(r["time"]) >= t0 and r["vortex"] == "1"]
     if rs:
         out["at_wall"] = sum(x > R - 0.5 * b for x in rs) / len(rs)
     # how many plateau vortices were vortices of the same id one row before
@@ -63,7 +67,7 @@ def figures(d):
     times = sorted(by, key=float)
     kept = tot = 0
     for a, b in zip(times, times[1:]):
-        if float(b) >= 0.75 * t_end:
+        if float(b) >= t0:
             tot += len(by[b])
             kept += len(by[b] & by[a])
     if tot:
@@ -89,6 +93,11 @@ def figures(d):
 if __name__ == "__main__":
     if len(sys.argv) < 2:
         sys.exit(__doc__)
-    for d in sys.argv[1:]:
-        f = figures(d)
+    args, start = sys.argv[1:], None
+    if args[:1] == ["--from"]:
+        if len(args) < 3:
+            sys.exit(__doc__)
+        start, args = float(args[1]), args[2:]
+    for d in args:
+        f = figures(d, start)
         print(d, "| " + " | ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in f.items()))

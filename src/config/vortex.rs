@@ -60,6 +60,11 @@ pub struct VortexConfig {
     /// mobility, then none). Empty: μ = `mobility` throughout.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub mobility_schedule: Vec<(f64, f64)>,
+    /// `[vortex] split`: at each detection a cluster that holds n ≥ 2 quanta (2 ω0 Σ m / ρn0 ≥
+    /// n qκ, its members' area at rest density) is divided into n clusters by k-means over its
+    /// members' positions, as a multiply quantised vortex splits into single quanta. Default
+    /// false (the paper's bundles).
+    pub split: bool,
 }
 
 fn method_name<S: serde::Serializer>(m: &Method, s: S) -> Result<S::Ok, S::Error> {
@@ -133,6 +138,14 @@ pub fn read(r: &mut Reader) -> Result<VortexConfig, ConfigError> {
         ));
     }
     let mobility = mobility.unwrap_or(0.0);
+    let split = r.bool("vortex.split", false)?;
+    if split && circulation == Circulation::Contour {
+        return Err(ConfigError::new(
+            r.file,
+            "vortex.split",
+            "`vortex.split` = true with `vortex.circulation` = \"contour\" is not built (a split cluster has no Voronoi cell of its own); choose the \"spin\" or \"vorticity\" reading, or leave the split off",
+        ));
+    }
     Ok(VortexConfig {
         enabled,
         detect_every,
@@ -149,5 +162,6 @@ pub fn read(r: &mut Reader) -> Result<VortexConfig, ConfigError> {
         capture,
         mobility,
         mobility_schedule,
+        split,
     })
 }

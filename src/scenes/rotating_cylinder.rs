@@ -162,6 +162,8 @@ pub fn build<T: Real>(scene: &Scene) -> Setup<T> {
             capture: v.capture * xi_h,
             mobility: v.mobility,
             mobility_schedule: v.mobility_schedule.clone(),
+            split: v.split,
+            rest_density_normal: rest[0],
             rho_s: c.rho_s(),
             spin,
             dp,

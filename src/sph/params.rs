@@ -296,6 +296,11 @@ pub struct VortexParams {
     /// `vortex.mobility_schedule`: μ against time, `(t, μ)` with t rising, linear between the
     /// points and held beyond them; empty: `mobility` throughout.
     pub mobility_schedule: Vec<(f64, f64)>,
+    /// `vortex.split`: divide a cluster of n ≥ 2 quanta into n at each detection.
+    pub split: bool,
+    /// ρn0, the normal fluid's rest density (g/cm³): a detection's measure of a cluster's
+    /// quanta, 2 ω0 Σ m / ρn0, for `split`.
+    pub rest_density_normal: f64,
     /// ρs (g/cm³).
     pub rho_s: f64,
     /// Spin ω0 of normal particles (rad/s).

@@ -279,15 +279,31 @@ impl Dynamics<'_> {
         } else {
             vec![vec![]; kept.len()]
         };
-        let mut clusters: Vec<Cluster> = kept
+        // `vortex.split`: a bundle of n ≥ 2 quanta becomes n groups (the contour reading, which
+        // needs each group's Voronoi cell, is refused with it)
+        let groups: Vec<(Vec<contour::Edge>, Vec<usize>)> = kept
             .into_iter()
             .enumerate()
-            .map(|(k, b)| (std::mem::take(&mut edges[k]), b))
-            .map(|(edges, b)| {
-                let mut ids: Vec<u32> = b.members.iter().map(|&m| p.id[normal[m]]).collect();
+            .flat_map(|(k, b)| {
+                let parts = if vp.split {
+                    split(vp, p, &normal, &b.members)
+                } else {
+                    vec![]
+                };
+                if parts.len() > 1 {
+                    parts.into_iter().map(|g| (vec![], g)).collect()
+                } else {
+                    vec![(std::mem::take(&mut edges[k]), b.members.clone())]
+                }
+            })
+            .collect();
+        let mut clusters: Vec<Cluster> = groups
+            .into_iter()
+            .map(|(edges, members)| {
+                let mut ids: Vec<u32> = members.iter().map(|&m| p.id[normal[m]]).collect();
                 ids.sort_unstable();
                 let (mut m, mut sx, mut sy) = (0.0, 0.0, 0.0);
-                for &k in &b.members {
+                for &k in &members {
                     let i = normal[k];
                     let mi = p.mass[i].f64();
                     m += mi;
@@ -448,6 +464,96 @@ impl Dynamics<'_> {
             c.interaction = f;
         }
     }
+}
+
+/// `vortex.split`: the members of one bundle (`members`, indices into `normal`, ascending) in
+/// n groups when they hold n ≥ 2 quanta by their area at rest density, 2 ω0 Σ m / ρn0 ≥ n qκ;
+/// else none. The groups are k-means clusters of the members' positions: seeds at the member
+/// farthest from the mean, then each next at the member farthest from the seeds so far (lowest
+/// index on ties), then Lloyd's iterations until no member changes group (at most 50). Each
+/// group keeps the ascending order; empty groups are dropped.
+fn split<T: Real>(
+    vp: &VortexParams,
+    p: &Particles<T>,
+    normal: &[usize],
+    members: &[usize],
+) -> Vec<Vec<usize>> {
+    let qk = vp.q_kappa();
+    if qk <= 0.0 || vp.rest_density_normal <= 0.0 {
+        return vec![];
+    }
+    let mass: f64 = members.iter().map(|&k| p.mass[normal[k]].f64()).sum();
+    let quanta = 2.0 * vp.spin.abs() * mass / vp.rest_density_normal / qk;
+    let n = quanta.floor();
+    if !(2.0..=members.len() as f64).contains(&n) {
+        return vec![];
+    }
+    let n = n as usize;
+    let pts: Vec<(f64, f64)> = members
+        .iter()
+        .map(|&k| (p.x[normal[k]].f64(), p.y[normal[k]].f64()))
+        .collect();
+    let d2 = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).powi(2) + (a.1 - b.1).powi(2);
+    let mean = |idx: &mut dyn Iterator<Item = usize>| {
+        let (mut sx, mut sy, mut c) = (0.0, 0.0, 0usize);
+        for i in idx {
+            sx += pts[i].0;
+            sy += pts[i].1;
+            c += 1;
+        }
+        (c > 0).then(|| (sx / c as f64, sy / c as f64))
+    };
+    let centre = mean(&mut (0..pts.len())).expect("members");
+    let farthest = |d: &[f64]| {
+        let mut best = 0;
+        for (i, &x) in d.iter().enumerate() {
+            if x > d[best] {
+                best = i;
+            }
+        }
+        best
+    };
+    let mut dist: Vec<f64> = pts.iter().map(|&q| d2(q, centre)).collect();
+    let mut seeds = vec![pts[farthest(&dist)]];
+    dist = pts.iter().map(|&q| d2(q, seeds[0])).collect();
+    while seeds.len() < n {
+        let s = pts[farthest(&dist)];
+        seeds.push(s);
+        for (i, d) in dist.iter_mut().enumerate() {
+            *d = d.min(d2(pts[i], s));
+        }
+    }
+    let nearest = |q: (f64, f64), seeds: &[(f64, f64)]| {
+        let mut best = 0;
+        for (j, &s) in seeds.iter().enumerate() {
+            if d2(q, s) < d2(q, seeds[best]) {
+                best = j;
+            }
+        }
+        best
+    };
+    let mut label: Vec<usize> = pts.iter().map(|&q| nearest(q, &seeds)).collect();
+    for _ in 0..50 {
+        for (j, s) in seeds.iter_mut().enumerate() {
+            if let Some(c) = mean(&mut (0..pts.len()).filter(|&i| label[i] == j)) {
+                *s = c;
+            }
+        }
+        let next: Vec<usize> = pts.iter().map(|&q| nearest(q, &seeds)).collect();
+        if next == label {
+            break;
+        }
+        label = next;
+    }
+    (0..n)
+        .map(|j| {
+            (0..pts.len())
+                .filter(|&i| label[i] == j)
+                .map(|i| members[i])
+                .collect::<Vec<usize>>()
+        })
+        .filter(|g| !g.is_empty())
+        .collect()
 }
 
 /// `vortex.capture`: every loose normal particle (`loose`, indices into `normal`, held by no

@@ -113,6 +113,9 @@ pub fn terms(params: &super::params::SolverParams) -> Vec<&'static str> {
         if v.damping.is_some() {
             t.push("vortex_damping");
         }
+        if v.split {
+            t.push("vortex_split");
+        }
         if v.mobile() {
             t.push("vortex_mobility");
         }
