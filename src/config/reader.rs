@@ -102,6 +102,15 @@ fn type_name(v: &Value) -> &'static str {
     }
 }
 
+/// A TOML number as f64: a float, or an integer where a float is asked for.
+fn number(v: &Value) -> Option<f64> {
+    match v {
+        Value::Float(f) => Some(*f),
+        Value::Integer(i) => Some(*i as f64),
+        _ => None,
+    }
+}
+
 impl<'a> Reader<'a> {
     pub fn new(file: &'a str, root: &'a toml::Table) -> Self {
         Reader {
@@ -135,18 +144,14 @@ impl<'a> Reader<'a> {
         let Some(v) = self.get(key) else {
             return Ok(None);
         };
-        let x = match v {
-            Value::Float(f) => *f,
-            Value::Integer(i) => *i as f64,
-            other => {
-                return Err(self.err(
-                    key,
-                    format!(
-                        "`{key}` must be a number in {range}, got {} {other}",
-                        type_name(other)
-                    ),
-                ))
-            }
+        let Some(x) = number(v) else {
+            return Err(self.err(
+                key,
+                format!(
+                    "`{key}` must be a number in {range}, got {} {v}",
+                    type_name(v)
+                ),
+            ));
         };
         if !range.contains(x) {
             return Err(self.err(
@@ -184,11 +189,6 @@ impl<'a> Reader<'a> {
         if list.is_empty() {
             return Err(shape("an empty array".into()));
         }
-        let number = |x: &Value| match x {
-            Value::Float(f) => Some(*f),
-            Value::Integer(i) => Some(*i as f64),
-            _ => None,
-        };
         let mut out = Vec::with_capacity(list.len());
         for item in list {
             let pair = match item {

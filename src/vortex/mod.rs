@@ -281,7 +281,8 @@ impl Dynamics<'_> {
         };
         // `vortex.split`: a bundle of n ≥ 2 quanta becomes n groups (the contour reading, which
         // needs each group's Voronoi cell, is refused with it)
-        let groups: Vec<(Vec<contour::Edge>, Vec<usize>)> = kept
+        use std::borrow::Cow;
+        let groups: Vec<(Vec<contour::Edge>, Cow<[usize]>)> = kept
             .into_iter()
             .enumerate()
             .flat_map(|(k, b)| {
@@ -291,9 +292,9 @@ impl Dynamics<'_> {
                     vec![]
                 };
                 if parts.len() > 1 {
-                    parts.into_iter().map(|g| (vec![], g)).collect()
+                    parts.into_iter().map(|g| (vec![], Cow::Owned(g))).collect()
                 } else {
-                    vec![(std::mem::take(&mut edges[k]), b.members.clone())]
+                    vec![(std::mem::take(&mut edges[k]), Cow::Borrowed(&b.members[..]))]
                 }
             })
             .collect();
@@ -303,7 +304,7 @@ impl Dynamics<'_> {
                 let mut ids: Vec<u32> = members.iter().map(|&m| p.id[normal[m]]).collect();
                 ids.sort_unstable();
                 let (mut m, mut sx, mut sy) = (0.0, 0.0, 0.0);
-                for &k in &members {
+                for &k in members.iter() {
                     let i = normal[k];
                     let mi = p.mass[i].f64();
                     m += mi;
